@@ -1,0 +1,1 @@
+//! Unsteady vortex-lattice aerodynamics for wingdyn.

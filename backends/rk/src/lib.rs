@@ -1,0 +1,103 @@
+//! Explicit Runge-Kutta methods for wingdyn's [solver interface](wingdyn_solver):
+//!
+//! * [`Rk4`]: the classic fourth-order method with a fixed step, cut to land exactly
+//!   on every stop time;
+//! * [`Dopri5`]: Dormand-Prince 5(4) with an adaptive step (error norm weighted by
+//!   `rtol`/`atol`, PI step control, first-same-as-last), exact stops and a
+//!   fourth-order continuous extension for dense output (Hairer, Norsett & Wanner,
+//!   Solving Ordinary Differential Equations I, sections II.4-II.6).
+//!
+//! Both accept only explicit ODEs ([`wingdyn_solver::Form::Explicit`]); a DAE is
+//! refused with an error that names the implicit backends.
+//!
+//! # Example
+//! ```
+//! use wingdyn_rk::Dopri5;
+//! use wingdyn_solver::{solve, Form, Problem, ProblemError};
+//! struct Decay;
+//! impl Problem for Decay {
+//!     fn dim(&self) -> usize { 1 }
+//!     fn form(&self) -> Form { Form::Explicit }
+//!     fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+//!         f[0] = -y[0];
+//!         Ok(())
+//!     }
+//! }
+//! let sol = solve(&Dopri5::new(1e-10, 1e-12), Decay, 0.0, &[1.0], &[1.0], false).unwrap();
+//! assert!((sol.y[0][0] - (-1.0f64).exp()).abs() < 1e-9);
+//! ```
+#![warn(missing_docs)]
+
+mod dopri5;
+mod rk4;
+
+pub use dopri5::{Dopri5, Dopri5Stepper};
+pub use rk4::{Rk4, Rk4Stepper};
+
+use wingdyn_solver::{Form, SolverError};
+
+/// Explicit methods integrate explicit ODEs only.
+fn check_explicit(method: &'static str, form: Form) -> Result<(), SolverError> {
+    match form {
+        Form::Explicit => Ok(()),
+        other => Err(SolverError::UnsupportedForm {
+            method,
+            form: other.describe(),
+            hint: "explicit Runge-Kutta needs y' = f(t, y); use the joint-coordinate or \
+                   index-1 formulation, or an implicit backend (ida, diffsol-bdf, diffsol-sdirk)"
+                .into(),
+        }),
+    }
+}
+
+/// Relative slack under which a remaining interval counts as reached, so that round-off
+/// in `t + h` never leaves a sliver of a step before a stop time.
+const STOP_SLACK: f64 = 1e-12;
+
+/// Check a stop time against the current time (forward integration only).
+fn check_stop(t: f64, t_stop: f64) -> Result<(), SolverError> {
+    if !t_stop.is_finite() || t_stop < t {
+        return Err(SolverError::invalid(
+            "t_stop",
+            t_stop,
+            format!("a finite time >= the current time {t} (integration runs forward)"),
+        ));
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+/// Cubic Hermite interpolation between `(t0, y0, f0)` and `(t1, y1, f1)`.
+fn hermite(
+    t0: f64,
+    t1: f64,
+    y0: &[f64],
+    f0: &[f64],
+    y1: &[f64],
+    f1: &[f64],
+    t: f64,
+    y: &mut [f64],
+) {
+    let h = t1 - t0;
+    let s = (t - t0) / h;
+    let h00 = (1.0 + 2.0 * s) * (1.0 - s) * (1.0 - s);
+    let h10 = s * (1.0 - s) * (1.0 - s);
+    let h01 = s * s * (3.0 - 2.0 * s);
+    let h11 = s * s * (s - 1.0);
+    for i in 0..y.len() {
+        y[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i];
+    }
+}
+
+/// Check that `t` lies inside the last step.
+fn check_in_step(t_prev: f64, t_now: f64, t: f64) -> Result<(), SolverError> {
+    let slack = STOP_SLACK * t_now.abs().max(1.0);
+    if !(t >= t_prev - slack && t <= t_now + slack) || t_prev == t_now {
+        return Err(SolverError::invalid(
+            "t",
+            t,
+            format!("a time inside the last step [{t_prev}, {t_now}]"),
+        ));
+    }
+    Ok(())
+}

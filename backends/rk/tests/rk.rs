@@ -1,0 +1,417 @@
+//! Validation of the explicit Runge-Kutta backend against closed-form solutions.
+use std::cell::Cell;
+use std::rc::Rc;
+
+use wingdyn_rk::{Dopri5, Rk4};
+use wingdyn_solver::{solve, Form, Method, Problem, ProblemError, SolverError, Stepper};
+
+/// y1' = y1 (1 - y1) (logistic: y1 = 1 / (1 + 3 e^-t) from y1(0) = 1/4) and
+/// y2' = y2 cos t (y2 = e^(sin t)). Smooth, nonlinear, closed form.
+/// It counts its own right-hand-side calls so the statistics can be checked.
+#[derive(Default)]
+struct Nonlinear {
+    calls: Rc<Cell<usize>>,
+}
+impl Nonlinear {
+    const Y0: [f64; 2] = [0.25, 1.0];
+    fn exact(t: f64) -> [f64; 2] {
+        [1.0 / (1.0 + 3.0 * (-t).exp()), t.sin().exp()]
+    }
+}
+impl Problem for Nonlinear {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn form(&self) -> Form {
+        Form::Explicit
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        self.calls.set(self.calls.get() + 1);
+        f[0] = y[0] * (1.0 - y[0]);
+        f[1] = y[1] * t.cos();
+        Ok(())
+    }
+}
+
+/// x'' = -w^2 x as a first-order system.
+struct Oscillator {
+    w: f64,
+}
+impl Problem for Oscillator {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn form(&self) -> Form {
+        Form::Explicit
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        f[0] = y[1];
+        f[1] = -self.w * self.w * y[0];
+        Ok(())
+    }
+}
+fn energy(w: f64, y: &[f64]) -> f64 {
+    0.5 * (y[1] * y[1] + w * w * y[0] * y[0])
+}
+
+fn max_error(y: &[f64], t: f64) -> f64 {
+    let e = Nonlinear::exact(t);
+    (y[0] - e[0]).abs().max((y[1] - e[1]).abs())
+}
+
+/// Least-squares slope of log(err) against log(h).
+fn fitted_order(h: &[f64], err: &[f64]) -> f64 {
+    let x: Vec<f64> = h.iter().map(|v| v.ln()).collect();
+    let y: Vec<f64> = err.iter().map(|v| v.ln()).collect();
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+fn order_study<M: Method>(make: impl Fn(f64) -> M, steps: &[usize]) -> f64 {
+    let t_end = 4.0;
+    let mut hs = vec![];
+    let mut errs = vec![];
+    for &n in steps {
+        let h = t_end / n as f64;
+        let sol = solve(
+            &make(h),
+            Nonlinear::default(),
+            0.0,
+            &Nonlinear::Y0,
+            &[t_end],
+            false,
+        )
+        .expect("integration");
+        hs.push(h);
+        errs.push(max_error(&sol.y[0], t_end));
+    }
+    fitted_order(&hs, &errs)
+}
+
+/// RK4 is fourth order (Hairer et al., Solving ODEs I, II.1): halving the step
+/// divides the global error at t = 4 by 16. Steps (h = 1/8 .. 1/64) keep the error
+/// 1e3 x above round-off and inside the asymptotic range (measured pairwise slopes
+/// 3.91, 3.96, 3.98); the band +/- 0.2 is the acceptance criterion.
+#[test]
+fn rk4_converges_at_fourth_order() {
+    let p = order_study(Rk4::new, &[32, 64, 128, 256]);
+    assert!((p - 4.0).abs() < 0.2, "RK4 observed order {p}");
+}
+
+/// Dormand-Prince's propagated solution is fifth order (local extrapolation).
+/// Its leading error constant is small, so coarser steps than these look
+/// super-convergent (pairwise slopes above 6 at h = 1/2); from h = 1/8 on the
+/// measured slopes are 4.80, 4.92, 4.96.
+#[test]
+fn dopri5_converges_at_fifth_order() {
+    let p = order_study(Dopri5::fixed, &[32, 64, 128, 256]);
+    assert!((p - 5.0).abs() < 0.2, "Dopri5 observed order {p}");
+}
+
+/// The adaptive method's global error follows the tolerance: below 20 x rtol at
+/// every tolerance (diffsol's test suites accept 15-20 x tol) and falling about
+/// proportionally, log-log slope 1 +/- 0.3 (Hairer et al. II.4: tolerance
+/// proportionality of Dopri5 is close to but not exactly 1).
+#[test]
+fn dopri5_global_error_scales_with_rtol() {
+    let mut tols = vec![];
+    let mut errs = vec![];
+    for k in 4..=10 {
+        let rtol = 10f64.powi(-k);
+        let sol = solve(
+            &Dopri5::new(rtol, rtol),
+            Nonlinear::default(),
+            0.0,
+            &Nonlinear::Y0,
+            &[2.0],
+            false,
+        )
+        .expect("integration");
+        let err = max_error(&sol.y[0], 2.0);
+        assert!(err < 20.0 * rtol, "rtol {rtol:e}: error {err:e}");
+        tols.push(rtol);
+        errs.push(err);
+    }
+    let slope = fitted_order(&tols, &errs);
+    assert!((slope - 1.0).abs() < 0.3, "error ~ rtol^{slope}");
+}
+
+/// Every stop lands on the requested time to the bit, for both methods, including
+/// stops closer together than one step.
+#[test]
+fn stops_land_exactly_on_requested_times() {
+    let stops = [0.1, 0.1 + 1e-9, 0.37, 1.0 / 3.0 + 0.5, 1.7, 2.0];
+    let mut d = Dopri5::new(1e-8, 1e-10)
+        .init(Nonlinear::default(), 0.0, &Nonlinear::Y0)
+        .unwrap();
+    let mut r = Rk4::new(0.05)
+        .init(Nonlinear::default(), 0.0, &Nonlinear::Y0)
+        .unwrap();
+    for &t in &stops {
+        d.advance_to(t).unwrap();
+        r.advance_to(t).unwrap();
+        assert_eq!(d.t(), t);
+        assert_eq!(r.t(), t);
+        assert!(max_error(d.y(), t) < 1e-7);
+        assert!(max_error(r.y(), t) < 1e-5);
+    }
+    // Going backwards is refused.
+    assert!(matches!(
+        d.advance_to(1.0),
+        Err(SolverError::InvalidInput { .. })
+    ));
+}
+
+/// Dense output: the continuous extension is one order below the propagated
+/// solution, so interpolated values carry more error than the step ends; at rtol
+/// 1e-8 they stay within 50 x rtol of the exact solution (measured: 20 x), and
+/// asking for many output times costs no extra steps.
+#[test]
+fn dopri5_dense_output_is_accurate_and_free() {
+    let t_out: Vec<f64> = (1..=200).map(|i| i as f64 * 0.01).collect();
+    let m = Dopri5::new(1e-8, 1e-8);
+    let dense = solve(&m, Nonlinear::default(), 0.0, &Nonlinear::Y0, &t_out, true).unwrap();
+    let end = solve(&m, Nonlinear::default(), 0.0, &Nonlinear::Y0, &[2.0], false).unwrap();
+    for (t, y) in dense.t.iter().zip(&dense.y) {
+        assert!(
+            max_error(y, *t) < 50.0 * 1e-8,
+            "t = {t}: {:e}",
+            max_error(y, *t)
+        );
+    }
+    assert_eq!(dense.stats.steps, end.stats.steps);
+    let cut = solve(&m, Nonlinear::default(), 0.0, &Nonlinear::Y0, &t_out, false).unwrap();
+    assert!(cut.stats.steps > dense.stats.steps);
+}
+
+/// RK4 on x'' = -w^2 x multiplies the energy by |R(i w h)|^2 each step, R the
+/// method's stability polynomial 1 + z + z^2/2 + z^3/6 + z^4/24: the measured energy
+/// after 100 periods must match that closed form to 1e-9 relative (round-off over
+/// 10^4 steps). Dopri5 at rtol 1e-10 keeps the energy to 1e-6 over the same span.
+#[test]
+fn harmonic_oscillator_energy_over_many_periods() {
+    let w = 2.0;
+    let period = 2.0 * std::f64::consts::PI / w;
+    let t_end = 100.0 * period;
+    let n_steps = 10_000usize;
+    let h = t_end / n_steps as f64;
+    let y0 = [1.0, 0.0];
+    let e0 = energy(w, &y0);
+    let rk = solve(&Rk4::new(h), Oscillator { w }, 0.0, &y0, &[t_end], false).unwrap();
+    assert_eq!(rk.stats.steps, n_steps);
+    let x = w * h;
+    let re = 1.0 - x * x / 2.0 + x.powi(4) / 24.0;
+    let im = x - x.powi(3) / 6.0;
+    let expected = (re * re + im * im).powi(n_steps as i32);
+    let measured = energy(w, &rk.y[0]) / e0;
+    assert!(
+        (measured / expected - 1.0).abs() < 1e-9,
+        "RK4 energy ratio {measured} vs closed form {expected}"
+    );
+    assert!(measured < 1.0, "RK4 is dissipative on the imaginary axis");
+
+    let dp = solve(
+        &Dopri5::new(1e-10, 1e-12),
+        Oscillator { w },
+        0.0,
+        &y0,
+        &[t_end],
+        false,
+    )
+    .unwrap();
+    let drift = (energy(w, &dp.y[0]) / e0 - 1.0).abs();
+    assert!(drift < 1e-6, "Dopri5 energy drift {drift:e}");
+    assert!((dp.y[0][0] - 1.0).abs() < 1e-6, "phase after 100 periods");
+}
+
+/// The counters agree with what the problem itself saw.
+#[test]
+fn statistics_are_counted_correctly() {
+    let p = Nonlinear::default();
+    let calls = p.calls.clone();
+    let sol = solve(&Rk4::new(0.1), p, 0.0, &Nonlinear::Y0, &[1.0, 2.05], false).unwrap();
+    // 0..1 in 10 steps, 1..2.05 in 10 full steps and a cut one.
+    assert_eq!(sol.stats.steps, 21);
+    assert_eq!(sol.stats.rhs_evals, calls.get());
+    assert_eq!(sol.stats.rhs_evals, 1 + 4 * 21);
+
+    let p = Nonlinear::default();
+    let calls = p.calls.clone();
+    let sol = solve(
+        &Dopri5::new(1e-6, 1e-6),
+        p,
+        0.0,
+        &Nonlinear::Y0,
+        &[2.0],
+        false,
+    )
+    .unwrap();
+    assert_eq!(sol.stats.rhs_evals, calls.get());
+    // one evaluation at t0, one in the starting-step probe, six per attempted step.
+    let attempts = sol.stats.steps + sol.stats.rejected_steps;
+    assert_eq!(sol.stats.rhs_evals, 2 + 6 * attempts);
+    assert_eq!(sol.stats.jacobian_evals, 0);
+}
+
+/// Restart after an input change and a replaced state.
+#[test]
+fn restart_and_set_state() {
+    let mut s = Dopri5::new(1e-9, 1e-9)
+        .init(Nonlinear::default(), 0.0, &Nonlinear::Y0)
+        .unwrap();
+    s.advance_to(1.0).unwrap();
+    let y1 = s.y().to_vec();
+    s.set_state(&y1).unwrap();
+    s.advance_to(2.0).unwrap();
+    assert!(max_error(s.y(), 2.0) < 1e-8);
+    assert_eq!(s.stats().restarts, 1);
+}
+
+/// y' = y^2 from y(0) = 1 blows up at t = 1: the failure is typed and carries a time
+/// just short of the singularity.
+#[test]
+fn blow_up_is_a_typed_error_with_time() {
+    struct Blow;
+    impl Problem for Blow {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn form(&self) -> Form {
+            Form::Explicit
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+            f[0] = y[0] * y[0];
+            Ok(())
+        }
+    }
+    let err = solve(&Dopri5::new(1e-8, 1e-8), Blow, 0.0, &[1.0], &[2.0], false).unwrap_err();
+    let t = err.time().expect("run-time errors carry a time");
+    assert!(t > 0.99 && t < 1.0 + 1e-6, "{err}");
+    assert!(matches!(
+        err,
+        SolverError::StepSizeUnderflow { .. } | SolverError::NonFinite { .. }
+    ));
+}
+
+#[test]
+fn problem_errors_and_limits_are_typed() {
+    struct Fails;
+    impl Problem for Fails {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn form(&self) -> Form {
+            Form::Explicit
+        }
+        fn rhs(&mut self, t: f64, _y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+            if t > 0.5 {
+                return Err(ProblemError::msg("left the table"));
+            }
+            f[0] = 1.0;
+            Ok(())
+        }
+    }
+    let err = solve(&Rk4::new(0.1), Fails, 0.0, &[0.0], &[1.0], false).unwrap_err();
+    match err {
+        SolverError::Problem { t, source } => {
+            assert!((0.4..=0.6).contains(&t));
+            assert!(source.to_string().contains("left the table"));
+        }
+        other => panic!("unexpected {other}"),
+    }
+    let mut m = Dopri5::new(1e-10, 1e-10);
+    m.max_steps = 5;
+    let err = solve(&m, Nonlinear::default(), 0.0, &Nonlinear::Y0, &[2.0], false).unwrap_err();
+    assert!(matches!(
+        err,
+        SolverError::TooManySteps { max_steps: 5, .. }
+    ));
+    let err = solve(
+        &Dopri5::new(0.0, 1e-6),
+        Nonlinear::default(),
+        0.0,
+        &Nonlinear::Y0,
+        &[1.0],
+        false,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("rtol"), "{err}");
+    let err = solve(
+        &Rk4::new(-1.0),
+        Nonlinear::default(),
+        0.0,
+        &Nonlinear::Y0,
+        &[1.0],
+        false,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("dt"), "{err}");
+    let err = solve(
+        &Rk4::new(0.1),
+        Nonlinear::default(),
+        0.0,
+        &[1.0],
+        &[1.0],
+        false,
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("y0"), "{err}");
+}
+
+/// Explicit methods refuse a DAE and say what to use instead.
+#[test]
+fn dae_forms_are_refused() {
+    struct Dae;
+    impl Problem for Dae {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn form(&self) -> Form {
+            Form::Mass { index: 3 }
+        }
+        fn rhs(&mut self, _t: f64, _y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+            f[0] = 0.0;
+            Ok(())
+        }
+    }
+    for err in [
+        Rk4::new(0.1).init(Dae, 0.0, &[0.0]).err(),
+        Dopri5::new(1e-6, 1e-6).init(Dae, 0.0, &[0.0]).err(),
+    ] {
+        let err = err.expect("refused");
+        assert!(matches!(err, SolverError::UnsupportedForm { .. }));
+        assert!(err.to_string().contains("index-3"), "{err}");
+        assert!(err.to_string().contains("ida"), "{err}");
+    }
+}
+/// The continuous extension is of order 4 (Hairer et al. II.6): with fixed steps its
+/// largest error inside the steps falls as h^5 over one step (measured slopes
+/// 4.9-5.1 for h = 1/2 .. 1/16); the band +/- 0.3 allows for pre-asymptotic terms.
+#[test]
+fn dopri5_continuous_extension_is_fourth_order() {
+    let mut errs = vec![];
+    let mut hs = vec![];
+    for n in [16usize, 32, 64] {
+        let h = 4.0 / n as f64;
+        let mut s = Dopri5::fixed(h)
+            .init(Nonlinear::default(), 0.0, &Nonlinear::Y0)
+            .unwrap();
+        let mut emax: f64 = 0.0;
+        let mut y = [0.0; 2];
+        while s.t() < 4.0 {
+            s.step(4.0).unwrap();
+            for j in 1..10 {
+                let t = s.t() - h * j as f64 / 10.0;
+                s.interpolate(t, &mut y).unwrap();
+                emax = emax.max(max_error(&y, t));
+            }
+        }
+        errs.push(emax);
+        hs.push(h);
+    }
+    let p = fitted_order(&hs, &errs);
+    assert!((p - 5.0).abs() < 0.3, "dense output local order {p}");
+}

@@ -1,0 +1,71 @@
+use crate::{Problem, SolverError, Stats};
+
+/// An integration method: a small options struct that builds a [`Stepper`].
+pub trait Method {
+    /// The stepper this method builds for problem type `P`.
+    type Stepper<P: Problem>: Stepper<P>;
+
+    /// Short name of the method, for tables and errors (for example `"dopri5"`).
+    fn name(&self) -> &'static str;
+
+    /// Whether this method can integrate problems of `form`; the error says why not
+    /// and what to use instead.
+    fn check_form(&self, form: crate::Form) -> Result<(), SolverError>;
+
+    /// Start an integration of `problem` at `t0` from `y0`. Implicit methods compute
+    /// consistent `y'(t0)` (and algebraic components) themselves.
+    fn init<P: Problem>(
+        &self,
+        problem: P,
+        t0: f64,
+        y0: &[f64],
+    ) -> Result<Self::Stepper<P>, SolverError>;
+}
+
+/// A running integration. It owns its problem (reach it with
+/// [`Stepper::problem_mut`] to change inputs between steps) and its state.
+pub trait Stepper<P> {
+    /// Current time.
+    fn t(&self) -> f64;
+    /// Current state.
+    fn y(&self) -> &[f64];
+    /// Current derivative `y'`.
+    fn yp(&self) -> &[f64];
+
+    /// Advance to `t_stop` and stop exactly there (`t() == t_stop` on success).
+    /// The step size is cut so that no step passes `t_stop`. Asking for a time
+    /// before [`Stepper::t`] is an error.
+    fn advance_to(&mut self, t_stop: f64) -> Result<(), SolverError>;
+
+    /// Take one internal step towards `t_limit` (never past it) and return the new
+    /// time. Together with [`Stepper::interpolate`] this gives dense output.
+    fn step(&mut self, t_limit: f64) -> Result<f64, SolverError>;
+
+    /// The solution at `t` inside the last step `[t_prev, t()]`, from the method's
+    /// continuous extension. Outside that interval it is an error.
+    fn interpolate(&self, t: f64, y: &mut [f64]) -> Result<(), SolverError>;
+
+    /// The inputs of the problem changed discontinuously at the current time: drop
+    /// the step history and restart (the state is kept).
+    fn restart(&mut self) -> Result<(), SolverError>;
+
+    /// Replace the state at the current time (for example after projecting it onto
+    /// the constraints) and restart.
+    fn set_state(&mut self, y: &[f64]) -> Result<(), SolverError>;
+
+    /// Work counters since `init`.
+    fn stats(&self) -> Stats;
+
+    /// The problem being integrated.
+    fn problem(&self) -> &P;
+    /// The problem being integrated, mutably.
+    fn problem_mut(&mut self) -> &mut P;
+}
+
+/// Check that every component of `y` is finite; the error names the first that is not.
+pub fn check_finite(t: f64, y: &[f64]) -> Result<(), SolverError> {
+    match y.iter().position(|v| !v.is_finite()) {
+        Some(component) => Err(SolverError::NonFinite { t, component }),
+        None => Ok(()),
+    }
+}
