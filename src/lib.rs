@@ -1,5 +1,15 @@
 //! wingdyn: time-domain simulation of flexible aircraft wings.
+//!
+//! * [`model`]: the multibody system in natural coordinates and the wing generator;
+//! * [`formulation`]: its equations of motion in four formulations;
+//! * [`modes`]: linear modes about the static equilibrium;
+//! * [`sim`]: the run loop that drives a backend and records a trajectory.
 #![warn(missing_docs)]
+
+pub mod formulation;
+pub mod model;
+pub mod modes;
+pub mod sim;
 
 pub use wingdyn_rk as rk;
 pub use wingdyn_solver as solver;

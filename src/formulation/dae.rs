@@ -1,0 +1,202 @@
+//! The DAE forms for implicit backends, both with a constant mass matrix so that
+//! IDA and diffsol can take them as `M y' = f(t, y)`.
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use wingdyn_solver::{Form, Problem, ProblemError};
+
+use super::{add_matvec_t, matvec, Structural};
+use crate::model::{Model, ModelError};
+
+fn block_mass(model: &Model, extra: usize) -> Mat<f64> {
+    let n = model.nq();
+    let mut m = Mat::zeros(2 * n + extra, 2 * n + extra);
+    for i in 0..n {
+        m[(i, i)] = 1.0;
+    }
+    let mass = model.mass();
+    for j in 0..n {
+        for i in 0..n {
+            m[(n + i, n + j)] = mass[(i, j)];
+        }
+    }
+    m
+}
+
+/// Consistent multipliers `lambda` at `(q, q', t)` from the index-1 system.
+fn consistent_lambda(model: &Model, t: f64, q: &[f64], qd: &[f64]) -> Result<Vec<f64>, ModelError> {
+    let (n, m) = (model.nq(), model.nc());
+    let mut phi_q = Mat::zeros(m, n);
+    model.phi_q(q, &mut phi_q);
+    let mut aug = Mat::zeros(n + m, n + m);
+    for j in 0..n {
+        for i in 0..n {
+            aug[(i, j)] = model.mass()[(i, j)];
+        }
+    }
+    for r in 0..m {
+        for j in 0..n {
+            aug[(n + r, j)] = phi_q[(r, j)];
+            aug[(j, n + r)] = phi_q[(r, j)];
+        }
+    }
+    let mut b = vec![0.0; n + m];
+    model.forces(q, qd, &mut b[..n]);
+    model.gamma(q, qd, t, &mut b[n..]);
+    let mut x = Mat::from_fn(n + m, 1, |i, _| b[i]);
+    aug.partial_piv_lu().solve_in_place(x.as_mut());
+    let lam: Vec<f64> = (0..m).map(|i| x[(n + i, 0)]).collect();
+    if lam.iter().any(|v| !v.is_finite()) {
+        return Err(ModelError::Singular {
+            what: "augmented matrix [M Phi_q^T; Phi_q 0]",
+            t,
+            hint: "redundant constraints or a massless degree of freedom",
+        });
+    }
+    Ok(lam)
+}
+
+/// The index-3 DAE as it stands: `y = [q, v, lambda]`,
+/// `q' = v`, `M v' = Q - Phi_q^T lambda`, `0 = Phi(q, t)`.
+pub struct Index3 {
+    model: Model,
+    mass: Mat<f64>,
+    phi_q: Mat<f64>,
+}
+
+impl Index3 {
+    /// The formulation.
+    pub fn new(model: Model) -> Self {
+        let (n, m) = (model.nq(), model.nc());
+        Self {
+            mass: block_mass(&model, m),
+            phi_q: Mat::zeros(m, n),
+            model,
+        }
+    }
+}
+
+impl Problem for Index3 {
+    fn dim(&self) -> usize {
+        2 * self.model.nq() + self.model.nc()
+    }
+    fn form(&self) -> Form {
+        Form::Mass { index: 3 }
+    }
+    fn mass(&self) -> Option<&Mat<f64>> {
+        Some(&self.mass)
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        let n = self.model.nq();
+        let (q, rest) = y.split_at(n);
+        let (v, lam) = rest.split_at(n);
+        f[..n].copy_from_slice(v);
+        self.model.forces(q, v, &mut f[n..2 * n]);
+        self.model.phi_q(q, &mut self.phi_q);
+        let mut r = vec![0.0; n];
+        add_matvec_t(&self.phi_q, lam, &mut r);
+        for i in 0..n {
+            f[n + i] -= r[i];
+        }
+        self.model.phi(q, t, &mut f[2 * n..]);
+        Ok(())
+    }
+}
+
+impl Structural for Index3 {
+    fn model(&self) -> &Model {
+        &self.model
+    }
+    fn model_mut(&mut self) -> &mut Model {
+        &mut self.model
+    }
+    fn natural(&mut self, _t: f64, y: &[f64], q: &mut [f64], qd: &mut [f64]) {
+        let n = self.model.nq();
+        q.copy_from_slice(&y[..n]);
+        qd.copy_from_slice(&y[n..2 * n]);
+    }
+    fn state_from(&mut self, t: f64, _th: &[f64], _thd: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64> {
+        let lam = consistent_lambda(&self.model, t, q, qd).unwrap_or_else(|_| vec![0.0; self.model.nc()]);
+        q.iter().chain(qd).chain(&lam).copied().collect()
+    }
+}
+
+/// Stabilized index-2 (Gear-Gupta-Leimkuhler): `y = [q, v, lambda, mu]`,
+/// `q' = v - Phi_q^T mu`, `M v' = Q - Phi_q^T lambda`, `0 = Phi`, `0 = Phi_q v + Phi_t`.
+pub struct Ggl {
+    model: Model,
+    mass: Mat<f64>,
+    phi_q: Mat<f64>,
+    phit: Vec<f64>,
+}
+
+impl Ggl {
+    /// The formulation.
+    pub fn new(model: Model) -> Self {
+        let (n, m) = (model.nq(), model.nc());
+        Self {
+            mass: block_mass(&model, 2 * m),
+            phi_q: Mat::zeros(m, n),
+            phit: vec![0.0; m],
+            model,
+        }
+    }
+}
+
+impl Problem for Ggl {
+    fn dim(&self) -> usize {
+        2 * self.model.nq() + 2 * self.model.nc()
+    }
+    fn form(&self) -> Form {
+        Form::Mass { index: 2 }
+    }
+    fn mass(&self) -> Option<&Mat<f64>> {
+        Some(&self.mass)
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        let (n, m) = (self.model.nq(), self.model.nc());
+        let q = &y[..n];
+        let v = &y[n..2 * n];
+        let lam = &y[2 * n..2 * n + m];
+        let mu = &y[2 * n + m..];
+        self.model.phi_q(q, &mut self.phi_q);
+        f[..n].copy_from_slice(v);
+        let mut r = vec![0.0; n];
+        add_matvec_t(&self.phi_q, mu, &mut r);
+        for i in 0..n {
+            f[i] -= r[i];
+        }
+        self.model.forces(q, v, &mut f[n..2 * n]);
+        r.fill(0.0);
+        add_matvec_t(&self.phi_q, lam, &mut r);
+        for i in 0..n {
+            f[n + i] -= r[i];
+        }
+        self.model.phi(q, t, &mut f[2 * n..2 * n + m]);
+        self.model.phi_t(t, &mut self.phit);
+        let mut rate = vec![0.0; m];
+        matvec(&self.phi_q, v, &mut rate);
+        for i in 0..m {
+            f[2 * n + m + i] = rate[i] + self.phit[i];
+        }
+        Ok(())
+    }
+}
+
+impl Structural for Ggl {
+    fn model(&self) -> &Model {
+        &self.model
+    }
+    fn model_mut(&mut self) -> &mut Model {
+        &mut self.model
+    }
+    fn natural(&mut self, _t: f64, y: &[f64], q: &mut [f64], qd: &mut [f64]) {
+        let n = self.model.nq();
+        q.copy_from_slice(&y[..n]);
+        qd.copy_from_slice(&y[n..2 * n]);
+    }
+    fn state_from(&mut self, t: f64, _th: &[f64], _thd: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64> {
+        let m = self.model.nc();
+        let lam = consistent_lambda(&self.model, t, q, qd).unwrap_or_else(|_| vec![0.0; m]);
+        q.iter().chain(qd).chain(&lam).chain(&vec![0.0; m]).copied().collect()
+    }
+}

@@ -1,0 +1,107 @@
+//! The equations of motion in four formulations, each a [`Problem`] for the solver
+//! interface:
+//!
+//! | formulation | unknowns | form |
+//! | --- | --- | --- |
+//! | [`JointCoordinates`] | `theta, theta'` | explicit ODE `R^T M R theta'' = R^T (Q - M (R' theta' + s'))` |
+//! | [`Index1`] | `q, q'` | explicit ODE, accelerations from `[M Phi_q^T; Phi_q 0]` with optional Baumgarte terms |
+//! | [`Ggl`] | `q, v, lambda, mu` | stabilized index-2 DAE, constant mass `diag(I, M, 0, 0)` |
+//! | [`Index3`] | `q, v, lambda` | index-3 DAE, constant mass `diag(I, M, 0)` |
+mod dae;
+mod index1;
+mod joint;
+pub mod kinematics;
+
+pub use dae::{Ggl, Index3};
+pub use index1::Index1;
+pub use joint::JointCoordinates;
+
+use faer::Mat;
+use serde::{Deserialize, Serialize};
+use wingdyn_solver::Problem;
+
+use crate::model::Model;
+
+/// Which formulation a run uses (case field `formulation`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum FormulationKind {
+    /// Velocity transformation to joint coordinates (open trees only).
+    #[default]
+    JointCoordinates,
+    /// Index-1 with optional Baumgarte stabilization and projection.
+    Index1 {
+        /// Baumgarte velocity gain alpha (1/s).
+        #[serde(default)]
+        alpha: f64,
+        /// Baumgarte position gain beta (1/s).
+        #[serde(default)]
+        beta: f64,
+        /// Project positions and velocities onto the constraints after every output step.
+        #[serde(default = "yes")]
+        projection: bool,
+    },
+    /// Stabilized index-2 (Gear-Gupta-Leimkuhler).
+    Ggl,
+    /// The index-3 DAE as it stands.
+    Index3,
+}
+
+fn yes() -> bool {
+    true
+}
+
+impl FormulationKind {
+    /// Name for tables and output.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::JointCoordinates => "joint-coordinates",
+            Self::Index1 { .. } => "index-1",
+            Self::Ggl => "ggl",
+            Self::Index3 => "index-3",
+        }
+    }
+}
+
+/// What the run loop needs from every formulation besides the [`Problem`].
+pub trait Structural: Problem {
+    /// The model.
+    fn model(&self) -> &Model;
+    /// The model, mutably (to set external loads between steps).
+    fn model_mut(&mut self) -> &mut Model;
+    /// Natural coordinates and velocities from the state `y` at `t`.
+    fn natural(&mut self, t: f64, y: &[f64], q: &mut [f64], qd: &mut [f64]);
+    /// The state for natural coordinates `(q, q')` consistent with the constraints
+    /// and joint coordinates `(theta, theta')`.
+    fn state_from(&mut self, t: f64, theta: &[f64], theta_d: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64>;
+    /// Project the state onto the constraint manifold; returns whether it changed it.
+    fn project(&mut self, _t: f64, _y: &mut [f64]) -> bool {
+        false
+    }
+}
+
+/// `y = A x` for a dense faer matrix and slices.
+pub(crate) fn matvec(a: &Mat<f64>, x: &[f64], y: &mut [f64]) {
+    y.fill(0.0);
+    for (j, &xj) in x.iter().enumerate() {
+        if xj == 0.0 {
+            continue;
+        }
+        let col = a.col(j);
+        for (i, yi) in y.iter_mut().enumerate() {
+            *yi += col[i] * xj;
+        }
+    }
+}
+
+/// `y += A^T x`.
+pub(crate) fn add_matvec_t(a: &Mat<f64>, x: &[f64], y: &mut [f64]) {
+    for (j, yj) in y.iter_mut().enumerate() {
+        let col = a.col(j);
+        let mut s = 0.0;
+        for (i, &xi) in x.iter().enumerate() {
+            s += col[i] * xi;
+        }
+        *yj += s;
+    }
+}

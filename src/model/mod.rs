@@ -1,0 +1,439 @@
+//! The multibody model in natural coordinates: slots (basic points and unit
+//! vectors), rigid bodies, a prescribed root body, universal joints with bending and
+//! torsion spring-dampers, gravity and external loads.
+//!
+//! Equations (design.md): `M q'' + Phi_q^T lambda = Q(q, q', t)`, `Phi(q, t) = 0`,
+//! with `M` constant. All constraints here are bilinear in `q` (rigid-body dot
+//! products, universal-joint orthogonality) or linear (the prescribed root), so
+//! `Phi_q` is linear in `q` and `(Phi_q q')_q q'` is exact and cheap.
+mod angle;
+mod body;
+mod dir;
+mod motion;
+pub mod wing;
+
+pub use angle::JointAngle;
+pub use body::{Body, SlotKind};
+pub use dir::Dir;
+pub use motion::Motion;
+
+use faer::Mat;
+use nalgebra::Vector3;
+use thiserror::Error;
+
+/// Errors in building or evaluating a model.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ModelError {
+    /// An input outside its allowed range.
+    #[error("invalid {field} = {value}: allowed {allowed}")]
+    Invalid {
+        /// Field path, as in the case file.
+        field: String,
+        /// The value found.
+        value: String,
+        /// What is allowed.
+        allowed: String,
+    },
+    /// A linear system of the model was singular.
+    #[error("singular {what} at t = {t}: {hint}")]
+    Singular {
+        /// Which matrix.
+        what: &'static str,
+        /// Time.
+        t: f64,
+        /// Likely cause.
+        hint: &'static str,
+    },
+}
+
+impl ModelError {
+    /// Shorthand for [`ModelError::Invalid`].
+    pub fn invalid(field: impl Into<String>, value: impl std::fmt::Display, allowed: impl Into<String>) -> Self {
+        Self::Invalid {
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
+    }
+}
+
+/// A bilinear constraint `a(q) . b(q) = c`.
+#[derive(Debug, Clone)]
+pub struct Bilinear {
+    /// First factor.
+    pub a: Dir,
+    /// Second factor.
+    pub b: Dir,
+    /// Constant.
+    pub c: f64,
+}
+
+/// The parent of a joint: the prescribed root body or another body.
+pub const ROOT: usize = usize::MAX;
+
+/// A universal joint between a parent and a child body at a shared point, with a
+/// rotational spring-damper on each axis: axis 1 fixed in the parent (bending),
+/// axis 2 fixed in the child (torsion). Relative angular velocity
+/// `omega = u1 theta1' + u2 theta2'` (Cardan).
+#[derive(Debug, Clone)]
+pub struct Joint {
+    /// Name for output.
+    pub name: String,
+    /// Parent body index, or [`ROOT`].
+    pub parent: usize,
+    /// Child body index.
+    pub child: usize,
+    /// Shared point slot (the child's origin).
+    pub point: usize,
+    /// Axis 1 (fixed in the parent), unit length.
+    pub axis1: Dir,
+    /// Axis 2 (fixed in the child), unit length.
+    pub axis2: Dir,
+    /// The two joint angles as functions of q.
+    pub angles: [JointAngle; 2],
+    /// Spring stiffness on each axis (N m / rad).
+    pub stiffness: [f64; 2],
+    /// Damping on each axis (N m s / rad).
+    pub damping: [f64; 2],
+}
+
+/// The root body: its slots follow the reference configuration translated by a
+/// prescribed motion along global axis `axis` (0 x, 1 y, 2 z).
+#[derive(Debug, Clone)]
+pub struct Root {
+    /// Slots of the root (all prescribed).
+    pub slots: Vec<usize>,
+    /// Translation along the axis.
+    pub motion: Motion,
+    /// Global axis of the motion.
+    pub axis: usize,
+}
+
+/// A point load on a body: force (N, global axes) at a material point.
+#[derive(Debug, Clone)]
+pub struct PointLoad {
+    /// Body index.
+    pub body: usize,
+    /// Shape weights of the material point over the body's four slots.
+    pub weights: nalgebra::Vector4<f64>,
+    /// Force (N).
+    pub force: Vector3<f64>,
+}
+
+/// A multibody system in natural coordinates.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// Kind of each slot.
+    pub slot_kinds: Vec<SlotKind>,
+    /// Name of each slot.
+    pub slot_names: Vec<String>,
+    /// Reference configuration (3 coordinates per slot).
+    pub q_ref: Vec<f64>,
+    /// Bodies (the root body, if it has mass, is among them but prescribed).
+    pub bodies: Vec<Body>,
+    /// Index of the root body in `bodies`, if it is a body.
+    pub root_body: Option<usize>,
+    /// The prescribed root.
+    pub root: Root,
+    /// Joints, parents before children.
+    pub joints: Vec<Joint>,
+    /// Rigid-body and joint constraints (bilinear rows).
+    pub bilinear: Vec<Bilinear>,
+    /// Gravity (m/s^2).
+    pub gravity: Vector3<f64>,
+    /// Constant point loads.
+    pub point_loads: Vec<PointLoad>,
+    /// External generalized forces in natural coordinates (for example air loads),
+    /// set from outside between steps.
+    pub external: Vec<f64>,
+    mass: Mat<f64>,
+    q_gravity: Vec<f64>,
+}
+
+impl Model {
+    /// Assemble a model; builds the mass matrix and the constraint rows once.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        slot_kinds: Vec<SlotKind>,
+        slot_names: Vec<String>,
+        q_ref: Vec<f64>,
+        bodies: Vec<Body>,
+        root_body: Option<usize>,
+        root: Root,
+        joints: Vec<Joint>,
+        gravity: Vector3<f64>,
+    ) -> Result<Self, ModelError> {
+        let n = q_ref.len();
+        let mut mass = Mat::zeros(n, n);
+        let mut q_gravity = vec![0.0; n];
+        let mut bilinear = Vec::new();
+        for (bi, b) in bodies.iter().enumerate() {
+            let slots = b.slots();
+            for i in 0..4 {
+                for j in 0..4 {
+                    for k in 0..3 {
+                        mass[(3 * slots[i] + k, 3 * slots[j] + k)] += b.g[(i, j)];
+                    }
+                }
+                for k in 0..3 {
+                    q_gravity[3 * slots[i] + k] += b.g_first[i] * gravity[k];
+                }
+            }
+            if Some(bi) == root_body {
+                continue;
+            }
+            // Rigid body: the generators keep their dot products (6 rows).
+            for k in 0..3 {
+                for l in k..3 {
+                    let (dk, dl) = (b.generator_dir(k), b.generator_dir(l));
+                    let c = dk.eval(&q_ref).dot(&dl.eval(&q_ref));
+                    bilinear.push(Bilinear { a: dk, b: dl, c });
+                }
+            }
+        }
+        for j in &joints {
+            let c = j.axis1.eval(&q_ref).dot(&j.axis2.eval(&q_ref));
+            if c.abs() > 1e-9 {
+                return Err(ModelError::invalid(
+                    format!("joints.{}", j.name),
+                    format!("axis1 . axis2 = {c:.3e} in the reference configuration"),
+                    "perpendicular universal-joint axes",
+                ));
+            }
+            bilinear.push(Bilinear {
+                a: j.axis1.clone(),
+                b: j.axis2.clone(),
+                c: 0.0,
+            });
+        }
+        let model = Self {
+            external: vec![0.0; n],
+            slot_kinds,
+            slot_names,
+            q_ref,
+            bodies,
+            root_body,
+            root,
+            joints,
+            bilinear,
+            gravity,
+            point_loads: Vec::new(),
+            mass,
+            q_gravity,
+        };
+        Ok(model)
+    }
+
+    /// Number of natural coordinates.
+    pub fn nq(&self) -> usize {
+        self.q_ref.len()
+    }
+    /// Number of constraint equations.
+    pub fn nc(&self) -> usize {
+        self.bilinear.len() + 3 * self.root.slots.len()
+    }
+    /// Number of joint coordinates (degrees of freedom of the tree).
+    pub fn ndof(&self) -> usize {
+        2 * self.joints.len()
+    }
+    /// The constant mass matrix.
+    pub fn mass(&self) -> &Mat<f64> {
+        &self.mass
+    }
+
+    /// Prescribed position, velocity and acceleration of coordinate `3 slot + k` of
+    /// the root at `t`.
+    pub fn root_coordinate(&self, slot: usize, k: usize, t: f64) -> (f64, f64, f64) {
+        let r = self.q_ref[3 * slot + k];
+        if k == self.root.axis && self.slot_kinds[slot] == SlotKind::Point {
+            let (s, sd, sdd) = self.root.motion.eval(t);
+            (r + s, sd, sdd)
+        } else {
+            (r, 0.0, 0.0)
+        }
+    }
+
+    /// Constraint residuals `Phi(q, t)`.
+    pub fn phi(&self, q: &[f64], t: f64, out: &mut [f64]) {
+        let nb = self.bilinear.len();
+        for (r, c) in self.bilinear.iter().enumerate() {
+            out[r] = c.a.eval(q).dot(&c.b.eval(q)) - c.c;
+        }
+        for (i, &s) in self.root.slots.iter().enumerate() {
+            for k in 0..3 {
+                out[nb + 3 * i + k] = q[3 * s + k] - self.root_coordinate(s, k, t).0;
+            }
+        }
+    }
+
+    /// Constraint Jacobian `Phi_q` (dense, nc x nq), overwritten.
+    pub fn phi_q(&self, q: &[f64], out: &mut Mat<f64>) {
+        out.fill(0.0);
+        let nb = self.bilinear.len();
+        for (r, c) in self.bilinear.iter().enumerate() {
+            let (a, b) = (c.a.eval(q), c.b.eval(q));
+            c.a.for_grad(&b, |j, v| out[(r, j)] += v);
+            c.b.for_grad(&a, |j, v| out[(r, j)] += v);
+        }
+        for (i, &s) in self.root.slots.iter().enumerate() {
+            for k in 0..3 {
+                out[(nb + 3 * i + k, 3 * s + k)] = 1.0;
+            }
+        }
+    }
+
+    /// `Phi_t`, the explicit time derivative of the constraints.
+    pub fn phi_t(&self, t: f64, out: &mut [f64]) {
+        let nb = self.bilinear.len();
+        out[..nb].fill(0.0);
+        for (i, &s) in self.root.slots.iter().enumerate() {
+            for k in 0..3 {
+                out[nb + 3 * i + k] = -self.root_coordinate(s, k, t).1;
+            }
+        }
+    }
+
+    /// `gamma = -(Phi_q q')_q q' - 2 Phi_qt q' - Phi_tt`, the right-hand side of the
+    /// acceleration constraints `Phi_q q'' = gamma`.
+    pub fn gamma(&self, _q: &[f64], qd: &[f64], t: f64, out: &mut [f64]) {
+        let nb = self.bilinear.len();
+        for (r, c) in self.bilinear.iter().enumerate() {
+            out[r] = -2.0 * c.a.eval(qd).dot(&c.b.eval(qd));
+        }
+        for (i, &s) in self.root.slots.iter().enumerate() {
+            for k in 0..3 {
+                out[nb + 3 * i + k] = self.root_coordinate(s, k, t).2;
+            }
+        }
+    }
+
+    /// Generalized forces `Q(q, q', t)` in natural coordinates: gravity, point loads,
+    /// joint spring-dampers `-(k (theta - theta_ref) + c theta') d theta/dq`, and the
+    /// external forces.
+    pub fn forces(&self, q: &[f64], qd: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(&self.q_gravity);
+        for (o, e) in out.iter_mut().zip(&self.external) {
+            *o += e;
+        }
+        self.add_point_loads(out);
+        for j in &self.joints {
+            for (a, ang) in j.angles.iter().enumerate() {
+                let (k, c) = (j.stiffness[a], j.damping[a]);
+                if k == 0.0 && c == 0.0 {
+                    continue;
+                }
+                let rate = if c != 0.0 { ang.rate(q, qd) } else { 0.0 };
+                // Two passes keep the gradient out of a temporary: the torque is
+                // evaluated first, then its gradient scattered with that weight.
+                let theta = ang.value(q);
+                let torque = -(k * theta + c * rate);
+                ang.value_and_grad(q, torque, out);
+            }
+        }
+    }
+
+    fn add_point_loads(&self, out: &mut [f64]) {
+        for p in &self.point_loads {
+            let slots = self.bodies[p.body].slots();
+            for i in 0..4 {
+                for k in 0..3 {
+                    out[3 * slots[i] + k] += p.weights[i] * p.force[k];
+                }
+            }
+        }
+    }
+
+    /// Joint angles (two per joint) at `q`.
+    pub fn joint_angles(&self, q: &[f64]) -> Vec<f64> {
+        self.joints
+            .iter()
+            .flat_map(|j| j.angles.iter().map(|a| a.value(q)))
+            .collect()
+    }
+
+    /// Joint angle rates at `(q, q')`.
+    pub fn joint_rates(&self, q: &[f64], qd: &[f64]) -> Vec<f64> {
+        self.joints
+            .iter()
+            .flat_map(|j| j.angles.iter().map(|a| a.rate(q, qd)))
+            .collect()
+    }
+
+    /// Energies: kinetic `1/2 q'^T M q'`, gravitational potential `-q . Q_gravity`
+    /// (exact, since Q_gravity is constant), spring potential `1/2 k theta^2`, and the
+    /// potential of the constant point loads.
+    pub fn energy(&self, q: &[f64], qd: &[f64]) -> Energy {
+        let n = self.nq();
+        let mut kinetic = 0.0;
+        for j in 0..n {
+            if qd[j] == 0.0 {
+                continue;
+            }
+            let mut s = 0.0;
+            for i in 0..n {
+                s += self.mass[(i, j)] * qd[i];
+            }
+            kinetic += 0.5 * s * qd[j];
+        }
+        let gravity: f64 = -q.iter().zip(&self.q_gravity).map(|(a, b)| a * b).sum::<f64>();
+        let mut loads = vec![0.0; n];
+        self.add_point_loads(&mut loads);
+        let load: f64 = -q.iter().zip(&loads).map(|(a, b)| a * b).sum::<f64>();
+        let mut spring = 0.0;
+        for j in &self.joints {
+            for (a, ang) in j.angles.iter().enumerate() {
+                let th = ang.value(q);
+                spring += 0.5 * j.stiffness[a] * th * th;
+            }
+        }
+        Energy {
+            kinetic,
+            gravity,
+            spring,
+            load,
+        }
+    }
+
+    /// Power dissipated by the joint dampers, `sum c theta'^2` (W).
+    pub fn damping_power(&self, q: &[f64], qd: &[f64]) -> f64 {
+        self.joints
+            .iter()
+            .flat_map(|j| {
+                j.angles
+                    .iter()
+                    .zip(j.damping)
+                    .map(|(a, c)| c * a.rate(q, qd).powi(2))
+            })
+            .sum()
+    }
+
+    /// Position of a material point of body `b` with shape weights `w`.
+    pub fn point(&self, b: usize, w: &nalgebra::Vector4<f64>, q: &[f64]) -> Vector3<f64> {
+        let slots = self.bodies[b].slots();
+        let mut r = Vector3::zeros();
+        for i in 0..4 {
+            r += w[i] * Vector3::new(q[3 * slots[i]], q[3 * slots[i] + 1], q[3 * slots[i] + 2]);
+        }
+        r
+    }
+}
+
+/// Mechanical energy terms (J).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Energy {
+    /// Kinetic energy.
+    pub kinetic: f64,
+    /// Gravitational potential energy.
+    pub gravity: f64,
+    /// Strain energy of the joint springs.
+    pub spring: f64,
+    /// Potential of the constant point loads.
+    pub load: f64,
+}
+
+impl Energy {
+    /// Total mechanical energy.
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.gravity + self.spring + self.load
+    }
+}

@@ -1,0 +1,157 @@
+//! Linear modes about the static equilibrium, from the joint-coordinate
+//! linearization `M_bar theta'' + K_bar theta = 0` (design.md), with faer's
+//! Cholesky factorization and self-adjoint eigensolver.
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Side};
+
+use crate::formulation::{JointCoordinates, Structural};
+use crate::model::{ModelError, Motion};
+
+/// Natural frequencies and mass-normalized shapes.
+#[derive(Debug, Clone)]
+pub struct Modes {
+    /// Natural frequencies (Hz), ascending.
+    pub frequencies_hz: Vec<f64>,
+    /// Mode shapes in joint coordinates, mass-normalized (`phi^T M_bar phi = 1`).
+    pub shapes: Vec<Vec<f64>>,
+    /// "bending" or "torsion", from where the mode's strain energy lies.
+    pub labels: Vec<&'static str>,
+    /// Fraction of each mode's strain energy in the bending springs.
+    pub bending_fraction: Vec<f64>,
+    /// Joint coordinates of the static equilibrium.
+    pub equilibrium: Vec<f64>,
+}
+
+/// Generalized force `R^T Q` at rest at `theta`.
+fn static_force(jc: &mut JointCoordinates, theta: &[f64]) -> Vec<f64> {
+    let zero = vec![0.0; theta.len()];
+    jc.reduced(theta, &zero, 0.0).1
+}
+
+fn fd_stiffness(jc: &mut JointCoordinates, theta: &[f64]) -> Mat<f64> {
+    let d = theta.len();
+    let mut k = Mat::zeros(d, d);
+    let mut th = theta.to_vec();
+    for j in 0..d {
+        let h = 1e-6;
+        th[j] = theta[j] + h;
+        let gp = static_force(jc, &th);
+        th[j] = theta[j] - h;
+        let gm = static_force(jc, &th);
+        th[j] = theta[j];
+        for i in 0..d {
+            k[(i, j)] = -(gp[i] - gm[i]) / (2.0 * h);
+        }
+    }
+    k
+}
+
+/// Static equilibrium in joint coordinates under gravity and constant loads
+/// (Newton with a central-difference tangent), with the root held still.
+pub fn static_equilibrium(jc: &mut JointCoordinates) -> Result<Vec<f64>, ModelError> {
+    let saved = std::mem::replace(&mut jc.model_mut().root.motion, Motion::Fixed);
+    let result = newton_equilibrium(jc);
+    jc.model_mut().root.motion = saved;
+    result
+}
+
+fn newton_equilibrium(jc: &mut JointCoordinates) -> Result<Vec<f64>, ModelError> {
+    let d = jc.model().ndof();
+    let mut theta = vec![0.0; d];
+    for _ in 0..50 {
+        let g = static_force(jc, &theta);
+        let norm = g.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        let k = fd_stiffness(jc, &theta);
+        let scale = (0..d).map(|i| k[(i, i)].abs()).fold(0.0f64, f64::max).max(1.0);
+        if norm <= 1e-10 * scale {
+            return Ok(theta);
+        }
+        let mut x = Mat::from_fn(d, 1, |i, _| g[i]);
+        k.partial_piv_lu().solve_in_place(x.as_mut());
+        if (0..d).any(|i| !x[(i, 0)].is_finite()) {
+            break;
+        }
+        for i in 0..d {
+            theta[i] += x[(i, 0)];
+        }
+    }
+    Err(ModelError::Singular {
+        what: "static equilibrium (Newton did not converge in 50 iterations)",
+        t: 0.0,
+        hint: "loads too large for the springs (buckling or a mechanism)",
+    })
+}
+
+/// The first `count` modes about the static equilibrium.
+pub fn modes(jc: &mut JointCoordinates, count: usize) -> Result<Modes, ModelError> {
+    let d = jc.model().ndof();
+    if count == 0 || count > d {
+        return Err(ModelError::invalid("count", count, format!("1 ..= {d} (the number of joint coordinates)")));
+    }
+    let theta = static_equilibrium(jc)?;
+    let saved = std::mem::replace(&mut jc.model_mut().root.motion, Motion::Fixed);
+    let out = (|| {
+        let zero = vec![0.0; d];
+        let (mbar, _) = jc.reduced(&theta, &zero, 0.0);
+        let mut k = fd_stiffness(jc, &theta);
+        for i in 0..d {
+            for j in 0..i {
+                let s = 0.5 * (k[(i, j)] + k[(j, i)]);
+                k[(i, j)] = s;
+                k[(j, i)] = s;
+            }
+        }
+        let llt = mbar.llt(Side::Lower).map_err(|_| ModelError::Singular {
+            what: "reduced mass matrix",
+            t: 0.0,
+            hint: "a joint axis carries no inertia",
+        })?;
+        let l = llt.L();
+        // A = L^-1 K L^-T, symmetric.
+        let mut x = k.clone();
+        l.solve_lower_triangular_in_place(x.as_mut());
+        let mut a = x.transpose().to_owned();
+        l.solve_lower_triangular_in_place(a.as_mut());
+        let evd = a.self_adjoint_eigen(Side::Lower).map_err(|_| ModelError::Singular {
+            what: "eigenproblem",
+            t: 0.0,
+            hint: "non-finite stiffness",
+        })?;
+        let s = evd.S();
+        let u = evd.U();
+        let stiff: Vec<f64> = jc
+            .model()
+            .joints
+            .iter()
+            .flat_map(|j| j.stiffness)
+            .collect();
+        let mut modes = Modes {
+            frequencies_hz: vec![],
+            shapes: vec![],
+            labels: vec![],
+            bending_fraction: vec![],
+            equilibrium: theta.clone(),
+        };
+        for m in 0..count {
+            let lam = s[m];
+            modes.frequencies_hz.push(lam.max(0.0).sqrt() / (2.0 * std::f64::consts::PI));
+            let mut phi = u.col(m).to_owned();
+            l.transpose().solve_upper_triangular_in_place(phi.as_mat_mut());
+            let mut shape: Vec<f64> = (0..d).map(|i| phi[i]).collect();
+            // Sign convention: the largest component positive.
+            let big = shape.iter().copied().fold(0.0f64, |a, b| if b.abs() > a.abs() { b } else { a });
+            if big < 0.0 {
+                shape.iter_mut().for_each(|v| *v = -*v);
+            }
+            let eb: f64 = (0..d).step_by(2).map(|i| stiff[i] * shape[i] * shape[i]).sum();
+            let et: f64 = (1..d).step_by(2).map(|i| stiff[i] * shape[i] * shape[i]).sum();
+            let frac = eb / (eb + et).max(f64::MIN_POSITIVE);
+            modes.bending_fraction.push(frac);
+            modes.labels.push(if frac >= 0.5 { "bending" } else { "torsion" });
+            modes.shapes.push(shape);
+        }
+        Ok(modes)
+    })();
+    jc.model_mut().root.motion = saved;
+    out
+}

@@ -1,0 +1,157 @@
+//! The run loop: drive any backend over a [`Structural`] formulation, stop exactly on
+//! every output time, project where the formulation asks, and record the state,
+//! constraint violation and energy.
+use std::time::Instant;
+
+use thiserror::Error;
+use wingdyn_solver::{Method, SolverError, Stats, Stepper};
+
+use crate::formulation::Structural;
+use crate::model::{Energy, Model};
+
+/// One output record.
+#[derive(Debug, Clone)]
+pub struct Record {
+    /// Time (s).
+    pub t: f64,
+    /// Natural coordinates.
+    pub q: Vec<f64>,
+    /// Natural velocities.
+    pub qd: Vec<f64>,
+    /// Joint angles (rad), two per joint.
+    pub angles: Vec<f64>,
+    /// Joint rates (rad/s).
+    pub rates: Vec<f64>,
+    /// Max |Phi| (position-level violation).
+    pub phi_norm: f64,
+    /// Max |Phi_q q' + Phi_t| (velocity-level violation).
+    pub phid_norm: f64,
+    /// Energy terms (J).
+    pub energy: Energy,
+    /// Energy dissipated by the dampers since the start (J, trapezoidal rule over
+    /// output steps).
+    pub dissipated: f64,
+    /// Wall time since the start (s).
+    pub wall: f64,
+}
+
+/// A failed run: what went wrong and when. Records up to the failure were delivered.
+#[derive(Debug, Error)]
+pub enum RunError {
+    /// The integrator failed.
+    #[error("integration failed: {0}")]
+    Solver(#[from] SolverError),
+    /// The output sink failed.
+    #[error("output failed at t = {t}: {message}")]
+    Output {
+        /// Time of the record.
+        t: f64,
+        /// Message.
+        message: String,
+    },
+}
+
+/// Receives records as they are made (an HDF5 writer, a vector, ...).
+pub trait Sink {
+    /// Take one record.
+    fn record(&mut self, r: &Record) -> Result<(), String>;
+}
+
+impl Sink for Vec<Record> {
+    fn record(&mut self, r: &Record) -> Result<(), String> {
+        self.push(r.clone());
+        Ok(())
+    }
+}
+
+/// What a finished run reports.
+#[derive(Debug, Clone)]
+pub struct Summary {
+    /// Integrator statistics.
+    pub stats: Stats,
+    /// Wall time (s).
+    pub wall: f64,
+    /// Number of records.
+    pub records: usize,
+}
+
+fn constraint_norms(model: &Model, t: f64, q: &[f64], qd: &[f64]) -> (f64, f64) {
+    let m = model.nc();
+    let mut phi = vec![0.0; m];
+    model.phi(q, t, &mut phi);
+    let mut phi_q = faer::Mat::zeros(m, model.nq());
+    model.phi_q(q, &mut phi_q);
+    let mut rate = vec![0.0; m];
+    model.phi_t(t, &mut rate);
+    for r in 0..m {
+        for j in 0..model.nq() {
+            rate[r] += phi_q[(r, j)] * qd[j];
+        }
+    }
+    let max = |v: &[f64]| v.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+    (max(&phi), max(&rate))
+}
+
+/// Integrate `problem` with `method` from `(t0, y0)`, stopping exactly on each of
+/// `t_out` and handing a record to `sink` at `t0` and every output time.
+pub fn run<P: Structural, M: Method>(
+    method: &M,
+    problem: P,
+    t0: f64,
+    y0: &[f64],
+    t_out: &[f64],
+    sink: &mut dyn Sink,
+) -> Result<Summary, RunError> {
+    let start = Instant::now();
+    let mut stepper = method.init(problem, t0, y0)?;
+    let n = stepper.problem().model().nq();
+    let mut q = vec![0.0; n];
+    let mut qd = vec![0.0; n];
+    let mut dissipated = 0.0;
+    let mut last_power: Option<(f64, f64)> = None;
+    let mut records = 0;
+    let mut emit = |stepper: &mut M::Stepper<P>, records: &mut usize| -> Result<(), RunError> {
+        let t = stepper.t();
+        let y = stepper.y().to_vec();
+        let p = stepper.problem_mut();
+        p.natural(t, &y, &mut q, &mut qd);
+        let model = p.model();
+        let power = model.damping_power(&q, &qd);
+        if let Some((tp, pp)) = last_power {
+            dissipated += 0.5 * (power + pp) * (t - tp);
+        }
+        last_power = Some((t, power));
+        let (phi_norm, phid_norm) = constraint_norms(model, t, &q, &qd);
+        let r = Record {
+            t,
+            angles: model.joint_angles(&q),
+            rates: model.joint_rates(&q, &qd),
+            energy: model.energy(&q, &qd),
+            q: q.clone(),
+            qd: qd.clone(),
+            phi_norm,
+            phid_norm,
+            dissipated,
+            wall: start.elapsed().as_secs_f64(),
+        };
+        *records += 1;
+        sink.record(&r).map_err(|message| RunError::Output { t, message })
+    };
+    emit(&mut stepper, &mut records)?;
+    for &t in t_out {
+        if t <= stepper.t() {
+            continue;
+        }
+        stepper.advance_to(t)?;
+        let mut y = stepper.y().to_vec();
+        if stepper.problem_mut().project(t, &mut y) {
+            stepper.set_state(&y)?;
+        }
+        emit(&mut stepper, &mut records)?;
+    }
+    Ok(Summary {
+        stats: stepper.stats(),
+        wall: start.elapsed().as_secs_f64(),
+        records,
+    })
+}
