@@ -6,9 +6,13 @@
 //! * [`sim`]: the run loop that drives a backend and records a trajectory.
 #![warn(missing_docs)]
 
+pub mod case;
+pub mod driver;
 pub mod formulation;
 pub mod model;
 pub mod modes;
+#[cfg(feature = "hdf5")]
+pub mod output;
 pub mod sim;
 
 pub use wingdyn_rk as rk;

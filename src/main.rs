@@ -1,1 +1,324 @@
-fn main() {}
+//! The `wingdyn` command line.
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use wingdyn::case::{BackendConfig, Case};
+use wingdyn::driver::{run_case, DriverError};
+use wingdyn::formulation::{FormulationKind, JointCoordinates};
+use wingdyn::modes::modes;
+#[cfg(not(feature = "hdf5"))]
+use wingdyn::sim::{Record, Sink};
+
+#[derive(Parser)]
+#[command(
+    name = "wingdyn",
+    version,
+    about = "Time-domain simulation of flexible aircraft wings"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Formulation {
+    JointCoordinates,
+    Index1,
+    Ggl,
+    Index3,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Backend {
+    Rk4,
+    Dopri5,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a transient and write it to HDF5.
+    Run {
+        /// Case file (TOML).
+        case: String,
+        /// Output file (overrides output.path).
+        #[arg(short, long)]
+        output: Option<String>,
+        /// Formulation (overrides solver.formulation).
+        #[arg(long, value_enum)]
+        formulation: Option<Formulation>,
+        /// Backend (overrides solver.backend; tolerances kept where they apply).
+        #[arg(long, value_enum)]
+        backend: Option<Backend>,
+        /// End time in s (overrides solver.t_end).
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// No summary on stdout.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Natural frequencies and mode shapes about the static equilibrium.
+    Modes {
+        /// Case file (TOML).
+        case: String,
+        /// Number of modes.
+        #[arg(long, default_value_t = 6)]
+        count: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Also write the modes to this HDF5 file.
+        #[arg(short, long)]
+        output: Option<String>,
+    },
+    /// Parse, validate and summarize a case without running it.
+    Check {
+        /// Case file (TOML).
+        case: String,
+    },
+}
+
+fn apply_overrides(
+    case: &mut Case,
+    f: Option<Formulation>,
+    b: Option<Backend>,
+    t_end: Option<f64>,
+) -> Result<(), DriverError> {
+    if let Some(f) = f {
+        case.solver.formulation = match f {
+            Formulation::JointCoordinates => FormulationKind::JointCoordinates,
+            Formulation::Index1 => FormulationKind::Index1 {
+                alpha: 0.0,
+                beta: 0.0,
+                projection: true,
+            },
+            Formulation::Ggl => FormulationKind::Ggl,
+            Formulation::Index3 => FormulationKind::Index3,
+        };
+    }
+    if let Some(b) = b {
+        let (rtol, atol) = match case.solver.backend {
+            BackendConfig::Dopri5 { rtol, atol } => (rtol, atol),
+            BackendConfig::Rk4 { .. } => (1e-8, 1e-10),
+        };
+        case.solver.backend = match b {
+            Backend::Rk4 => BackendConfig::Rk4 { dt: 1e-4 },
+            Backend::Dopri5 => BackendConfig::Dopri5 { rtol, atol },
+        };
+    }
+    if let Some(t) = t_end {
+        case.solver.t_end = t;
+    }
+    case.validate().map_err(|e| DriverError::Model(e))?;
+    Ok(())
+}
+
+/// Keeps the last record; used when HDF5 is compiled out.
+#[cfg(not(feature = "hdf5"))]
+struct Tail(Option<Record>, usize);
+#[cfg(not(feature = "hdf5"))]
+impl Sink for Tail {
+    fn record(&mut self, r: &Record) -> Result<(), String> {
+        self.0 = Some(r.clone());
+        self.1 += 1;
+        Ok(())
+    }
+}
+
+fn cmd_run(
+    case_path: &str,
+    output: Option<String>,
+    f: Option<Formulation>,
+    b: Option<Backend>,
+    t_end: Option<f64>,
+    quiet: bool,
+) -> Result<(), String> {
+    let (mut case, text) = Case::read(case_path).map_err(|e| e.to_string())?;
+    apply_overrides(&mut case, f, b, t_end).map_err(|e| e.to_string())?;
+    let path = output.unwrap_or_else(|| case.output.path.clone());
+    #[cfg(feature = "hdf5")]
+    {
+        let (model, _) = case.model().map_err(|e| e.to_string())?;
+        let meta = [
+            ("name", case.name.clone()),
+            ("formulation", case.solver.formulation.name().to_string()),
+            ("backend", case.solver.backend.name().to_string()),
+            ("backend_options", format!("{:?}", case.solver.backend)),
+        ];
+        let mut w = wingdyn::output::H5Writer::create(
+            &path,
+            &text,
+            &meta,
+            model.nq(),
+            model.ndof(),
+            case.output.flush_every,
+        )
+        .map_err(|e| format!("cannot create {path}: {e}"))?;
+        let result = run_case(&case, &mut w);
+        let (ok, reason, stats) = match &result {
+            Ok(s) => (
+                true,
+                format!("reached t_end = {}", case.solver.t_end),
+                Some(s.stats),
+            ),
+            Err(e) => (false, e.to_string(), None),
+        };
+        w.finish(ok, &reason, stats)
+            .map_err(|e| format!("cannot finish {path}: {e}"))?;
+        let s = result.map_err(|e| format!("{e} (records up to the failure are in {path})"))?;
+        if !quiet {
+            println!(
+                "{}: {} / {}, t_end = {} s, {} records -> {path}; {} steps ({} rejected), {} f evals, wall {:.3} s (real-time factor {:.1})",
+                case.name,
+                case.solver.formulation.name(),
+                case.solver.backend.name(),
+                case.solver.t_end,
+                s.records,
+                s.stats.steps,
+                s.stats.rejected_steps,
+                s.stats.rhs_evals,
+                s.wall,
+                case.solver.t_end / s.wall.max(1e-12)
+            );
+        }
+        Ok(())
+    }
+    #[cfg(not(feature = "hdf5"))]
+    {
+        let _ = (text, path);
+        let mut tail = Tail(None, 0);
+        let s = run_case(&case, &mut tail).map_err(|e| e.to_string())?;
+        if !quiet {
+            println!(
+                "{} records, {} steps, wall {:.3} s (built without HDF5: nothing written)",
+                tail.1, s.stats.steps, s.wall
+            );
+        }
+        Ok(())
+    }
+}
+
+fn cmd_modes(
+    case_path: &str,
+    count: usize,
+    json: bool,
+    output: Option<String>,
+) -> Result<(), String> {
+    let (case, _text) = Case::read(case_path).map_err(|e| e.to_string())?;
+    let (model, _) = case.model().map_err(|e| e.to_string())?;
+    let mut jc = JointCoordinates::new(model).map_err(|e| e.to_string())?;
+    let md = modes(&mut jc, count).map_err(|e| e.to_string())?;
+    if json {
+        let v = serde_json::json!({
+            "frequencies_hz": md.frequencies_hz,
+            "labels": md.labels,
+            "bending_fraction": md.bending_fraction,
+            "shapes": md.shapes,
+        });
+        println!("{v}");
+    } else {
+        println!(
+            "{}: {} modes about the static equilibrium",
+            case.name, count
+        );
+        println!(
+            "{:>4} {:>12} {:>9} {:>10}",
+            "mode", "f (Hz)", "type", "bending %"
+        );
+        for (i, ((f, l), b)) in md
+            .frequencies_hz
+            .iter()
+            .zip(&md.labels)
+            .zip(&md.bending_fraction)
+            .enumerate()
+        {
+            println!("{:>4} {:>12.4} {:>9} {:>10.1}", i + 1, f, l, 100.0 * b);
+        }
+    }
+    if let Some(path) = output {
+        #[cfg(feature = "hdf5")]
+        {
+            let (_, text) = Case::read(case_path).map_err(|e| e.to_string())?;
+            let mut w = wingdyn::output::H5Writer::create(
+                &path,
+                &text,
+                &[("name", case.name.clone())],
+                jc_dims(&case).0,
+                jc_dims(&case).1,
+                1,
+            )
+            .map_err(|e| e.to_string())?;
+            w.write_modes(&md).map_err(|e| e.to_string())?;
+            w.finish(true, "modes only", None)
+                .map_err(|e| e.to_string())?;
+        }
+        #[cfg(not(feature = "hdf5"))]
+        return Err(format!(
+            "cannot write {path}: built without the hdf5 feature"
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(feature = "hdf5")]
+fn jc_dims(case: &Case) -> (usize, usize) {
+    case.model()
+        .map(|(m, _)| (m.nq(), m.ndof()))
+        .unwrap_or((0, 0))
+}
+
+fn cmd_check(case_path: &str) -> Result<(), String> {
+    let (case, _) = Case::read(case_path).map_err(|e| e.to_string())?;
+    let (model, _) = case.model().map_err(|e| e.to_string())?;
+    let mass: f64 = model.bodies.iter().map(|b| b.mass).sum();
+    println!("{}: valid", case.name);
+    println!(
+        "  bodies {}, joints {}, natural coordinates {}, constraints {}, degrees of freedom {}",
+        model.bodies.len(),
+        model.joints.len(),
+        model.nq(),
+        model.nc(),
+        model.ndof()
+    );
+    println!(
+        "  total mass {mass:.1} kg; formulation {}, backend {}, t_end {} s, output every {} s",
+        case.solver.formulation.name(),
+        case.solver.backend.name(),
+        case.solver.t_end,
+        case.solver.output_dt
+    );
+    for j in &model.joints {
+        println!(
+            "  {}: bending k = {:.4e} N m/rad, torsion k = {:.4e} N m/rad",
+            j.name, j.stiffness[0], j.stiffness[1]
+        );
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match cli.command {
+        Command::Run {
+            case,
+            output,
+            formulation,
+            backend,
+            t_end,
+            quiet,
+        } => cmd_run(&case, output, formulation, backend, t_end, quiet),
+        Command::Modes {
+            case,
+            count,
+            json,
+            output,
+        } => cmd_modes(&case, count, json, output),
+        Command::Check { case } => cmd_check(&case),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

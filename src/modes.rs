@@ -62,7 +62,10 @@ fn newton_equilibrium(jc: &mut JointCoordinates) -> Result<Vec<f64>, ModelError>
         let g = static_force(jc, &theta);
         let norm = g.iter().fold(0.0f64, |a, b| a.max(b.abs()));
         let k = fd_stiffness(jc, &theta);
-        let scale = (0..d).map(|i| k[(i, i)].abs()).fold(0.0f64, f64::max).max(1.0);
+        let scale = (0..d)
+            .map(|i| k[(i, i)].abs())
+            .fold(0.0f64, f64::max)
+            .max(1.0);
         if norm <= 1e-10 * scale {
             return Ok(theta);
         }
@@ -86,7 +89,11 @@ fn newton_equilibrium(jc: &mut JointCoordinates) -> Result<Vec<f64>, ModelError>
 pub fn modes(jc: &mut JointCoordinates, count: usize) -> Result<Modes, ModelError> {
     let d = jc.model().ndof();
     if count == 0 || count > d {
-        return Err(ModelError::invalid("count", count, format!("1 ..= {d} (the number of joint coordinates)")));
+        return Err(ModelError::invalid(
+            "count",
+            count,
+            format!("1 ..= {d} (the number of joint coordinates)"),
+        ));
     }
     let theta = static_equilibrium(jc)?;
     let saved = std::mem::replace(&mut jc.model_mut().root.motion, Motion::Fixed);
@@ -112,19 +119,16 @@ pub fn modes(jc: &mut JointCoordinates, count: usize) -> Result<Modes, ModelErro
         l.solve_lower_triangular_in_place(x.as_mut());
         let mut a = x.transpose().to_owned();
         l.solve_lower_triangular_in_place(a.as_mut());
-        let evd = a.self_adjoint_eigen(Side::Lower).map_err(|_| ModelError::Singular {
-            what: "eigenproblem",
-            t: 0.0,
-            hint: "non-finite stiffness",
-        })?;
+        let evd = a
+            .self_adjoint_eigen(Side::Lower)
+            .map_err(|_| ModelError::Singular {
+                what: "eigenproblem",
+                t: 0.0,
+                hint: "non-finite stiffness",
+            })?;
         let s = evd.S();
         let u = evd.U();
-        let stiff: Vec<f64> = jc
-            .model()
-            .joints
-            .iter()
-            .flat_map(|j| j.stiffness)
-            .collect();
+        let stiff: Vec<f64> = jc.model().joints.iter().flat_map(|j| j.stiffness).collect();
         let mut modes = Modes {
             frequencies_hz: vec![],
             shapes: vec![],
@@ -134,20 +138,34 @@ pub fn modes(jc: &mut JointCoordinates, count: usize) -> Result<Modes, ModelErro
         };
         for m in 0..count {
             let lam = s[m];
-            modes.frequencies_hz.push(lam.max(0.0).sqrt() / (2.0 * std::f64::consts::PI));
+            modes
+                .frequencies_hz
+                .push(lam.max(0.0).sqrt() / (2.0 * std::f64::consts::PI));
             let mut phi = u.col(m).to_owned();
-            l.transpose().solve_upper_triangular_in_place(phi.as_mat_mut());
+            l.transpose()
+                .solve_upper_triangular_in_place(phi.as_mat_mut());
             let mut shape: Vec<f64> = (0..d).map(|i| phi[i]).collect();
             // Sign convention: the largest component positive.
-            let big = shape.iter().copied().fold(0.0f64, |a, b| if b.abs() > a.abs() { b } else { a });
+            let big = shape
+                .iter()
+                .copied()
+                .fold(0.0f64, |a, b| if b.abs() > a.abs() { b } else { a });
             if big < 0.0 {
                 shape.iter_mut().for_each(|v| *v = -*v);
             }
-            let eb: f64 = (0..d).step_by(2).map(|i| stiff[i] * shape[i] * shape[i]).sum();
-            let et: f64 = (1..d).step_by(2).map(|i| stiff[i] * shape[i] * shape[i]).sum();
+            let eb: f64 = (0..d)
+                .step_by(2)
+                .map(|i| stiff[i] * shape[i] * shape[i])
+                .sum();
+            let et: f64 = (1..d)
+                .step_by(2)
+                .map(|i| stiff[i] * shape[i] * shape[i])
+                .sum();
             let frac = eb / (eb + et).max(f64::MIN_POSITIVE);
             modes.bending_fraction.push(frac);
-            modes.labels.push(if frac >= 0.5 { "bending" } else { "torsion" });
+            modes
+                .labels
+                .push(if frac >= 0.5 { "bending" } else { "torsion" });
             modes.shapes.push(shape);
         }
         Ok(modes)

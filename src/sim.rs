@@ -135,7 +135,8 @@ pub fn run<P: Structural, M: Method>(
             wall: start.elapsed().as_secs_f64(),
         };
         *records += 1;
-        sink.record(&r).map_err(|message| RunError::Output { t, message })
+        sink.record(&r)
+            .map_err(|message| RunError::Output { t, message })
     };
     emit(&mut stepper, &mut records)?;
     for &t in t_out {

@@ -21,7 +21,9 @@ fn constraint_jacobian_and_velocity_terms_match_finite_differences() {
         .enumerate()
         .map(|(i, v)| v + 0.05 * ((i * 7919 % 13) as f64 / 13.0 - 0.5))
         .collect();
-    let qd: Vec<f64> = (0..n).map(|i| (i * 104729 % 17) as f64 / 17.0 - 0.5).collect();
+    let qd: Vec<f64> = (0..n)
+        .map(|i| (i * 104729 % 17) as f64 / 17.0 - 0.5)
+        .collect();
     let mut jac = Mat::zeros(m, n);
     model.phi_q(&q, &mut jac);
     let h = 1e-6;
@@ -33,7 +35,10 @@ fn constraint_jacobian_and_velocity_terms_match_finite_differences() {
         qp[j] -= 2.0 * h;
         model.phi(&qp, 0.0, &mut p2);
         for r in 0..m {
-            assert!((jac[(r, j)] - (p1[r] - p2[r]) / (2.0 * h)).abs() < 1e-7, "Phi_q[{r},{j}]");
+            assert!(
+                (jac[(r, j)] - (p1[r] - p2[r]) / (2.0 * h)).abs() < 1e-7,
+                "Phi_q[{r},{j}]"
+            );
         }
     }
     let mut gamma = vec![0.0; m];
@@ -45,8 +50,15 @@ fn constraint_jacobian_and_velocity_terms_match_finite_differences() {
     model.phi_q(&qb, &mut jb);
     let nb = model.bilinear.len();
     for r in 0..nb {
-        let d: f64 = (0..n).map(|j| (ja[(r, j)] - jb[(r, j)]) / (2.0 * h) * qd[j]).sum();
-        assert!((gamma[r] + d).abs() < 1e-7, "gamma[{r}] = {} vs {}", gamma[r], -d);
+        let d: f64 = (0..n)
+            .map(|j| (ja[(r, j)] - jb[(r, j)]) / (2.0 * h) * qd[j])
+            .sum();
+        assert!(
+            (gamma[r] + d).abs() < 1e-7,
+            "gamma[{r}] = {} vs {}",
+            gamma[r],
+            -d
+        );
     }
 }
 
@@ -59,7 +71,9 @@ fn constraint_jacobian_and_velocity_terms_match_finite_differences() {
 fn mass_matrix_kinetic_energy_matches_rigid_body() {
     let mut seed = 12345u64;
     let mut rnd = move || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     };
     for _ in 0..20 {
@@ -67,8 +81,16 @@ fn mass_matrix_kinetic_energy_matches_rigid_body() {
         let r1 = r0 + Vector3::new(1.0 + rnd(), rnd(), rnd());
         let u = Vector3::new(rnd(), 1.0, rnd()).normalize();
         let v = u.cross(&Vector3::new(rnd(), rnd(), 1.0)).normalize();
-        let q: Vec<f64> = [r0, r1, u, v].iter().flat_map(|x| x.iter().copied()).collect();
-        let kinds = [SlotKind::Point, SlotKind::Point, SlotKind::Vector, SlotKind::Vector];
+        let q: Vec<f64> = [r0, r1, u, v]
+            .iter()
+            .flat_map(|x| x.iter().copied())
+            .collect();
+        let kinds = [
+            SlotKind::Point,
+            SlotKind::Point,
+            SlotKind::Vector,
+            SlotKind::Vector,
+        ];
         let mass = 2.0 + rnd();
         let rot = Rotation3::from_euler_angles(rnd(), rnd(), rnd());
         let ip = Matrix3::from_diagonal(&Vector3::new(1.0, 1.3, 1.8));
@@ -95,7 +117,11 @@ fn mass_matrix_kinetic_energy_matches_rigid_body() {
     }
 }
 
-const BL: [f64; 3] = [1.875_104_068_711_961, 4.694_091_132_974_175, 7.854_757_438_237_613];
+const BL: [f64; 3] = [
+    1.875_104_068_711_961,
+    4.694_091_132_974_175,
+    7.854_757_438_237_613,
+];
 
 /// Uniform cantilever chains against Euler-Bernoulli bending,
 /// omega_n = (beta_n L)^2 sqrt(EI / (m L^4)) (references.md), and St Venant torsion,
@@ -111,15 +137,30 @@ fn cantilever_chain_converges_to_beam_theory_at_second_order() {
         .map(|b| b * b * (ei / (m * l.powi(4))).sqrt() / (2.0 * std::f64::consts::PI))
         .collect();
     let exact_t: Vec<f64> = (1..=2)
-        .map(|n| (2 * n - 1) as f64 * std::f64::consts::PI / (2.0 * l) * (gj / ip).sqrt() / (2.0 * std::f64::consts::PI))
+        .map(|n| {
+            (2 * n - 1) as f64 * std::f64::consts::PI / (2.0 * l) * (gj / ip).sqrt()
+                / (2.0 * std::f64::consts::PI)
+        })
         .collect();
     let mut errs: Vec<Vec<f64>> = vec![];
     for n in [6usize, 12, 24, 48] {
         let (model, _) = build_chain(&uniform_cantilever(n, l, ei, gj, m, ip)).unwrap();
         let mut jc = JointCoordinates::new(model).unwrap();
         let md = modes(&mut jc, 10).unwrap();
-        let bend: Vec<f64> = md.frequencies_hz.iter().zip(&md.labels).filter(|(_, l)| **l == "bending").map(|(f, _)| *f).collect();
-        let tors: Vec<f64> = md.frequencies_hz.iter().zip(&md.labels).filter(|(_, l)| **l == "torsion").map(|(f, _)| *f).collect();
+        let bend: Vec<f64> = md
+            .frequencies_hz
+            .iter()
+            .zip(&md.labels)
+            .filter(|(_, l)| **l == "bending")
+            .map(|(f, _)| *f)
+            .collect();
+        let tors: Vec<f64> = md
+            .frequencies_hz
+            .iter()
+            .zip(&md.labels)
+            .filter(|(_, l)| **l == "torsion")
+            .map(|(f, _)| *f)
+            .collect();
         let mut e = vec![];
         for i in 0..3 {
             e.push((bend[i] - exact_b[i]).abs() / exact_b[i]);
@@ -127,13 +168,24 @@ fn cantilever_chain_converges_to_beam_theory_at_second_order() {
         for i in 0..2 {
             e.push((tors[i] - exact_t[i]).abs() / exact_t[i]);
         }
-        println!("N = {n}: bending {:?} torsion {:?} rel errors {e:?}", &bend[..3], &tors[..2]);
+        println!(
+            "N = {n}: bending {:?} torsion {:?} rel errors {e:?}",
+            &bend[..3],
+            &tors[..2]
+        );
         errs.push(e);
     }
     for k in 0..5 {
         let order = (errs[2][k] / errs[3][k]).log2();
-        assert!((order - 2.0).abs() < 0.2, "mode {k}: observed order {order}");
-        assert!(errs[3][k] < 5e-3, "mode {k}: error {} at N = 48", errs[3][k]);
+        assert!(
+            (order - 2.0).abs() < 0.2,
+            "mode {k}: observed order {order}"
+        );
+        assert!(
+            errs[3][k] < 5e-3,
+            "mode {k}: error {} at N = 48",
+            errs[3][k]
+        );
     }
 }
 
@@ -147,7 +199,9 @@ fn joint_coordinates_and_index1_agree() {
     let (model, slots) = build_chain(&uniform_cantilever(4, 4.0, 2.0e5, 1.0e5, 20.0, 1.0)).unwrap();
     let tip = *slots.points.last().unwrap();
     let d = model.ndof();
-    let theta0: Vec<f64> = (0..d).map(|i| if i % 2 == 0 { 0.05 } else { 0.02 }).collect();
+    let theta0: Vec<f64> = (0..d)
+        .map(|i| if i % 2 == 0 { 0.05 } else { 0.02 })
+        .collect();
     let zero = vec![0.0; d];
     let mut jc = JointCoordinates::new(model.clone()).unwrap();
     let k = jc.kinematics(&theta0, &zero, 0.0).clone();
@@ -165,9 +219,17 @@ fn joint_coordinates_and_index1_agree() {
         let dz = (ra.q[3 * tip + 2] - rb.q[3 * tip + 2]).abs();
         assert!(dz < 1e-6 * deflection0, "t = {}: {dz:e}", ra.t);
         assert!(rb.phi_norm < 1e-9, "index-1 drift {}", rb.phi_norm);
-        assert!(ra.phi_norm < 1e-12, "joint coordinates cannot drift: {}", ra.phi_norm);
+        assert!(
+            ra.phi_norm < 1e-12,
+            "joint coordinates cannot drift: {}",
+            ra.phi_norm
+        );
     }
     let e0 = a[0].energy.total();
     let e1 = a.last().unwrap().energy.total();
-    assert!(((e1 - e0) / e0).abs() < 1e-7, "energy drift {}", (e1 - e0) / e0);
+    assert!(
+        ((e1 - e0) / e0).abs() < 1e-7,
+        "energy drift {}",
+        (e1 - e0) / e0
+    );
 }

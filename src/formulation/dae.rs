@@ -115,7 +115,8 @@ impl Structural for Index3 {
         qd.copy_from_slice(&y[n..2 * n]);
     }
     fn state_from(&mut self, t: f64, _th: &[f64], _thd: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64> {
-        let lam = consistent_lambda(&self.model, t, q, qd).unwrap_or_else(|_| vec![0.0; self.model.nc()]);
+        let lam =
+            consistent_lambda(&self.model, t, q, qd).unwrap_or_else(|_| vec![0.0; self.model.nc()]);
         q.iter().chain(qd).chain(&lam).copied().collect()
     }
 }
@@ -197,6 +198,11 @@ impl Structural for Ggl {
     fn state_from(&mut self, t: f64, _th: &[f64], _thd: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64> {
         let m = self.model.nc();
         let lam = consistent_lambda(&self.model, t, q, qd).unwrap_or_else(|_| vec![0.0; m]);
-        q.iter().chain(qd).chain(&lam).chain(&vec![0.0; m]).copied().collect()
+        q.iter()
+            .chain(qd)
+            .chain(&lam)
+            .chain(&vec![0.0; m])
+            .copied()
+            .collect()
     }
 }

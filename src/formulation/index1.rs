@@ -128,14 +128,28 @@ impl Structural for Index1 {
         q.copy_from_slice(&y[..n]);
         qd.copy_from_slice(&y[n..2 * n]);
     }
-    fn state_from(&mut self, _t: f64, _th: &[f64], _thd: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64> {
+    fn state_from(
+        &mut self,
+        _t: f64,
+        _th: &[f64],
+        _thd: &[f64],
+        q: &[f64],
+        qd: &[f64],
+    ) -> Vec<f64> {
         q.iter().chain(qd).copied().collect()
     }
     fn project(&mut self, t: f64, y: &mut [f64]) -> bool {
         if !self.projection {
             return false;
         }
-        project(&self.model, t, y, &mut self.phi_q, &mut self.phi, &mut self.phit)
+        project(
+            &self.model,
+            t,
+            y,
+            &mut self.phi_q,
+            &mut self.phi,
+            &mut self.phit,
+        )
     }
 }
 

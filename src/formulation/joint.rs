@@ -35,13 +35,15 @@ impl JointCoordinates {
 
     /// Kinematics at `(theta, theta', t)`.
     pub fn kinematics(&mut self, theta: &[f64], theta_d: &[f64], t: f64) -> &Kinematics {
-        self.tree.evaluate(&self.model, theta, theta_d, t, &mut self.kin);
+        self.tree
+            .evaluate(&self.model, theta, theta_d, t, &mut self.kin);
         &self.kin
     }
 
     /// Reduced mass matrix `R^T M R` and generalized forces `R^T (Q - M bias)` at a state.
     pub fn reduced(&mut self, theta: &[f64], theta_d: &[f64], t: f64) -> (Mat<f64>, Vec<f64>) {
-        self.tree.evaluate(&self.model, theta, theta_d, t, &mut self.kin);
+        self.tree
+            .evaluate(&self.model, theta, theta_d, t, &mut self.kin);
         let k = &self.kin;
         self.model.forces(&k.q, &k.qd, &mut self.q_force);
         matvec(self.model.mass(), &k.bias, &mut self.tmp);
@@ -54,7 +56,9 @@ impl JointCoordinates {
         let mut g = vec![0.0; d];
         for (j, gj) in g.iter_mut().enumerate() {
             let col = k.r.col(j);
-            *gj = (0..self.q_force.len()).map(|i| col[i] * self.q_force[i]).sum();
+            *gj = (0..self.q_force.len())
+                .map(|i| col[i] * self.q_force[i])
+                .sum();
         }
         (mbar, g)
     }
@@ -107,7 +111,14 @@ impl Structural for JointCoordinates {
         q.copy_from_slice(&self.kin.q);
         qd.copy_from_slice(&self.kin.qd);
     }
-    fn state_from(&mut self, _t: f64, theta: &[f64], theta_d: &[f64], _q: &[f64], _qd: &[f64]) -> Vec<f64> {
+    fn state_from(
+        &mut self,
+        _t: f64,
+        theta: &[f64],
+        theta_d: &[f64],
+        _q: &[f64],
+        _qd: &[f64],
+    ) -> Vec<f64> {
         theta.iter().chain(theta_d).copied().collect()
     }
 }

@@ -62,7 +62,10 @@ impl Tree {
             if body_joint[joint.child].is_some() {
                 return Err(crate::model::ModelError::invalid(
                     format!("joints.{}", joint.name),
-                    format!("body {} has a second parent joint (a closed loop)", joint.child),
+                    format!(
+                        "body {} has a second parent joint (a closed loop)",
+                        joint.child
+                    ),
                     "an open tree for the joint-coordinate formulation; closed loops run \
                      with the index-1, ggl or index-3 formulations",
                 ));
@@ -96,7 +99,11 @@ impl Tree {
             .iter()
             .map(|jt| {
                 let b = &model.bodies[jt.child];
-                b.generators.iter().copied().filter(|&s| s != jt.point).collect()
+                b.generators
+                    .iter()
+                    .copied()
+                    .filter(|&s| s != jt.point)
+                    .collect()
             })
             .collect();
         let mut subtree = own.clone();
@@ -127,7 +134,14 @@ impl Tree {
     }
 
     /// Positions, velocities, `R` and the bias acceleration at `(theta, theta', t)`.
-    pub fn evaluate(&self, model: &Model, theta: &[f64], theta_d: &[f64], t: f64, k: &mut Kinematics) {
+    pub fn evaluate(
+        &self,
+        model: &Model,
+        theta: &[f64],
+        theta_d: &[f64],
+        t: f64,
+        k: &mut Kinematics,
+    ) {
         let nb = model.bodies.len();
         let nj = model.joints.len();
         for &s in &model.root.slots {
@@ -173,7 +187,11 @@ impl Tree {
                         let d = rc * (x_ref - p_ref);
                         put(&mut k.q, s, &(p + d));
                         put(&mut k.qd, s, &(pd + wc.cross(&d)));
-                        put(&mut k.bias, s, &(pdd + ac.cross(&d) + wc.cross(&wc.cross(&d))));
+                        put(
+                            &mut k.bias,
+                            s,
+                            &(pdd + ac.cross(&d) + wc.cross(&wc.cross(&d))),
+                        );
                     }
                     SlotKind::Vector => {
                         let x = rc * x_ref;

@@ -73,7 +73,14 @@ pub trait Structural: Problem {
     fn natural(&mut self, t: f64, y: &[f64], q: &mut [f64], qd: &mut [f64]);
     /// The state for natural coordinates `(q, q')` consistent with the constraints
     /// and joint coordinates `(theta, theta')`.
-    fn state_from(&mut self, t: f64, theta: &[f64], theta_d: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64>;
+    fn state_from(
+        &mut self,
+        t: f64,
+        theta: &[f64],
+        theta_d: &[f64],
+        q: &[f64],
+        qd: &[f64],
+    ) -> Vec<f64>;
     /// Project the state onto the constraint manifold; returns whether it changed it.
     fn project(&mut self, _t: f64, _y: &mut [f64]) -> bool {
         false

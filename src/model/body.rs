@@ -91,7 +91,11 @@ impl Body {
         }
         check_inertia(name, mass, &inertia)?;
         let x0_inv = x0.try_inverse().ok_or_else(|| {
-            ModelError::invalid(format!("bodies.{name}"), "singular generators", "independent")
+            ModelError::invalid(
+                format!("bodies.{name}"),
+                "singular generators",
+                "independent",
+            )
         })?;
         // First moment a = m c_G and second moment J = X0^-1 J_rho X0^-T about r0,
         // J_rho = 1/2 tr(I_O) I - I_O with I_O the inertia about r0 (parallel axes).
@@ -176,7 +180,11 @@ fn check_inertia(name: &str, mass: f64, i: &Matrix3<f64>) -> Result<(), ModelErr
         return Ok(());
     }
     if (i - i.transpose()).norm() > 1e-9 * i.norm() {
-        return Err(ModelError::invalid(field, format!("{i:?}"), "a symmetric tensor"));
+        return Err(ModelError::invalid(
+            field,
+            format!("{i:?}"),
+            "a symmetric tensor",
+        ));
     }
     let eig = i.symmetric_eigenvalues();
     let (a, b, c) = (eig[0], eig[1], eig[2]);

@@ -48,7 +48,11 @@ pub enum ModelError {
 
 impl ModelError {
     /// Shorthand for [`ModelError::Invalid`].
-    pub fn invalid(field: impl Into<String>, value: impl std::fmt::Display, allowed: impl Into<String>) -> Self {
+    pub fn invalid(
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        allowed: impl Into<String>,
+    ) -> Self {
         Self::Invalid {
             field: field.into(),
             value: value.to_string(),
@@ -375,7 +379,11 @@ impl Model {
             }
             kinetic += 0.5 * s * qd[j];
         }
-        let gravity: f64 = -q.iter().zip(&self.q_gravity).map(|(a, b)| a * b).sum::<f64>();
+        let gravity: f64 = -q
+            .iter()
+            .zip(&self.q_gravity)
+            .map(|(a, b)| a * b)
+            .sum::<f64>();
         let mut loads = vec![0.0; n];
         self.add_point_loads(&mut loads);
         let load: f64 = -q.iter().zip(&loads).map(|(a, b)| a * b).sum::<f64>();

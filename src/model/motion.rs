@@ -43,11 +43,19 @@ impl Motion {
             } => {
                 for (name, v) in [("amplitude", amplitude), ("omega", omega), ("phase", phase)] {
                     if !v.is_finite() {
-                        return Err(ModelError::invalid(format!("{field}.{name}"), v, "a finite number"));
+                        return Err(ModelError::invalid(
+                            format!("{field}.{name}"),
+                            v,
+                            "a finite number",
+                        ));
                     }
                 }
                 if *omega < 0.0 {
-                    return Err(ModelError::invalid(format!("{field}.omega"), omega, ">= 0 rad/s"));
+                    return Err(ModelError::invalid(
+                        format!("{field}.omega"),
+                        omega,
+                        ">= 0 rad/s",
+                    ));
                 }
                 Ok(())
             }
@@ -59,7 +67,8 @@ impl Motion {
                         "at least two times, as many as values",
                     ));
                 }
-                if t.windows(2).any(|w| !(w[1] > w[0])) || t.iter().chain(s).any(|v| !v.is_finite()) {
+                if t.windows(2).any(|w| !(w[1] > w[0])) || t.iter().chain(s).any(|v| !v.is_finite())
+                {
                     return Err(ModelError::invalid(
                         format!("{field}.t"),
                         format!("{t:?}"),

@@ -17,7 +17,7 @@
 //! torsion with `GJ`.
 use nalgebra::{Matrix3, Vector3};
 
-use super::{Body, Dir, JointAngle, Joint, Model, ModelError, Motion, Root, SlotKind, ROOT};
+use super::{Body, Dir, Joint, JointAngle, Model, ModelError, Motion, Root, SlotKind, ROOT};
 
 /// How the chain is held at its root.
 #[derive(Debug, Clone, PartialEq)]
@@ -179,7 +179,11 @@ pub fn build_chain(spec: &ChainSpec) -> Result<(Model, ChainSlots), ModelError> 
     }
     for (i, &l) in spec.lengths.iter().enumerate() {
         if !(l.is_finite() && l > 0.0) {
-            return Err(ModelError::invalid(format!("wing.lengths[{i}]"), l, "> 0 m"));
+            return Err(ModelError::invalid(
+                format!("wing.lengths[{i}]"),
+                l,
+                "> 0 m",
+            ));
         }
     }
     if spec.root == RootKind::WeldedBody && nb < 2 {
@@ -203,7 +207,13 @@ pub fn build_chain(spec: &ChainSpec) -> Result<(Model, ChainSlots), ModelError> 
         y.push(y.last().copied().unwrap_or(0.0) + l);
     }
     let points: Vec<usize> = (0..=nb)
-        .map(|i| add(SlotKind::Point, format!("P{i}"), Vector3::new(0.0, y[i], spec.z0)))
+        .map(|i| {
+            add(
+                SlotKind::Point,
+                format!("P{i}"),
+                Vector3::new(0.0, y[i], spec.z0),
+            )
+        })
         .collect();
     let chord: Vec<usize> = (0..nb)
         .map(|i| add(SlotKind::Vector, format!("c{i}"), Vector3::x()))
@@ -250,7 +260,11 @@ pub fn build_chain(spec: &ChainSpec) -> Result<(Model, ChainSlots), ModelError> 
     let ei_gj = |y: f64| spec.stiffness.at(y);
     for c in first_flexible..nb {
         let yj = y[c];
-        let h_in = if c == first_flexible { 0.0 } else { 0.5 * spec.lengths[c - 1] };
+        let h_in = if c == first_flexible {
+            0.0
+        } else {
+            0.5 * spec.lengths[c - 1]
+        };
         let h_out = 0.5 * spec.lengths[c];
         let ei = |s: f64| ei_gj(s).0;
         let gj = |s: f64| ei_gj(s).1;
@@ -304,7 +318,16 @@ pub fn build_chain(spec: &ChainSpec) -> Result<(Model, ChainSlots), ModelError> 
         motion: spec.motion.clone(),
         axis: 2,
     };
-    let model = Model::new(kinds, names, q, bodies, root_body, root, joints, spec.gravity)?;
+    let model = Model::new(
+        kinds,
+        names,
+        q,
+        bodies,
+        root_body,
+        root,
+        joints,
+        spec.gravity,
+    )?;
     Ok((
         model,
         ChainSlots {

@@ -1,0 +1,94 @@
+//! From a case to a run: model, initial state, formulation and backend dispatch.
+use crate::case::{BackendConfig, Case, CaseError, Initial};
+use crate::formulation::{FormulationKind, Ggl, Index1, Index3, JointCoordinates, Structural};
+use crate::model::{Model, ModelError};
+use crate::modes::static_equilibrium;
+use crate::sim::{run, RunError, Sink, Summary};
+use wingdyn_rk::{Dopri5, Rk4};
+
+/// A run that could not start or did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum DriverError {
+    /// The case is invalid.
+    #[error(transparent)]
+    Case(#[from] CaseError),
+    /// The model rejected the case.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// The run failed (records up to the failure were delivered).
+    #[error(transparent)]
+    Run(#[from] RunError),
+}
+
+/// Initial joint coordinates (at rest) for the case's initial condition.
+pub fn initial_theta(case: &Case, model: &Model) -> Result<Vec<f64>, ModelError> {
+    match &case.initial {
+        Initial::Rest => Ok(vec![0.0; model.ndof()]),
+        Initial::Static => static_equilibrium(&mut JointCoordinates::new(model.clone())?),
+        Initial::ReleasedTipLoad { force } => {
+            let mut loaded = model.clone();
+            loaded.point_loads.push(case.tip_load(model, *force));
+            static_equilibrium(&mut JointCoordinates::new(loaded)?)
+        }
+    }
+}
+
+fn with_backend<P: Structural>(
+    backend: BackendConfig,
+    problem: P,
+    y0: &[f64],
+    t_out: &[f64],
+    sink: &mut dyn Sink,
+) -> Result<Summary, RunError> {
+    match backend {
+        BackendConfig::Rk4 { dt } => run(&Rk4::new(dt), problem, 0.0, y0, t_out, sink),
+        BackendConfig::Dopri5 { rtol, atol } => {
+            run(&Dopri5::new(rtol, atol), problem, 0.0, y0, t_out, sink)
+        }
+    }
+}
+
+fn start<P: Structural>(mut p: P, theta: &[f64], q: &[f64], qd: &[f64]) -> (P, Vec<f64>) {
+    let zero = vec![0.0; theta.len()];
+    let y0 = p.state_from(0.0, theta, &zero, q, qd);
+    (p, y0)
+}
+
+/// Run a case, handing records to `sink`.
+pub fn run_case(case: &Case, sink: &mut dyn Sink) -> Result<Summary, DriverError> {
+    let (model, _) = case.model()?;
+    let theta0 = initial_theta(case, &model)?;
+    let zero = vec![0.0; theta0.len()];
+    let mut jc = JointCoordinates::new(model.clone())?;
+    let k = jc.kinematics(&theta0, &zero, 0.0).clone();
+    let t_out = case.output_times();
+    let b = case.solver.backend;
+    let summary = match case.solver.formulation {
+        FormulationKind::JointCoordinates => {
+            let (p, y0) = start(jc, &theta0, &k.q, &k.qd);
+            with_backend(b, p, &y0, &t_out, sink)
+        }
+        FormulationKind::Index1 {
+            alpha,
+            beta,
+            projection,
+        } => {
+            let (p, y0) = start(
+                Index1::new(model, alpha, beta, projection),
+                &theta0,
+                &k.q,
+                &k.qd,
+            );
+            with_backend(b, p, &y0, &t_out, sink)
+        }
+        FormulationKind::Ggl => {
+            let (p, y0) = start(Ggl::new(model), &theta0, &k.q, &k.qd);
+            with_backend(b, p, &y0, &t_out, sink)
+        }
+        FormulationKind::Index3 => {
+            let (p, y0) = start(Index3::new(model), &theta0, &k.q, &k.qd);
+            with_backend(b, p, &y0, &t_out, sink)
+        }
+    }?;
+    Ok(summary)
+}
