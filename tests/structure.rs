@@ -233,3 +233,136 @@ fn joint_coordinates_and_index1_agree() {
         (e1 - e0) / e0
     );
 }
+
+/// Complete elliptic integral of the first kind by the arithmetic-geometric mean:
+/// K(k) = pi / (2 AGM(1, sqrt(1 - k^2))) (Abramowitz & Stegun 17.6).
+fn ellip_k(k: f64) -> f64 {
+    let (mut a, mut b) = (1.0f64, (1.0 - k * k).sqrt());
+    while (a - b).abs() > 1e-15 * a {
+        let an = 0.5 * (a + b);
+        b = (a * b).sqrt();
+        a = an;
+    }
+    std::f64::consts::PI / (2.0 * a)
+}
+
+/// A rigid rod on a free universal joint under gravity (a compound pendulum) released
+/// from rest at 60 degrees: its period is T = 4 sqrt(l_eq / g) K(sin(theta0 / 2)) with
+/// l_eq = I_O / (m d) = 2 h / 3 for a uniform rod of length h (references.md; exact for
+/// any amplitude). The period is taken from interpolated zero crossings over three
+/// periods; at rtol 1e-10 every formulation reproduces it to 1e-9 relative (global
+/// error of order rtol; measured 4e-15 to 3e-14), and keeps the energy and the
+/// constraints to 1e-10 (measured: drift up to 2e-12, |Phi| up to 4e-13 with
+/// Baumgarte stabilization alone).
+#[test]
+fn large_amplitude_pendulum_period_and_energy_per_formulation() {
+    use wingdyn::sim::{run, Record};
+    use wingdyn_rk::Dopri5;
+    let g = 9.81;
+    let h = 2.0;
+    let mut spec = uniform_cantilever(1, h, 0.0, 0.0, 3.0, 0.01);
+    spec.gravity = nalgebra::Vector3::new(0.0, g, 0.0); // hangs along +y
+    let (model, _) = build_chain(&spec).unwrap();
+    let theta0 = 60f64.to_radians();
+    let l_eq = 2.0 * h / 3.0;
+    let period = 4.0 * (l_eq / g).sqrt() * ellip_k((theta0 / 2.0).sin());
+    let th = [theta0, 0.0];
+    let zero = [0.0, 0.0];
+    let t_out: Vec<f64> = (1..=4000).map(|i| i as f64 * 1e-3 * period).collect();
+    let crossings = |recs: &[Record]| -> Vec<f64> {
+        recs.windows(2)
+            .filter(|w| w[0].angles[0] > 0.0 && w[1].angles[0] <= 0.0)
+            .map(|w| {
+                let (a, b) = (w[0].angles[0], w[1].angles[0]);
+                w[0].t + (w[1].t - w[0].t) * a / (a - b)
+            })
+            .collect()
+    };
+    let m = Dopri5::new(1e-10, 1e-12);
+    let mut jc = JointCoordinates::new(model.clone()).unwrap();
+    let k = jc.kinematics(&th, &zero, 0.0).clone();
+    let cases: Vec<(&str, Vec<Record>)> = vec![
+        ("joint-coordinates", {
+            let y0 = jc.state_from(0.0, &th, &zero, &k.q, &k.qd);
+            let mut r = vec![];
+            run(&m, jc, 0.0, &y0, &t_out, &mut r).unwrap();
+            r
+        }),
+        ("index-1 projected", {
+            let mut p = Index1::new(model.clone(), 0.0, 0.0, true);
+            let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
+            let mut r = vec![];
+            run(&m, p, 0.0, &y0, &t_out, &mut r).unwrap();
+            r
+        }),
+        ("index-1 Baumgarte", {
+            let mut p = Index1::new(model.clone(), 5.0, 5.0, false);
+            let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
+            let mut r = vec![];
+            run(&m, p, 0.0, &y0, &t_out, &mut r).unwrap();
+            r
+        }),
+    ];
+    for (name, recs) in &cases {
+        let c = crossings(recs);
+        assert!(c.len() >= 4, "{name}: {} crossings", c.len());
+        let measured = (c[3] - c[0]) / 3.0;
+        let err = (measured / period - 1.0).abs();
+        println!("{name}: period {measured:.9} s vs {period:.9} s (rel. error {err:.2e})");
+        assert!(err < 1e-9, "{name}: period error {err:e}");
+        let e0 = recs[0].energy.total();
+        let drift = recs
+            .iter()
+            .map(|r| ((r.energy.total() - e0) / e0).abs())
+            .fold(0.0, f64::max);
+        let viol = recs.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
+        println!("{name}: max energy drift {drift:.2e}, max |Phi| {viol:.2e}");
+        assert!(drift < 1e-10, "{name}: energy drift {drift:e}");
+        assert!(viol < 1e-10, "{name}: constraint violation {viol:e}");
+    }
+}
+
+/// The seed's wing released from a static tip load: joint coordinates against the
+/// index-1 formulation with projection over 2 s (the cross-formulation check),
+/// both with Dopri5 at rtol 1e-10. Tip displacement agrees to 1e-6 relative to the
+/// initial tip deflection at every output step.
+#[test]
+fn paper_wing_released_tip_load_joint_vs_index1() {
+    use wingdyn::case::Case;
+    use wingdyn::driver::run_case;
+    use wingdyn::formulation::FormulationKind;
+    use wingdyn::sim::Record;
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/paper-wing.toml"
+    ))
+    .unwrap();
+    let mut case = Case::from_toml(&text).unwrap();
+    case.solver.t_end = 2.0;
+    case.solver.output_dt = 0.02;
+    case.solver.backend = wingdyn::case::BackendConfig::Dopri5 {
+        rtol: 1e-10,
+        atol: 1e-12,
+    };
+    let (_, slots) = case.model().unwrap();
+    let tip = 3 * slots.points.last().unwrap() + 2;
+    let mut a: Vec<Record> = vec![];
+    run_case(&case, &mut a).unwrap();
+    case.solver.formulation = FormulationKind::Index1 {
+        alpha: 0.0,
+        beta: 0.0,
+        projection: true,
+    };
+    let mut b: Vec<Record> = vec![];
+    run_case(&case, &mut b).unwrap();
+    let z0 = case.wing.height;
+    let defl = (a[0].q[tip] - z0).abs();
+    assert!(defl > 0.01, "tip deflection {defl}");
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(ra, rb)| (ra.q[tip] - rb.q[tip]).abs() / defl)
+        .fold(0.0, f64::max);
+    println!("paper wing: initial tip deflection {defl:.4} m, max relative difference {worst:.2e}");
+    assert!(worst < 1e-6, "joint vs index-1: {worst:e}");
+}

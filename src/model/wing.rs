@@ -270,11 +270,12 @@ pub fn build_chain(spec: &ChainSpec) -> Result<(Model, ChainSlots), ModelError> 
         let gj = |s: f64| ei_gj(s).1;
         for (field, f) in [("EI", &ei as &dyn Fn(f64) -> f64), ("GJ", &gj)] {
             let v = f(yj);
-            if !(v.is_finite() && v > 0.0) {
+            // Zero is allowed (a free joint: pendulums, mechanisms).
+            if !(v.is_finite() && v >= 0.0) {
                 return Err(ModelError::invalid(
                     format!("wing.stiffness.{field}(y = {yj})"),
                     v,
-                    "> 0 N m^2",
+                    ">= 0 N m^2",
                 ));
             }
         }

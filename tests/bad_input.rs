@@ -1,0 +1,150 @@
+//! Bad input gets an error naming the field, the value and what is allowed.
+use nalgebra::{Matrix3, Vector3};
+use wingdyn::case::Case;
+use wingdyn::formulation::JointCoordinates;
+use wingdyn::model::{Body, Dir, Joint, JointAngle, SlotKind, ROOT};
+
+fn paper_text() -> String {
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/paper-wing.toml"
+    ))
+    .unwrap()
+}
+
+fn error_of(text: &str) -> String {
+    match Case::from_toml(text).and_then(|c| c.model().map(|_| c).map_err(Into::into)) {
+        Ok(_) => panic!("accepted bad input"),
+        Err(e) => e.to_string(),
+    }
+}
+
+fn assert_mentions(msg: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(msg.contains(p), "error `{msg}` does not mention `{p}`");
+    }
+}
+
+#[test]
+fn every_bundled_case_parses_and_builds() {
+    for entry in std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/cases")).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if name.starts_with("aero-") || path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        let case = Case::from_toml(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        case.model().unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+}
+
+#[test]
+fn unknown_field_is_named() {
+    let t = paper_text().replace("semi_span = 16.46", "semi_span = 16.46\nsemispan = 3.0");
+    assert_mentions(&error_of(&t), &["semispan"]);
+}
+
+#[test]
+fn nonpositive_end_time_and_tolerances() {
+    let t = paper_text().replace("t_end = 10.0", "t_end = 0.0");
+    assert_mentions(&error_of(&t), &["solver.t_end", "0", "> 0"]);
+    let t = paper_text().replace("rtol = 1e-8", "rtol = -1e-8");
+    assert_mentions(
+        &error_of(&t),
+        &["solver.backend.rtol", "-0.00000001", "> 0"],
+    );
+}
+
+#[test]
+fn missing_bodies_and_masses() {
+    let t = paper_text().replace("bodies = 6", "bodies = 0");
+    assert_mentions(&error_of(&t), &["wing.bodies", "0"]);
+    let t = paper_text().replace("mass = [1685.0,", "mass = [-1685.0,");
+    assert_mentions(&error_of(&t), &["wing.mass.mass[0]", "-1685", "> 0"]);
+    let t = paper_text().replace("mass = [1685.0, 1581.0,", "mass = [1581.0,");
+    assert_mentions(
+        &error_of(&t),
+        &["wing.mass", "5 masses", "one of each per body (6)"],
+    );
+}
+
+#[test]
+fn inertia_must_be_positive_definite_and_satisfy_triangle_inequality() {
+    let t = paper_text().replace("[5354.0, 8427.0, 12542.0]", "[5354.0, 8427.0, 20000.0]");
+    assert_mentions(
+        &error_of(&t),
+        &["bodies.body0.inertia", "triangle inequality"],
+    );
+    let t = paper_text().replace("[5354.0, 8427.0, 12542.0]", "[-5354.0, 8427.0, 12542.0]");
+    assert_mentions(
+        &error_of(&t),
+        &["bodies.body0.inertia", "positive definite"],
+    );
+}
+
+#[test]
+fn bad_geometry_of_a_body() {
+    let kinds = [
+        SlotKind::Point,
+        SlotKind::Point,
+        SlotKind::Vector,
+        SlotKind::Vector,
+    ];
+    let i = Matrix3::identity();
+    // Coincident basic points.
+    let q = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0];
+    let e = Body::new("b", 0, [1, 2, 3], &kinds, &q, 1.0, Vector3::zeros(), i).unwrap_err();
+    assert_mentions(&e.to_string(), &["bodies.b.points", "coincident"]);
+    // Parallel vectors.
+    let q = [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0];
+    let e = Body::new("b", 0, [1, 2, 3], &kinds, &q, 1.0, Vector3::zeros(), i).unwrap_err();
+    assert_mentions(&e.to_string(), &["bodies.b", "parallel"]);
+}
+
+#[test]
+fn bad_motion_and_ranges() {
+    let t = paper_text().replace(
+        "[initial]",
+        "[motion]\nkind = \"heave\"\namplitude = 0.1\nomega = -2.0\n\n[initial]",
+    );
+    assert_mentions(&error_of(&t), &["motion.omega", "-2", ">= 0"]);
+    let t = paper_text().replace("box_width_fraction = 0.5", "box_width_fraction = 1.5");
+    assert_mentions(&error_of(&t), &["wing.stiffness.box_width_fraction", "1.5"]);
+    let t = paper_text().replace("height = 2.7", "height = -1.0");
+    assert_mentions(&error_of(&t), &["wing.height", "-1"]);
+}
+
+/// A closed kinematic loop asked of the joint-coordinate formulation: the error names
+/// the formulations that can run it.
+#[test]
+fn closed_loop_is_refused_by_joint_coordinates() {
+    let text = paper_text();
+    let case = Case::from_toml(&text).unwrap();
+    let (mut model, _) = case.model().unwrap();
+    // Close a loop: a second joint into body 3 from the root.
+    let mut extra: Joint = model.joints[2].clone();
+    extra.name = "loop".into();
+    extra.parent = ROOT;
+    extra.angles = [
+        JointAngle {
+            a: Dir::slot(0),
+            b: Dir::slot(1),
+            axis: Dir::slot(2),
+        },
+        JointAngle {
+            a: Dir::slot(0),
+            b: Dir::slot(1),
+            axis: Dir::slot(2),
+        },
+    ];
+    model.joints.push(extra);
+    let e = JointCoordinates::new(model)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert_mentions(
+        &e,
+        &["joints.loop", "closed loop", "index-1", "ggl", "index-3"],
+    );
+}
