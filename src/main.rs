@@ -2,6 +2,14 @@
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand, ValueEnum};
+
+/// `println!` that ignores a closed stdout (`wingdyn modes --json | head`).
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
 use wingdyn::case::{BackendConfig, Case};
 use wingdyn::driver::{run_case, DriverError};
 use wingdyn::formulation::{FormulationKind, JointCoordinates};
@@ -166,7 +174,7 @@ fn cmd_run(
             .map_err(|e| format!("cannot finish {path}: {e}"))?;
         let s = result.map_err(|e| format!("{e} (records up to the failure are in {path})"))?;
         if !quiet {
-            println!(
+            out!(
                 "{}: {} / {}, t_end = {} s, {} records -> {path}; {} steps ({} rejected), {} f evals, wall {:.3} s (real-time factor {:.1})",
                 case.name,
                 case.solver.formulation.name(),
@@ -188,9 +196,11 @@ fn cmd_run(
         let mut tail = Tail(None, 0);
         let s = run_case(&case, &mut tail).map_err(|e| e.to_string())?;
         if !quiet {
-            println!(
+            out!(
                 "{} records, {} steps, wall {:.3} s (built without HDF5: nothing written)",
-                tail.1, s.stats.steps, s.wall
+                tail.1,
+                s.stats.steps,
+                s.wall
             );
         }
         Ok(())
@@ -214,15 +224,19 @@ fn cmd_modes(
             "bending_fraction": md.bending_fraction,
             "shapes": md.shapes,
         });
-        println!("{v}");
+        out!("{v}");
     } else {
-        println!(
+        out!(
             "{}: {} modes about the static equilibrium",
-            case.name, count
+            case.name,
+            count
         );
-        println!(
+        out!(
             "{:>4} {:>12} {:>9} {:>10}",
-            "mode", "f (Hz)", "type", "bending %"
+            "mode",
+            "f (Hz)",
+            "type",
+            "bending %"
         );
         for (i, ((f, l), b)) in md
             .frequencies_hz
@@ -231,7 +245,7 @@ fn cmd_modes(
             .zip(&md.bending_fraction)
             .enumerate()
         {
-            println!("{:>4} {:>12.4} {:>9} {:>10.1}", i + 1, f, l, 100.0 * b);
+            out!("{:>4} {:>12.4} {:>9} {:>10.1}", i + 1, f, l, 100.0 * b);
         }
     }
     if let Some(path) = output {
@@ -270,8 +284,8 @@ fn cmd_check(case_path: &str) -> Result<(), String> {
     let (case, _) = Case::read(case_path).map_err(|e| e.to_string())?;
     let (model, _) = case.model().map_err(|e| e.to_string())?;
     let mass: f64 = model.bodies.iter().map(|b| b.mass).sum();
-    println!("{}: valid", case.name);
-    println!(
+    out!("{}: valid", case.name);
+    out!(
         "  bodies {}, joints {}, natural coordinates {}, constraints {}, degrees of freedom {}",
         model.bodies.len(),
         model.joints.len(),
@@ -279,7 +293,7 @@ fn cmd_check(case_path: &str) -> Result<(), String> {
         model.nc(),
         model.ndof()
     );
-    println!(
+    out!(
         "  total mass {mass:.1} kg; formulation {}, backend {}, t_end {} s, output every {} s",
         case.solver.formulation.name(),
         case.solver.backend.name(),
@@ -287,9 +301,11 @@ fn cmd_check(case_path: &str) -> Result<(), String> {
         case.solver.output_dt
     );
     for j in &model.joints {
-        println!(
+        out!(
             "  {}: bending k = {:.4e} N m/rad, torsion k = {:.4e} N m/rad",
-            j.name, j.stiffness[0], j.stiffness[1]
+            j.name,
+            j.stiffness[0],
+            j.stiffness[1]
         );
     }
     Ok(())
@@ -297,6 +313,9 @@ fn cmd_check(case_path: &str) -> Result<(), String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // The structural matrices are small (tens to a few hundred rows): threading
+    // inside faer costs more than it gains there.
+    faer::set_global_parallelism(faer::Par::Seq);
     let r = match cli.command {
         Command::Run {
             case,
@@ -317,7 +336,7 @@ fn main() -> ExitCode {
     match r {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            eout!("error: {e}");
             ExitCode::FAILURE
         }
     }

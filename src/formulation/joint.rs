@@ -3,7 +3,7 @@ use faer::{Mat, Side};
 use wingdyn_solver::{Form, Problem, ProblemError};
 
 use super::kinematics::{Kinematics, Tree};
-use super::{matvec, Structural};
+use super::Structural;
 use crate::model::{Model, ModelError};
 
 /// The velocity transformation to joint coordinates: state `y = [theta, theta']`,
@@ -16,6 +16,7 @@ pub struct JointCoordinates {
     kin: Kinematics,
     q_force: Vec<f64>,
     tmp: Vec<f64>,
+    mr: Mat<f64>,
 }
 
 impl JointCoordinates {
@@ -24,12 +25,14 @@ impl JointCoordinates {
         let tree = Tree::new(&model)?;
         let kin = Kinematics::new(&model);
         let n = model.nq();
+        let model_ndof = model.ndof();
         Ok(Self {
             model,
             tree,
             kin,
             q_force: vec![0.0; n],
             tmp: vec![0.0; n],
+            mr: Mat::zeros(n, model_ndof),
         })
     }
 
@@ -46,12 +49,12 @@ impl JointCoordinates {
             .evaluate(&self.model, theta, theta_d, t, &mut self.kin);
         let k = &self.kin;
         self.model.forces(&k.q, &k.qd, &mut self.q_force);
-        matvec(self.model.mass(), &k.bias, &mut self.tmp);
+        self.model.mass_mul(&k.bias, &mut self.tmp);
         for (f, m) in self.q_force.iter_mut().zip(&self.tmp) {
             *f -= m;
         }
-        let mr = self.model.mass() * &k.r;
-        let mbar = k.r.transpose() * &mr;
+        self.model.mass_mul_mat(&k.r, &mut self.mr);
+        let mbar = k.r.transpose() * &self.mr;
         let d = self.model.ndof();
         let mut g = vec![0.0; d];
         for (j, gj) in g.iter_mut().enumerate() {

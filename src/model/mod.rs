@@ -151,6 +151,9 @@ pub struct Model {
     /// set from outside between steps.
     pub external: Vec<f64>,
     mass: Mat<f64>,
+    /// The mass matrix as slot blocks `(row slot, column slot, value)`, each block
+    /// `value * I3`: natural coordinates make M block-sparse.
+    mass_blocks: Vec<(usize, usize, f64)>,
     q_gravity: Vec<f64>,
 }
 
@@ -210,7 +213,18 @@ impl Model {
                 c: 0.0,
             });
         }
+        let ns = n / 3;
+        let mut mass_blocks = Vec::new();
+        for si in 0..ns {
+            for sj in 0..ns {
+                let v = mass[(3 * si, 3 * sj)];
+                if v != 0.0 {
+                    mass_blocks.push((si, sj, v));
+                }
+            }
+        }
         let model = Self {
+            mass_blocks,
             external: vec![0.0; n],
             slot_kinds,
             slot_names,
@@ -243,6 +257,30 @@ impl Model {
     /// The constant mass matrix.
     pub fn mass(&self) -> &Mat<f64> {
         &self.mass
+    }
+
+    /// `y = M x` using the block structure of `M`.
+    pub fn mass_mul(&self, x: &[f64], y: &mut [f64]) {
+        y.fill(0.0);
+        for &(i, j, v) in &self.mass_blocks {
+            for k in 0..3 {
+                y[3 * i + k] += v * x[3 * j + k];
+            }
+        }
+    }
+
+    /// `M R` for a dense `R` (nq x d), using the block structure of `M`.
+    pub fn mass_mul_mat(&self, r: &Mat<f64>, out: &mut Mat<f64>) {
+        out.fill(0.0);
+        for c in 0..r.ncols() {
+            let rc = r.col(c);
+            let mut oc = out.col_mut(c);
+            for &(i, j, v) in &self.mass_blocks {
+                for k in 0..3 {
+                    oc[3 * i + k] += v * rc[3 * j + k];
+                }
+            }
+        }
     }
 
     /// Prescribed position, velocity and acceleration of coordinate `3 slot + k` of
@@ -368,17 +406,9 @@ impl Model {
     /// potential of the constant point loads.
     pub fn energy(&self, q: &[f64], qd: &[f64]) -> Energy {
         let n = self.nq();
-        let mut kinetic = 0.0;
-        for j in 0..n {
-            if qd[j] == 0.0 {
-                continue;
-            }
-            let mut s = 0.0;
-            for i in 0..n {
-                s += self.mass[(i, j)] * qd[i];
-            }
-            kinetic += 0.5 * s * qd[j];
-        }
+        let mut mqd = vec![0.0; n];
+        self.mass_mul(qd, &mut mqd);
+        let kinetic = 0.5 * qd.iter().zip(&mqd).map(|(a, b)| a * b).sum::<f64>();
         let gravity: f64 = -q
             .iter()
             .zip(&self.q_gravity)
