@@ -336,7 +336,7 @@ fn main() -> ExitCode {
     match r {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eout!("error: {e}");
+            eprintln!("error: {e}");
             ExitCode::FAILURE
         }
     }

@@ -204,7 +204,8 @@ pub enum MotionConfig {
         pivot: Option<[f64; 3]>,
     },
     /// Tables of heave (m) and pitch (degrees) against time (s), linearly interpolated
-    /// (held constant outside the table).
+    /// (held constant outside the table); the rates are the linearly interpolated
+    /// central-difference slopes at the table times (continuous).
     Table {
         /// Times, s, strictly increasing, at least 2.
         time: Vec<f64>,

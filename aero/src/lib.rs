@@ -1,1 +1,36 @@
-//! Unsteady vortex-lattice aerodynamics for wingdyn.
+//! Unsteady vortex-lattice aerodynamics (UVLM) for wingdyn: vortex-ring lattices with a
+//! free or prescribed wake, ground effect by images, vortex cores, gusts and unsteady
+//! Bernoulli loads (Katz & Plotkin, Low-Speed Aerodynamics, ch. 12-13).
+//!
+//! Conventions: inertial frame x downstream (aft), y spanwise to the right, z up;
+//! free stream V_inf = (U, 0, 0); ground plane z = 0; SI units.
+//!
+//! Entry points: [`AeroConfig`] (the `[aero]` table, with [`AeroConfig::validate`]),
+//! [`UvlmSolver::step`] (lattice nodes driven from outside, for the structural coupling)
+//! and [`run_prescribed`] (prescribed rigid motion, giving an [`AeroHistory`]).
+#![warn(missing_docs)]
+
+pub mod config;
+pub mod error;
+pub mod geometry;
+pub mod gust;
+pub mod kernels;
+pub mod lattice;
+pub mod loads;
+pub mod motion;
+pub mod runner;
+pub mod solver;
+pub mod theory;
+pub mod wake;
+
+pub use config::{
+    AeroConfig, CamberConfig, ChordConfig, CoreConfig, FlowConfig, GroundConfig, GustConfig,
+    LoadsConfig, MotionConfig, OutputConfig, Spacing, SurfaceConfig, TimeConfig, WakeConfig,
+};
+pub use error::AeroError;
+pub use geometry::{build_mesh, Mesh};
+pub use lattice::SurfaceDims;
+pub use loads::{StepLoads, StripLoads};
+pub use runner::{run_prescribed, time_grid, AeroHistory};
+pub use solver::{SolverSettings, SolverStats, UvlmSolver};
+pub use wake::WakeSnapshot;

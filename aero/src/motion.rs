@@ -81,13 +81,21 @@ impl RigidMotion {
                 pitch_deg,
                 ..
             } => {
+                // Rates: nodal slopes by central differences (one-sided at the ends),
+                // linearly interpolated, so the rate is continuous (a piecewise-constant
+                // rate would make dGamma/dt noisy); zero outside the table.
                 let slope = |y: &[f64]| -> f64 {
                     let n = time.len().min(y.len());
-                    if n < 2 || t < time[0] || t >= time[n - 1] {
+                    if n < 2 || t < time[0] || t > time[n - 1] {
                         return 0.0;
                     }
-                    let k = time[..n].partition_point(|&v| v <= t).clamp(1, n - 1);
-                    (y[k] - y[k - 1]) / (time[k] - time[k - 1])
+                    let d: Vec<f64> = (0..n)
+                        .map(|k| {
+                            let (a, b) = (k.saturating_sub(1), (k + 1).min(n - 1));
+                            (y[b] - y[a]) / (time[b] - time[a])
+                        })
+                        .collect();
+                    interp(&time[..n], &d, t)
                 };
                 let pitch_rad: Vec<f64> = pitch_deg.iter().map(|p| p.to_radians()).collect();
                 RigidState {
