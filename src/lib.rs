@@ -6,6 +6,7 @@
 //! * [`sim`]: the run loop that drives a backend and records a trajectory.
 #![warn(missing_docs)]
 
+pub mod aero_case;
 pub mod case;
 pub mod driver;
 pub mod formulation;
@@ -15,5 +16,6 @@ pub mod modes;
 pub mod output;
 pub mod sim;
 
+pub use wingdyn_aero as aero;
 pub use wingdyn_rk as rk;
 pub use wingdyn_solver as solver;

@@ -10,6 +10,7 @@ macro_rules! out {
         let _ = writeln!(std::io::stdout(), $($t)*);
     }};
 }
+use wingdyn::aero_case::{is_aero_only, AeroCase};
 use wingdyn::case::{BackendConfig, Case};
 use wingdyn::driver::{run_case, DriverError};
 use wingdyn::formulation::{FormulationKind, JointCoordinates};
@@ -132,6 +133,55 @@ impl Sink for Tail {
     }
 }
 
+fn read_text(path: &str) -> Result<String, String> {
+    std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))
+}
+
+/// The file name without directory and extension: the default case name.
+fn stem(path: &str) -> String {
+    std::path::Path::new(path)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+fn cmd_run_aero(
+    text: &str,
+    default_name: String,
+    output: Option<String>,
+    quiet: bool,
+) -> Result<(), String> {
+    let mut case = AeroCase::from_toml(text).map_err(|e| e.to_string())?;
+    if case.name.is_empty() {
+        case.name = default_name;
+    }
+    let path = output.unwrap_or_else(|| case.output.path.clone());
+    let start = std::time::Instant::now();
+    let h = case.run().map_err(|e| e.to_string())?;
+    let wall = start.elapsed().as_secs_f64();
+    #[cfg(feature = "hdf5")]
+    wingdyn::aero_case::write_history(&path, text, &case.name, &h)
+        .map_err(|e| format!("cannot write {path}: {e}"))?;
+    if !quiet {
+        let (lo, hi) =
+            h.cl.iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| {
+                    (a.min(c), b.max(c))
+                });
+        out!(
+            "{}: aero only, {} steps of {:.4e} s, CL final {:.5} (min {:.5}, max {:.5}), wall {:.3} s -> {path}",
+            case.name,
+            h.cl.len(),
+            h.dt,
+            h.cl.last().copied().unwrap_or(f64::NAN),
+            lo,
+            hi,
+            wall
+        );
+    }
+    Ok(())
+}
+
 fn cmd_run(
     case_path: &str,
     output: Option<String>,
@@ -140,7 +190,11 @@ fn cmd_run(
     t_end: Option<f64>,
     quiet: bool,
 ) -> Result<(), String> {
-    let (mut case, text) = Case::read(case_path).map_err(|e| e.to_string())?;
+    let text = read_text(case_path)?;
+    if is_aero_only(&text) {
+        return cmd_run_aero(&text, stem(case_path), output, quiet);
+    }
+    let mut case = Case::from_toml(&text).map_err(|e| e.to_string())?;
     apply_overrides(&mut case, f, b, t_end).map_err(|e| e.to_string())?;
     let path = output.unwrap_or_else(|| case.output.path.clone());
     #[cfg(feature = "hdf5")]
@@ -281,7 +335,18 @@ fn jc_dims(case: &Case) -> (usize, usize) {
 }
 
 fn cmd_check(case_path: &str) -> Result<(), String> {
-    let (case, _) = Case::read(case_path).map_err(|e| e.to_string())?;
+    let text = read_text(case_path)?;
+    if is_aero_only(&text) {
+        let c = AeroCase::from_toml(&text).map_err(|e| e.to_string())?;
+        out!(
+            "{}: valid aerodynamics-only case ({} x {} panels)",
+            c.name,
+            c.aero.surface.nc,
+            c.aero.surface.ns
+        );
+        return Ok(());
+    }
+    let case = Case::from_toml(&text).map_err(|e| e.to_string())?;
     let (model, _) = case.model().map_err(|e| e.to_string())?;
     let mass: f64 = model.bodies.iter().map(|b| b.mass).sum();
     out!("{}: valid", case.name);
