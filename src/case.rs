@@ -161,6 +161,19 @@ pub enum BackendConfig {
 }
 
 impl BackendConfig {
+    /// Whether the method is explicit (accepts only ODEs).
+    pub fn is_explicit(&self) -> bool {
+        matches!(self, Self::Rk4 { .. } | Self::Dopri5 { .. })
+    }
+
+    /// The relative tolerance, for adaptive methods.
+    pub fn rtol(&self) -> Option<f64> {
+        match self {
+            Self::Rk4 { .. } => None,
+            Self::Dopri5 { rtol, .. } => Some(*rtol),
+        }
+    }
+
     /// Name for tables and output.
     pub fn name(&self) -> &'static str {
         match self {

@@ -8,6 +8,7 @@
 
 pub mod aero_case;
 pub mod case;
+pub mod compare;
 pub mod driver;
 pub mod formulation;
 pub mod model;

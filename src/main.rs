@@ -79,6 +79,30 @@ enum Command {
         #[arg(short, long)]
         output: Option<String>,
     },
+    /// Run every sensible formulation x backend pair on a case and tabulate work,
+    /// constraint violation, energy error and difference from a tight reference.
+    Compare {
+        /// Case file (TOML).
+        case: String,
+        /// Relative tolerance of the adaptive backends.
+        #[arg(long, default_value_t = 1e-6)]
+        rtol: f64,
+        /// Step of the fixed-step backend (s).
+        #[arg(long, default_value_t = 1e-4)]
+        rk4_dt: f64,
+        /// Relative tolerance of the reference run (joint coordinates, Dopri5).
+        #[arg(long, default_value_t = 1e-11)]
+        ref_rtol: f64,
+        /// End time in s (overrides solver.t_end).
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Also write the table to this HDF5 file (group /compare).
+        #[arg(short, long)]
+        output: Option<String>,
+    },
     /// Parse, validate and summarize a case without running it.
     Check {
         /// Case file (TOML).
@@ -334,6 +358,62 @@ fn jc_dims(case: &Case) -> (usize, usize) {
         .unwrap_or((0, 0))
 }
 
+#[allow(clippy::too_many_arguments)]
+fn cmd_compare(
+    case_path: &str,
+    rtol: f64,
+    rk4_dt: f64,
+    ref_rtol: f64,
+    t_end: Option<f64>,
+    json: bool,
+    output: Option<String>,
+) -> Result<(), String> {
+    use wingdyn::compare::{all_backends, all_formulations, compare, format_table, sensible};
+    let text = read_text(case_path)?;
+    let mut case = Case::from_toml(&text).map_err(|e| e.to_string())?;
+    apply_overrides(&mut case, None, None, t_end).map_err(|e| e.to_string())?;
+    for (field, v) in [
+        ("--rtol", rtol),
+        ("--rk4-dt", rk4_dt),
+        ("--ref-rtol", ref_rtol),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(format!(
+                "invalid {field} = {v}: allowed a finite number > 0"
+            ));
+        }
+    }
+    let pairs: Vec<_> = all_formulations()
+        .into_iter()
+        .flat_map(|f| all_backends(rtol, rk4_dt).into_iter().map(move |b| (f, b)))
+        .filter(|(f, b)| sensible(f, b))
+        .collect();
+    let rows = compare(&case, &pairs, ref_rtol)?;
+    if json {
+        out!(
+            "{}",
+            serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())?
+        );
+    } else {
+        out!(
+            "{}: t_end = {} s, reference: joint coordinates / dopri5 at rtol {ref_rtol:e}",
+            case.name,
+            case.solver.t_end
+        );
+        out!("{}", format_table(&rows));
+    }
+    if let Some(path) = output {
+        #[cfg(feature = "hdf5")]
+        wingdyn::output::write_compare(&path, &text, &rows)
+            .map_err(|e| format!("cannot write {path}: {e}"))?;
+        #[cfg(not(feature = "hdf5"))]
+        return Err(format!(
+            "cannot write {path}: built without the hdf5 feature"
+        ));
+    }
+    Ok(())
+}
+
 fn cmd_check(case_path: &str) -> Result<(), String> {
     let text = read_text(case_path)?;
     if is_aero_only(&text) {
@@ -396,6 +476,15 @@ fn main() -> ExitCode {
             json,
             output,
         } => cmd_modes(&case, count, json, output),
+        Command::Compare {
+            case,
+            rtol,
+            rk4_dt,
+            ref_rtol,
+            t_end,
+            json,
+            output,
+        } => cmd_compare(&case, rtol, rk4_dt, ref_rtol, t_end, json, output),
         Command::Check { case } => cmd_check(&case),
     };
     match r {

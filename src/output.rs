@@ -240,3 +240,48 @@ impl Sink for H5Writer {
         Ok(())
     }
 }
+
+/// Write a `wingdyn compare` table under `/compare`: one dataset per numeric column,
+/// the pair names as comma-separated attributes `formulation`, `backend`, `error`.
+pub fn write_compare(
+    path: &str,
+    case_text: &str,
+    rows: &[crate::compare::CompareRow],
+) -> hdf5::Result<()> {
+    let file = match File::open_rw(path) {
+        Ok(f) => f,
+        Err(_) => File::create(path)?,
+    };
+    if file.group("case").is_err() {
+        let case = file.create_group("case")?;
+        set_text_attr(&case, "toml", case_text)?;
+    }
+    if file.link_exists("compare") {
+        file.unlink("compare")?;
+    }
+    let g = file.create_group("compare")?;
+    let join = |f: &dyn Fn(&crate::compare::CompareRow) -> String| {
+        rows.iter().map(f).collect::<Vec<_>>().join(",")
+    };
+    set_text_attr(&g, "formulation", &join(&|r| r.formulation.clone()))?;
+    set_text_attr(&g, "backend", &join(&|r| r.backend.clone()))?;
+    set_text_attr(&g, "error", &join(&|r| r.error.replace(',', ";")))?;
+    let cols: [(&str, &dyn Fn(&crate::compare::CompareRow) -> f64); 11] = [
+        ("rtol", &|r| r.rtol),
+        ("wall_s", &|r| r.wall_s),
+        ("steps", &|r| r.steps as f64),
+        ("rejected", &|r| r.rejected as f64),
+        ("f_evals", &|r| r.f_evals as f64),
+        ("jac_evals", &|r| r.jac_evals as f64),
+        ("max_phi", &|r| r.max_phi),
+        ("max_phi_dot", &|r| r.max_phi_dot),
+        ("energy_error", &|r| r.energy_error),
+        ("max_diff", &|r| r.max_diff),
+        ("ran", &|r| f64::from(u8::from(r.error.is_empty()))),
+    ];
+    for (name, f) in cols {
+        let v: Vec<f64> = rows.iter().map(f).collect();
+        g.new_dataset_builder().with_data(&v).create(name)?;
+    }
+    file.flush()
+}

@@ -153,8 +153,13 @@ impl Structural for Index1 {
     }
 }
 
+/// Violation below which the state is left alone: projecting away round-off would
+/// only restart the integrator.
+const PROJECTION_THRESHOLD: f64 = 1e-10;
+
 /// Minimum-norm projection of `y = [q, q', ...]` onto `Phi = 0` (Gauss-Newton, up to
-/// five iterations) and `Phi_q q' + Phi_t = 0`.
+/// five iterations) and `Phi_q q' + Phi_t = 0`, when either violation exceeds
+/// [`PROJECTION_THRESHOLD`]; returns whether the state changed.
 pub(crate) fn project(
     model: &Model,
     t: f64,
@@ -164,6 +169,22 @@ pub(crate) fn project(
     phit: &mut [f64],
 ) -> bool {
     let n = model.nq();
+    {
+        model.phi(&y[..n], t, phi);
+        model.phi_q(&y[..n], phi_q);
+        model.phi_t(t, phit);
+        let mut rate = vec![0.0; phit.len()];
+        matvec(phi_q, &y[n..2 * n], &mut rate);
+        let worst = phi
+            .iter()
+            .zip(&rate)
+            .zip(phit.iter())
+            .map(|((p, r), pt)| p.abs().max((r + pt).abs()))
+            .fold(0.0f64, f64::max);
+        if worst < PROJECTION_THRESHOLD {
+            return false;
+        }
+    }
     let solve_normal = |phi_q: &Mat<f64>, r: &[f64]| -> Option<Vec<f64>> {
         let a = phi_q * phi_q.transpose();
         let llt = a.llt(Side::Lower).ok()?;

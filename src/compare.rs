@@ -1,0 +1,185 @@
+//! `wingdyn compare`: every sensible formulation x backend pair on one case, against a
+//! tight reference run, in one table.
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::case::{BackendConfig, Case};
+use crate::driver::run_case;
+use crate::formulation::FormulationKind;
+use crate::sim::Record;
+
+/// One row of the comparison.
+#[derive(Debug, Clone, Serialize)]
+pub struct CompareRow {
+    /// Formulation name.
+    pub formulation: String,
+    /// Backend name.
+    pub backend: String,
+    /// Relative tolerance asked (NaN for fixed-step methods).
+    pub rtol: f64,
+    /// Wall time (s).
+    pub wall_s: f64,
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected steps.
+    pub rejected: usize,
+    /// Right-hand side / residual evaluations.
+    pub f_evals: usize,
+    /// Jacobian evaluations.
+    pub jac_evals: usize,
+    /// Max |Phi| over the outputs.
+    pub max_phi: f64,
+    /// Max |Phi_q q' + Phi_t| over the outputs.
+    pub max_phi_dot: f64,
+    /// Max |E(t) + dissipated(t) - E(0)| / max(|E(0)|, kinetic scale) over the outputs.
+    pub energy_error: f64,
+    /// Max over outputs and coordinates of |q - q_ref| (m), q_ref the tightest run.
+    pub max_diff: f64,
+    /// Why the pair did not run (empty when it ran).
+    pub error: String,
+}
+
+/// The formulation kinds compared by default (index-1 with projection).
+pub fn all_formulations() -> Vec<FormulationKind> {
+    vec![
+        FormulationKind::JointCoordinates,
+        FormulationKind::Index1 {
+            alpha: 0.0,
+            beta: 0.0,
+            projection: true,
+        },
+        FormulationKind::Ggl,
+        FormulationKind::Index3,
+    ]
+}
+
+/// The backends compared by default, at relative tolerance `rtol`.
+pub fn all_backends(rtol: f64, rk4_dt: f64) -> Vec<BackendConfig> {
+    vec![
+        BackendConfig::Rk4 { dt: rk4_dt },
+        BackendConfig::Dopri5 {
+            rtol,
+            atol: rtol * 1e-2,
+        },
+    ]
+}
+
+/// Whether a pair is sensible: explicit methods need an ODE.
+pub fn sensible(f: &FormulationKind, b: &BackendConfig) -> bool {
+    let ode = matches!(
+        f,
+        FormulationKind::JointCoordinates | FormulationKind::Index1 { .. }
+    );
+    ode || !b.is_explicit()
+}
+
+fn energy_error(recs: &[Record]) -> f64 {
+    let Some(first) = recs.first() else {
+        return f64::NAN;
+    };
+    let e0 = first.energy.total();
+    let scale = recs
+        .iter()
+        .map(|r| r.energy.kinetic.abs().max(r.energy.spring.abs()))
+        .fold(e0.abs().max(f64::MIN_POSITIVE), f64::max);
+    recs.iter()
+        .map(|r| (r.energy.total() + r.dissipated - e0).abs() / scale)
+        .fold(0.0, f64::max)
+}
+
+fn run_one(case: &Case) -> Result<(Vec<Record>, crate::sim::Summary, f64), String> {
+    let mut recs: Vec<Record> = Vec::new();
+    let start = Instant::now();
+    let s = run_case(case, &mut recs).map_err(|e| e.to_string())?;
+    Ok((recs, s, start.elapsed().as_secs_f64()))
+}
+
+/// Run the reference (joint coordinates, Dopri5 at `ref_rtol`) and every pair.
+pub fn compare(
+    case: &Case,
+    pairs: &[(FormulationKind, BackendConfig)],
+    ref_rtol: f64,
+) -> Result<Vec<CompareRow>, String> {
+    let mut reference = case.clone();
+    reference.solver.formulation = FormulationKind::JointCoordinates;
+    reference.solver.backend = BackendConfig::Dopri5 {
+        rtol: ref_rtol,
+        atol: ref_rtol * 1e-2,
+    };
+    let (refs, _, _) = run_one(&reference).map_err(|e| format!("reference run failed: {e}"))?;
+    let mut rows = Vec::new();
+    for (f, b) in pairs {
+        let mut c = case.clone();
+        c.solver.formulation = *f;
+        c.solver.backend = *b;
+        let mut row = CompareRow {
+            formulation: f.name().into(),
+            backend: b.name().into(),
+            rtol: b.rtol().unwrap_or(f64::NAN),
+            wall_s: f64::NAN,
+            steps: 0,
+            rejected: 0,
+            f_evals: 0,
+            jac_evals: 0,
+            max_phi: f64::NAN,
+            max_phi_dot: f64::NAN,
+            energy_error: f64::NAN,
+            max_diff: f64::NAN,
+            error: String::new(),
+        };
+        match run_one(&c) {
+            Ok((recs, s, wall)) => {
+                row.wall_s = wall;
+                row.steps = s.stats.steps;
+                row.rejected = s.stats.rejected_steps;
+                row.f_evals = s.stats.rhs_evals;
+                row.jac_evals = s.stats.jacobian_evals;
+                row.max_phi = recs.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
+                row.max_phi_dot = recs.iter().map(|r| r.phid_norm).fold(0.0, f64::max);
+                row.energy_error = energy_error(&recs);
+                row.max_diff = recs
+                    .iter()
+                    .zip(&refs)
+                    .flat_map(|(a, r)| a.q.iter().zip(&r.q).map(|(x, y)| (x - y).abs()))
+                    .fold(0.0, f64::max);
+            }
+            Err(e) => row.error = e,
+        }
+        rows.push(row);
+    }
+    Ok(rows)
+}
+
+/// The table as text.
+pub fn format_table(rows: &[CompareRow]) -> String {
+    let mut s = format!(
+        "{:<18} {:<14} {:>8} {:>9} {:>7} {:>5} {:>8} {:>6} {:>9} {:>9} {:>9} {:>9}\n",
+        "formulation",
+        "backend",
+        "rtol",
+        "wall (s)",
+        "steps",
+        "rej",
+        "f evals",
+        "jacs",
+        "max|Phi|",
+        "max|Phi'|",
+        "energy",
+        "max|dq|"
+    );
+    for r in rows {
+        if r.error.is_empty() {
+            s += &format!(
+                "{:<18} {:<14} {:>8.1e} {:>9.3} {:>7} {:>5} {:>8} {:>6} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e}\n",
+                r.formulation, r.backend, r.rtol, r.wall_s, r.steps, r.rejected, r.f_evals, r.jac_evals, r.max_phi, r.max_phi_dot, r.energy_error, r.max_diff
+            );
+        } else {
+            s += &format!(
+                "{:<18} {:<14} failed: {}\n",
+                r.formulation, r.backend, r.error
+            );
+        }
+    }
+    s
+}
