@@ -9,6 +9,7 @@
 pub mod aero_case;
 pub mod case;
 pub mod compare;
+pub mod coupling;
 pub mod driver;
 pub mod formulation;
 pub mod model;

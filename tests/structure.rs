@@ -366,3 +366,58 @@ fn paper_wing_released_tip_load_joint_vs_index1() {
     println!("paper wing: initial tip deflection {defl:.4} m, max relative difference {worst:.2e}");
     assert!(worst < 1e-6, "joint vs index-1: {worst:e}");
 }
+
+/// Lattice nodes ride on the bodies: node velocities from the map and q' equal the
+/// time derivative of node positions (central differences of the recursive
+/// kinematics, error O(h^2) ~ 1e-9 here), and the generalized forces of node forces
+/// do the same virtual work as the forces themselves (exact: C is linear).
+#[test]
+fn lattice_map_velocities_and_virtual_work() {
+    use wingdyn::coupling::LatticeMap;
+    let (model, _) = build_chain(&uniform_cantilever(3, 3.0, 1e5, 1e5, 10.0, 0.5)).unwrap();
+    // Nodes on a chordwise x spanwise grid, including joint lines y = 1, 2.
+    let mut nodes = vec![];
+    for i in 0..3 {
+        for j in 0..7 {
+            nodes.push([-0.3 + 0.4 * i as f64, 0.5 * j as f64, 0.05]);
+        }
+    }
+    let map = LatticeMap::new(&model, &[0.0, 1.0, 2.0, 3.0], &nodes).unwrap();
+    let mut jc = JointCoordinates::new(model.clone()).unwrap();
+    let th = [0.1, -0.05, 0.2, 0.1, -0.1, 0.05];
+    let thd = [0.3, 0.2, -0.1, 0.4, 0.2, -0.3];
+    let k = jc.kinematics(&th, &thd, 0.0).clone();
+    let n = nodes.len();
+    let mut v = vec![[0.0; 3]; n];
+    map.positions(&k.qd, &mut v);
+    let h = 1e-5;
+    let shift = |s: f64| -> Vec<f64> { th.iter().zip(&thd).map(|(a, b)| a + s * b).collect() };
+    let (mut pp, mut pm) = (vec![[0.0; 3]; n], vec![[0.0; 3]; n]);
+    let zero = [0.0; 6];
+    let kp = jc.kinematics(&shift(h), &zero, 0.0).clone();
+    map.positions(&kp.q, &mut pp);
+    let km = jc.kinematics(&shift(-h), &zero, 0.0).clone();
+    map.positions(&km.q, &mut pm);
+    for a in 0..n {
+        for c in 0..3 {
+            let fd = (pp[a][c] - pm[a][c]) / (2.0 * h);
+            assert!(
+                (v[a][c] - fd).abs() < 1e-8,
+                "node {a} comp {c}: {} vs {fd}",
+                v[a][c]
+            );
+        }
+    }
+    let forces: Vec<[f64; 3]> = (0..n)
+        .map(|a| [a as f64, 1.0 - a as f64 * 0.1, 2.0])
+        .collect();
+    let mut q_f = vec![0.0; model.nq()];
+    map.add_forces(&forces, &mut q_f);
+    let w_gen: f64 = q_f.iter().zip(&k.qd).map(|(a, b)| a * b).sum();
+    let w_nodes: f64 = forces
+        .iter()
+        .zip(&v)
+        .map(|(f, u)| f[0] * u[0] + f[1] * u[1] + f[2] * u[2])
+        .sum();
+    assert_relative_eq!(w_gen, w_nodes, max_relative = 1e-12);
+}

@@ -1,0 +1,89 @@
+//! Lattice nodes as material points of bodies.
+//!
+//! A node at reference position `r` inside body `b` is `r = sum_i g_i(c) x_{slot_i}`
+//! with constant shape weights `g(c)` (natural coordinates), so its position and
+//! velocity are linear in `q` and `q'`, and a force `F` at the node does virtual work
+//! `F . dr = (C^T F) . dq`. A node on the line between two bodies (a joint line) is
+//! attached to both with weight 1/2 each: its position is the mean of the two
+//! material points (which coincide on the elastic axis and differ elsewhere only by
+//! the relative joint rotation), and its force is split equally, which keeps the
+//! virtual work consistent.
+use nalgebra::Vector3;
+
+use crate::model::{Dir, Model, ModelError};
+
+/// Tolerance (m) for a node to count as lying on a joint line.
+const ON_JOINT: f64 = 1e-9;
+
+/// Each lattice node's position as a linear combination of slots.
+#[derive(Debug, Clone)]
+pub struct LatticeMap {
+    /// One [`Dir`] per node.
+    pub nodes: Vec<Dir>,
+}
+
+impl LatticeMap {
+    /// Attach reference nodes to the bodies of a chain whose bodies span
+    /// `[y_b, y_b + L_b]` along y (`span_stations` = y_0 .. y_N).
+    pub fn new(
+        model: &Model,
+        span_stations: &[f64],
+        nodes_ref: &[[f64; 3]],
+    ) -> Result<Self, ModelError> {
+        let nb = model.bodies.len();
+        if span_stations.len() != nb + 1 {
+            return Err(ModelError::invalid(
+                "coupling.span_stations",
+                span_stations.len(),
+                format!("{} stations (bodies + 1)", nb + 1),
+            ));
+        }
+        let (y_min, y_max) = (span_stations[0], span_stations[nb]);
+        let mut nodes = Vec::with_capacity(nodes_ref.len());
+        for (k, p) in nodes_ref.iter().enumerate() {
+            let y = p[1];
+            if y < y_min - ON_JOINT || y > y_max + ON_JOINT {
+                return Err(ModelError::invalid(
+                    format!("aero lattice node {k}"),
+                    format!("y = {y} m"),
+                    format!("inside the structure's span [{y_min}, {y_max}] m"),
+                ));
+            }
+            let mut owners: Vec<usize> = Vec::new();
+            for b in 0..nb {
+                let (a, c) = (span_stations[b], span_stations[b + 1]);
+                if y >= a - ON_JOINT && y <= c + ON_JOINT {
+                    owners.push(b);
+                }
+            }
+            // Interior joint lines: two owners; the wing's ends: one.
+            let w = 1.0 / owners.len() as f64;
+            let mut dir = Dir::default();
+            let r = Vector3::new(p[0], p[1], p[2]);
+            for b in owners {
+                let body = &model.bodies[b];
+                let g = body.shape(&body.local_coords(&r));
+                for (i, s) in body.slots().into_iter().enumerate() {
+                    dir.terms.push((w * g[i], s));
+                }
+            }
+            nodes.push(dir);
+        }
+        Ok(Self { nodes })
+    }
+
+    /// Node positions (or velocities, from `q'`).
+    pub fn positions(&self, q: &[f64], out: &mut [[f64; 3]]) {
+        for (o, d) in out.iter_mut().zip(&self.nodes) {
+            let v = d.eval(q);
+            *o = [v[0], v[1], v[2]];
+        }
+    }
+
+    /// Add the generalized forces `sum C^T F` of node forces into `q_out`.
+    pub fn add_forces(&self, forces: &[[f64; 3]], q_out: &mut [f64]) {
+        for (f, d) in forces.iter().zip(&self.nodes) {
+            d.add_grad(&Vector3::new(f[0], f[1], f[2]), 1.0, q_out);
+        }
+    }
+}

@@ -1,0 +1,4 @@
+//! Aeroelastic coupling: the vortex lattice rides on the bodies.
+mod map;
+
+pub use map::LatticeMap;
