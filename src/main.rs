@@ -141,7 +141,7 @@ fn apply_overrides(
     if let Some(t) = t_end {
         case.solver.t_end = t;
     }
-    case.validate().map_err(|e| DriverError::Model(e))?;
+    case.validate().map_err(DriverError::Model)?;
     Ok(())
 }
 

@@ -266,7 +266,8 @@ pub fn write_compare(
     set_text_attr(&g, "formulation", &join(&|r| r.formulation.clone()))?;
     set_text_attr(&g, "backend", &join(&|r| r.backend.clone()))?;
     set_text_attr(&g, "error", &join(&|r| r.error.replace(',', ";")))?;
-    let cols: [(&str, &dyn Fn(&crate::compare::CompareRow) -> f64); 11] = [
+    type Column<'a> = (&'a str, &'a dyn Fn(&crate::compare::CompareRow) -> f64);
+    let cols: [Column; 11] = [
         ("rtol", &|r| r.rtol),
         ("wall_s", &|r| r.wall_s),
         ("steps", &|r| r.steps as f64),

@@ -175,17 +175,13 @@ fn cantilever_chain_converges_to_beam_theory_at_second_order() {
         );
         errs.push(e);
     }
-    for k in 0..5 {
-        let order = (errs[2][k] / errs[3][k]).log2();
+    for (k, (e24, e48)) in errs[2].iter().zip(&errs[3]).enumerate() {
+        let order = (e24 / e48).log2();
         assert!(
             (order - 2.0).abs() < 0.2,
             "mode {k}: observed order {order}"
         );
-        assert!(
-            errs[3][k] < 5e-3,
-            "mode {k}: error {} at N = 48",
-            errs[3][k]
-        );
+        assert!(*e48 < 5e-3, "mode {k}: error {e48} at N = 48");
     }
 }
 

@@ -8,7 +8,9 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use wingdyn_aero::kernels::{velocity_matrix, velocity_sum, Core, Points, Segments, Velocities};
+use wingdyn_aero::kernels::{
+    velocity_matrix, velocity_matrix_into, velocity_sum, Core, Points, Segments, Velocities,
+};
 use wingdyn_aero::{run_prescribed, AeroConfig, GroundConfig, WakeConfig};
 
 fn cloud(ns: usize, np: usize) -> (Segments, Points) {
@@ -61,10 +63,18 @@ fn kernels(c: &mut Criterion) {
             black_box(v.u[0])
         })
     });
-    let (mseg, mpts) = cloud(512, 2048);
+    // Matrix form into a reused buffer (3 x 256 x 512 doubles, about the size of an
+    // influence-matrix build).
+    let (mseg, mpts) = cloud(256, 512);
     g.throughput(Throughput::Elements((mseg.len() * mpts.len()) as u64));
+    let mut buf = velocity_matrix(core, &mseg, &mpts);
     g.bench_function("matrix/vatistas/1-thread", |b| {
-        b.iter(|| one.install(|| black_box(velocity_matrix(core, black_box(&mseg), black_box(&mpts)).u[0])))
+        b.iter(|| {
+            one.install(|| {
+                velocity_matrix_into(core, black_box(&mseg), black_box(&mpts), &mut buf);
+                black_box(buf.u[0])
+            })
+        })
     });
     g.finish();
 }
@@ -93,7 +103,9 @@ fn cases(c: &mut Criterion) {
     let mut g = c.benchmark_group("ar4_160_steps");
     g.sample_size(10).measurement_time(Duration::from_secs(2));
     let p = reference_case(160, presc.clone(), None);
-    g.bench_function("prescribed", |b| b.iter(|| black_box(run_prescribed(&p).map(|h| h.cl[159]))));
+    g.bench_function("prescribed", |b| {
+        b.iter(|| black_box(run_prescribed(&p).map(|h| h.cl[159])))
+    });
     let pg = reference_case(160, presc.clone(), Some(0.5));
     g.bench_function("prescribed_ground_h0.5", |b| {
         b.iter(|| black_box(run_prescribed(&pg).map(|h| h.cl[159])))

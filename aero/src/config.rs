@@ -67,7 +67,10 @@ pub enum ChordConfig {
 
 impl Default for ChordConfig {
     fn default() -> Self {
-        ChordConfig::Linear { root: 1.0, tip: 1.0 }
+        ChordConfig::Linear {
+            root: 1.0,
+            tip: 1.0,
+        }
     }
 }
 
@@ -497,7 +500,9 @@ impl AeroConfig {
         for k in 0..n {
             let e0 = k as f64 / n as f64;
             let e1 = (k + 1) as f64 / n as f64;
-            a += 0.5 * (crate::geometry::chord_at(&s.chord, e0) + crate::geometry::chord_at(&s.chord, e1))
+            a += 0.5
+                * (crate::geometry::chord_at(&s.chord, e0)
+                    + crate::geometry::chord_at(&s.chord, e1))
                 * (e1 - e0);
         }
         a * s.span
@@ -540,7 +545,11 @@ impl AeroConfig {
         check_range("surface.twist_tip_deg", s.twist_tip_deg, -20.0, 20.0)?;
         check_range("surface.incidence_deg", s.incidence_deg, -30.0, 30.0)?;
         if !(s.pitch_axis.is_finite() && (0.0..=1.0).contains(&s.pitch_axis)) {
-            return Err(AeroError::invalid("surface.pitch_axis", s.pitch_axis, "in [0, 1]"));
+            return Err(AeroError::invalid(
+                "surface.pitch_axis",
+                s.pitch_axis,
+                "in [0, 1]",
+            ));
         }
         check_finite3("surface.origin", &s.origin)?;
         if let CamberConfig::Naca4 {
@@ -582,8 +591,7 @@ impl AeroConfig {
                         "finite and >= 0",
                     ));
                 }
-                if !(pitch_amplitude_deg.is_finite() && (0.0..30.0).contains(pitch_amplitude_deg))
-                {
+                if !(pitch_amplitude_deg.is_finite() && (0.0..30.0).contains(pitch_amplitude_deg)) {
                     return Err(AeroError::invalid(
                         "motion.pitch_amplitude_deg",
                         pitch_amplitude_deg,
@@ -686,7 +694,11 @@ impl AeroConfig {
                 }
                 check_pos("gust.u_ref", *u_ref)?;
                 if !(alleviation.is_finite() && *alleviation > 0.0 && *alleviation <= 1.0) {
-                    return Err(AeroError::invalid("gust.alleviation", alleviation, "in (0, 1]"));
+                    return Err(AeroError::invalid(
+                        "gust.alleviation",
+                        alleviation,
+                        "in (0, 1]",
+                    ));
                 }
                 check_range("gust.x0", *x0, f64::NEG_INFINITY, f64::INFINITY)?;
             }

@@ -29,7 +29,7 @@ const FOUR_PI_INV: f64 = 1.0 / (4.0 * std::f64::consts::PI);
 /// Guards 0/0 at segment end points and on zero-length segments (gives v = 0 there).
 const TINY: f64 = 1e-30;
 /// Points per block of the summed kernel (outputs stay in L1).
-const BLOCK: usize = 256;
+const BLOCK: usize = 128;
 /// Below this many segment-point pairs the kernels run on the calling thread.
 const PAR_THRESHOLD: usize = 1 << 15;
 
@@ -234,7 +234,13 @@ fn seg_block<C: CoreFactor>(
     let (r0x, r0y, r0z) = (b[0] - a[0], b[1] - a[1], b[2] - a[2]);
     let l2 = r0x * r0x + r0y * r0y + r0z * r0z;
     let inv_l2 = 1.0 / (l2 + TINY);
-    let n = px.len().min(py.len()).min(pz.len()).min(u.len()).min(v.len()).min(w.len());
+    let n = px
+        .len()
+        .min(py.len())
+        .min(pz.len())
+        .min(u.len())
+        .min(v.len())
+        .min(w.len());
     let (px, py, pz) = (&px[..n], &py[..n], &pz[..n]);
     let (u, v, w) = (&mut u[..n], &mut v[..n], &mut w[..n]);
     for p in 0..n {
@@ -248,7 +254,8 @@ fn seg_block<C: CoreFactor>(
         let s2 = (r2x * r2x + r2y * r2y + r2z * r2z + TINY).sqrt();
         // r0 . (r1/|r1| - r2/|r2|) K = [(r0.r1)|r2| - (r0.r2)|r1|] mult / (|r1||r2| den):
         // three square roots and one division per evaluation.
-        let num = (r0x * r1x + r0y * r1y + r0z * r1z) * s2 - (r0x * r2x + r0y * r2y + r0z * r2z) * s1;
+        let num =
+            (r0x * r1x + r0y * r1y + r0z * r1z) * s2 - (r0x * r2x + r0y * r2y + r0z * r2z) * s1;
         let (mult, den) = core.k(c2, l2, inv_l2);
         let f = scale * num * mult / (s1 * s2 * den);
         u[p] += f * cx;
@@ -277,7 +284,13 @@ fn seg_block_avx2(
     w: &mut [f64],
 ) {
     use std::arch::x86_64::*;
-    let n = px.len().min(py.len()).min(pz.len()).min(u.len()).min(v.len()).min(w.len());
+    let n = px
+        .len()
+        .min(py.len())
+        .min(pz.len())
+        .min(u.len())
+        .min(v.len())
+        .min(w.len());
     let (r0x, r0y, r0z) = (b[0] - a[0], b[1] - a[1], b[2] - a[2]);
     let l2 = r0x * r0x + r0y * r0y + r0z * r0z;
     let (vat, k4, rc2l2) = match core {
@@ -300,9 +313,21 @@ fn seg_block_avx2(
         _mm256_mul_pd(y2, _mm256_fnmadd_pd(hx, _mm256_mul_pd(y2, y2), th))
     }
     let floor = _mm256_set1_pd(1e-30);
-    let (ax, ay, az) = (_mm256_set1_pd(a[0]), _mm256_set1_pd(a[1]), _mm256_set1_pd(a[2]));
-    let (bx, by, bz) = (_mm256_set1_pd(b[0]), _mm256_set1_pd(b[1]), _mm256_set1_pd(b[2]));
-    let (ox, oy, oz) = (_mm256_set1_pd(r0x), _mm256_set1_pd(r0y), _mm256_set1_pd(r0z));
+    let (ax, ay, az) = (
+        _mm256_set1_pd(a[0]),
+        _mm256_set1_pd(a[1]),
+        _mm256_set1_pd(a[2]),
+    );
+    let (bx, by, bz) = (
+        _mm256_set1_pd(b[0]),
+        _mm256_set1_pd(b[1]),
+        _mm256_set1_pd(b[2]),
+    );
+    let (ox, oy, oz) = (
+        _mm256_set1_pd(r0x),
+        _mm256_set1_pd(r0y),
+        _mm256_set1_pd(r0z),
+    );
     let vk4 = _mm256_set1_pd(k4);
     let vrc = _mm256_set1_pd(rc2l2);
     let vs = _mm256_set1_pd(scale);
@@ -316,8 +341,16 @@ fn seg_block_avx2(
                 _mm256_loadu_pd(pz.as_ptr().add(p)),
             )
         };
-        let (r1x, r1y, r1z) = (_mm256_sub_pd(x, ax), _mm256_sub_pd(y, ay), _mm256_sub_pd(z, az));
-        let (r2x, r2y, r2z) = (_mm256_sub_pd(x, bx), _mm256_sub_pd(y, by), _mm256_sub_pd(z, bz));
+        let (r1x, r1y, r1z) = (
+            _mm256_sub_pd(x, ax),
+            _mm256_sub_pd(y, ay),
+            _mm256_sub_pd(z, az),
+        );
+        let (r2x, r2y, r2z) = (
+            _mm256_sub_pd(x, bx),
+            _mm256_sub_pd(y, by),
+            _mm256_sub_pd(z, bz),
+        );
         let cx = _mm256_fmsub_pd(r1y, r2z, _mm256_mul_pd(r1z, r2y));
         let cy = _mm256_fmsub_pd(r1z, r2x, _mm256_mul_pd(r1x, r2z));
         let cz = _mm256_fmsub_pd(r1x, r2y, _mm256_mul_pd(r1y, r2x));
@@ -351,9 +384,42 @@ fn seg_block_avx2(
     if p < n {
         let (tu, tv, tw) = (&mut u[p..n], &mut v[p..n], &mut w[p..n]);
         match core {
-            Core::Vatistas { rc4 } => seg_block(Vat(rc4), a, b, scale, &px[p..n], &py[p..n], &pz[p..n], tu, tv, tw),
-            Core::CutOff { rc2 } => seg_block(Cut(rc2), a, b, scale, &px[p..n], &py[p..n], &pz[p..n], tu, tv, tw),
-            Core::LambOseen { a: k } => seg_block(Lamb(k), a, b, scale, &px[p..n], &py[p..n], &pz[p..n], tu, tv, tw),
+            Core::Vatistas { rc4 } => seg_block(
+                Vat(rc4),
+                a,
+                b,
+                scale,
+                &px[p..n],
+                &py[p..n],
+                &pz[p..n],
+                tu,
+                tv,
+                tw,
+            ),
+            Core::CutOff { rc2 } => seg_block(
+                Cut(rc2),
+                a,
+                b,
+                scale,
+                &px[p..n],
+                &py[p..n],
+                &pz[p..n],
+                tu,
+                tv,
+                tw,
+            ),
+            Core::LambOseen { a: k } => seg_block(
+                Lamb(k),
+                a,
+                b,
+                scale,
+                &px[p..n],
+                &py[p..n],
+                &pz[p..n],
+                tu,
+                tv,
+                tw,
+            ),
         }
     }
 }
@@ -376,7 +442,13 @@ fn seg_block_avx512(
     w: &mut [f64],
 ) {
     use std::arch::x86_64::*;
-    let n = px.len().min(py.len()).min(pz.len()).min(u.len()).min(v.len()).min(w.len());
+    let n = px
+        .len()
+        .min(py.len())
+        .min(pz.len())
+        .min(u.len())
+        .min(v.len())
+        .min(w.len());
     let (r0x, r0y, r0z) = (b[0] - a[0], b[1] - a[1], b[2] - a[2]);
     let l2 = r0x * r0x + r0y * r0y + r0z * r0z;
     let (vat, k4, rc2l2) = match core {
@@ -397,9 +469,21 @@ fn seg_block_avx512(
         _mm512_mul_pd(y1, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y1, y1), th))
     }
     let floor = _mm512_set1_pd(1e-30);
-    let (ax, ay, az) = (_mm512_set1_pd(a[0]), _mm512_set1_pd(a[1]), _mm512_set1_pd(a[2]));
-    let (bx, by, bz) = (_mm512_set1_pd(b[0]), _mm512_set1_pd(b[1]), _mm512_set1_pd(b[2]));
-    let (ox, oy, oz) = (_mm512_set1_pd(r0x), _mm512_set1_pd(r0y), _mm512_set1_pd(r0z));
+    let (ax, ay, az) = (
+        _mm512_set1_pd(a[0]),
+        _mm512_set1_pd(a[1]),
+        _mm512_set1_pd(a[2]),
+    );
+    let (bx, by, bz) = (
+        _mm512_set1_pd(b[0]),
+        _mm512_set1_pd(b[1]),
+        _mm512_set1_pd(b[2]),
+    );
+    let (ox, oy, oz) = (
+        _mm512_set1_pd(r0x),
+        _mm512_set1_pd(r0y),
+        _mm512_set1_pd(r0z),
+    );
     let vk4 = _mm512_set1_pd(k4);
     let vrc = _mm512_set1_pd(rc2l2);
     let vs = _mm512_set1_pd(scale);
@@ -413,8 +497,16 @@ fn seg_block_avx512(
                 _mm512_loadu_pd(pz.as_ptr().add(p)),
             )
         };
-        let (r1x, r1y, r1z) = (_mm512_sub_pd(x, ax), _mm512_sub_pd(y, ay), _mm512_sub_pd(z, az));
-        let (r2x, r2y, r2z) = (_mm512_sub_pd(x, bx), _mm512_sub_pd(y, by), _mm512_sub_pd(z, bz));
+        let (r1x, r1y, r1z) = (
+            _mm512_sub_pd(x, ax),
+            _mm512_sub_pd(y, ay),
+            _mm512_sub_pd(z, az),
+        );
+        let (r2x, r2y, r2z) = (
+            _mm512_sub_pd(x, bx),
+            _mm512_sub_pd(y, by),
+            _mm512_sub_pd(z, bz),
+        );
         let cx = _mm512_fmsub_pd(r1y, r2z, _mm512_mul_pd(r1z, r2y));
         let cy = _mm512_fmsub_pd(r1z, r2x, _mm512_mul_pd(r1x, r2z));
         let cz = _mm512_fmsub_pd(r1x, r2y, _mm512_mul_pd(r1y, r2x));
@@ -448,9 +540,42 @@ fn seg_block_avx512(
     if p < n {
         let (tu, tv, tw) = (&mut u[p..n], &mut v[p..n], &mut w[p..n]);
         match core {
-            Core::Vatistas { rc4 } => seg_block(Vat(rc4), a, b, scale, &px[p..n], &py[p..n], &pz[p..n], tu, tv, tw),
-            Core::CutOff { rc2 } => seg_block(Cut(rc2), a, b, scale, &px[p..n], &py[p..n], &pz[p..n], tu, tv, tw),
-            Core::LambOseen { a: k } => seg_block(Lamb(k), a, b, scale, &px[p..n], &py[p..n], &pz[p..n], tu, tv, tw),
+            Core::Vatistas { rc4 } => seg_block(
+                Vat(rc4),
+                a,
+                b,
+                scale,
+                &px[p..n],
+                &py[p..n],
+                &pz[p..n],
+                tu,
+                tv,
+                tw,
+            ),
+            Core::CutOff { rc2 } => seg_block(
+                Cut(rc2),
+                a,
+                b,
+                scale,
+                &px[p..n],
+                &py[p..n],
+                &pz[p..n],
+                tu,
+                tv,
+                tw,
+            ),
+            Core::LambOseen { a: k } => seg_block(
+                Lamb(k),
+                a,
+                b,
+                scale,
+                &px[p..n],
+                &py[p..n],
+                &pz[p..n],
+                tu,
+                tv,
+                tw,
+            ),
         }
     }
 }
@@ -593,7 +718,14 @@ fn velocity_sum_core(core: Core, seg: &Segments, pts: &Points, out: &mut Velocit
     let (u, v, w) = (&mut out.u[..n], &mut out.v[..n], &mut out.w[..n]);
     let run = |k: usize, (u, v, w): Out| {
         let r = k * BLOCK..(k * BLOCK + u.len());
-        sum_block(core, seg, &pts.x[r.clone()], &pts.y[r.clone()], &pts.z[r], (u, v, w));
+        sum_block(
+            core,
+            seg,
+            &pts.x[r.clone()],
+            &pts.y[r.clone()],
+            &pts.z[r],
+            (u, v, w),
+        );
     };
     if work < PAR_THRESHOLD {
         for (k, ((u, v), w)) in u
@@ -630,11 +762,10 @@ fn matrix_col_avx2(core: Core, a: [f64; 3], b: [f64; 3], pts: &Points, out: Out)
     seg_block_avx2(core, a, b, FOUR_PI_INV, &pts.x, &pts.y, &pts.z, u, v, w);
 }
 
+/// Add segment s's unit-strength velocity at every point to `out` (which the caller
+/// provides zeroed).
 fn matrix_col(core: Core, seg: &Segments, s: usize, pts: &Points, out: Out) {
     let (u, v, w) = out;
-    u.fill(0.0);
-    v.fill(0.0);
-    w.fill(0.0);
     let (a, b) = seg_of(seg, s);
     match isa() {
         #[cfg(target_arch = "x86_64")]
@@ -658,9 +789,18 @@ fn velocity_matrix_core(core: Core, seg: &Segments, pts: &Points, out: &mut Velo
     let n = pts.len();
     let ns = seg.len();
     let run = |s: usize, o: Out| matrix_col(core, seg, s, pts, o);
-    let (u, v, w) = (&mut out.u[..n * ns], &mut out.v[..n * ns], &mut out.w[..n * ns]);
+    let (u, v, w) = (
+        &mut out.u[..n * ns],
+        &mut out.v[..n * ns],
+        &mut out.w[..n * ns],
+    );
     if n * ns < PAR_THRESHOLD {
-        for (s, ((u, v), w)) in u.chunks_mut(n).zip(v.chunks_mut(n)).zip(w.chunks_mut(n)).enumerate() {
+        for (s, ((u, v), w)) in u
+            .chunks_mut(n)
+            .zip(v.chunks_mut(n))
+            .zip(w.chunks_mut(n))
+            .enumerate()
+        {
             run(s, (u, v, w));
         }
     } else {
@@ -677,12 +817,23 @@ fn velocity_matrix_core(core: Core, seg: &Segments, pts: &Points, out: &mut Velo
 /// Returns segment-major arrays: entry `s * pts.len() + p` is the velocity of segment s
 /// at point p (the segments' `gamma` is ignored).
 pub fn velocity_matrix(core: Core, seg: &Segments, pts: &Points) -> Velocities {
-    let mut out = Velocities::zeros(seg.len() * pts.len());
-    if seg.is_empty() || pts.is_empty() {
-        return out;
-    }
-    velocity_matrix_core(core, seg, pts, &mut out);
+    let mut out = Velocities::default();
+    velocity_matrix_into(core, seg, pts, &mut out);
     out
+}
+
+/// [`velocity_matrix`] into a reused buffer (resized and overwritten): avoids the page
+/// faults of a fresh allocation when called repeatedly.
+pub fn velocity_matrix_into(core: Core, seg: &Segments, pts: &Points, out: &mut Velocities) {
+    let len = seg.len() * pts.len();
+    for c in [&mut out.u, &mut out.v, &mut out.w] {
+        c.clear();
+        c.resize(len, 0.0);
+    }
+    if len == 0 {
+        return;
+    }
+    velocity_matrix_core(core, seg, pts, out);
 }
 
 /// Normal component of [`velocity_matrix`]: entry `s * pts.len() + p` is
@@ -694,7 +845,9 @@ pub fn normal_influence(core: Core, seg: &Segments, pts: &Points, normals: &Poin
     for (s, o) in out.chunks_mut(n.max(1)).enumerate().take(seg.len()) {
         let b = s * n;
         for p in 0..n {
-            o[p] = vm.u[b + p] * normals.x[p] + vm.v[b + p] * normals.y[p] + vm.w[b + p] * normals.z[p];
+            o[p] = vm.u[b + p] * normals.x[p]
+                + vm.v[b + p] * normals.y[p]
+                + vm.w[b + p] * normals.z[p];
         }
     }
     out

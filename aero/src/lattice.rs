@@ -56,8 +56,21 @@ pub struct PanelGeometry {
     pub tau_s: Vec<[f64; 3]>,
     /// Spanwise panel widths (ring leading segment length), m.
     pub ds: Vec<f64>,
-    /// Force application points: bilinear point xi = 0.25, eta = 0.5 of the panel.
+    /// Force application points: bilinear point xi = 0.25, eta = 0.5 of the panel (the
+    /// midpoint of the ring's leading, bound segment for a plane panel).
     pub force_point: Vec<[f64; 3]>,
+}
+
+impl PanelGeometry {
+    /// Collocation points followed by the force points (2 x panels), where induced
+    /// velocities are evaluated.
+    pub fn eval_points(&self) -> Points {
+        let mut p = self.colloc.clone();
+        for q in &self.force_point {
+            p.push(*q);
+        }
+        p
+    }
 }
 
 pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
@@ -136,7 +149,12 @@ pub fn build_geometry(
         }
         for i in 0..d.nc {
             for j in 0..d.ns {
-                let p = [node(i, j), node(i, j + 1), node(i + 1, j + 1), node(i + 1, j)];
+                let p = [
+                    node(i, j),
+                    node(i, j + 1),
+                    node(i + 1, j + 1),
+                    node(i + 1, j),
+                ];
                 let v = [vel(i, j), vel(i, j + 1), vel(i + 1, j + 1), vel(i + 1, j)];
                 let d1 = sub(p[2], p[0]);
                 let d2 = sub(p[1], p[3]);

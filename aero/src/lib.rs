@@ -9,6 +9,8 @@
 //! [`UvlmSolver::step`] (lattice nodes driven from outside, for the structural coupling)
 //! and [`run_prescribed`] (prescribed rigid motion, giving an [`AeroHistory`]).
 #![warn(missing_docs)]
+// Index loops mirror the equations (panel i, j; component k) and stay as they are.
+#![allow(clippy::needless_range_loop)]
 
 pub mod config;
 pub mod error;

@@ -13,12 +13,15 @@
 //! the kinematic and wake-induced velocity; the images of the wing belong to the same
 //! "external" field and are added here). The spanwise term uses a central difference
 //! (zero circulation beyond the tips; the mirror value at a symmetry plane).
-//! Induced drag follows Katz & Plotkin's induced-downwash approach: w_tr is the velocity
-//! induced at the collocation point by the wake, the wing's chordwise (trailing)
-//! segments and their images; the pressure-force x component is reported separately.
+//! Induced drag follows Katz & Plotkin's induced-downwash approach (their eq. 13.153), with
+//! the downwash w_tr taken where the Kutta-Joukowski force acts — at the midpoint of the
+//! panel's bound (leading ring) segment — and induced by the trailing system only: the
+//! wake, the wing's chordwise segments and trailing ring line, and their images. (At the
+//! three-quarter-chord collocation points, as in the book, the drag depends strongly on
+//! nc: span efficiency 0.64 at nc = 1 to 0.97 at nc = 16 for A = 4.) The pressure-force
+//! x component is reported separately.
 
-use crate::lattice::{cross, dot, sub, PanelGeometry, SurfaceDims, FORCE_WEIGHTS};
-use crate::kernels::Velocities;
+use crate::lattice::{cross, sub, PanelGeometry, SurfaceDims, FORCE_WEIGHTS};
 
 /// Loads of one spanwise strip (one column of panels), N and N m.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -107,7 +110,9 @@ pub struct LoadRefs {
     pub symmetry: bool,
 }
 
-/// Loads from circulations and local velocities (see module docs).
+/// Loads from circulations and local velocities (see module docs): `v_tc`, `v_ts` are the
+/// local velocity's components along tau_c and tau_s at the collocation points, `w_tr`
+/// the trailing-system velocity normal to the panel at the force points.
 #[allow(clippy::too_many_arguments)]
 pub fn compute_loads(
     refs: &LoadRefs,
@@ -115,8 +120,9 @@ pub fn compute_loads(
     geom: &PanelGeometry,
     gamma: &[f64],
     dgamma_dt: &[f64],
-    v_local: &[[f64; 3]],
-    v_trail: &Velocities,
+    v_tc: &[f64],
+    v_ts: &[f64],
+    w_tr: &[f64],
     time: f64,
 ) -> StepLoads {
     let np = gamma.len();
@@ -165,14 +171,15 @@ pub fn compute_loads(
                 let gij = gamma[p];
                 let dgc = if i == 0 { gij } else { gij - gamma[p - d.ns] };
                 let dgs = 0.5 * (g(i, j as isize + 1) - g(i, j as isize - 1));
-                let v = v_local[p];
                 let n = [geom.normals.x[p], geom.normals.y[p], geom.normals.z[p]];
-                let dp = rho
-                    * (dot(v, geom.tau_c[p]) * dgc / geom.dc[p]
-                        + dot(v, geom.tau_s[p]) * dgs / geom.ds[p]
-                        + dgamma_dt[p]);
-                let f = [dp * geom.area[p] * n[0], dp * geom.area[p] * n[1], dp * geom.area[p] * n[2]];
-                let w_tr = v_trail.u[p] * n[0] + v_trail.v[p] * n[1] + v_trail.w[p] * n[2];
+                let dp =
+                    rho * (v_tc[p] * dgc / geom.dc[p] + v_ts[p] * dgs / geom.ds[p] + dgamma_dt[p]);
+                let f = [
+                    dp * geom.area[p] * n[0],
+                    dp * geom.area[p] * n[1],
+                    dp * geom.area[p] * n[2],
+                ];
+                let w_tr = w_tr[p];
                 let drag = rho * (-w_tr * dgc * geom.ds[p] + dgamma_dt[p] * geom.area[p] * n[0]);
                 let r = sub(geom.force_point[p], refs.moment_ref);
                 let m = cross(r, f);

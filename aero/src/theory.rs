@@ -25,6 +25,7 @@ pub fn helmbold(aspect_ratio: f64) -> f64 {
 
 /// Bessel J0, J1, Y0, Y1 at x > 0 from the polynomial approximations of
 /// Abramowitz & Stegun 9.4.1-9.4.6 (absolute error below about 1e-7).
+#[allow(clippy::approx_constant)] // coefficients as published by A&S
 pub fn bessel_jy(x: f64) -> (f64, f64, f64, f64) {
     use std::f64::consts::PI;
     if x <= 3.0 {
@@ -98,7 +99,12 @@ pub fn bessel_jy(x: f64) -> (f64, f64, f64, f64) {
             -0.00029166,
         ]);
         let s = 1.0 / x.sqrt();
-        (s * f0 * th0.cos(), s * f1 * th1.cos(), s * f0 * th0.sin(), s * f1 * th1.sin())
+        (
+            s * f0 * th0.cos(),
+            s * f1 * th1.cos(),
+            s * f0 * th0.sin(),
+            s * f1 * th1.sin(),
+        )
     }
 }
 
@@ -125,5 +131,23 @@ pub fn theodorsen_heave(h0: f64, chord: f64, speed: f64, k: f64) -> (f64, f64) {
     let cr = 2.0 * std::f64::consts::PI * omega * h0 / speed;
     let re = cr * g + std::f64::consts::PI * b * omega * omega * h0 / (speed * speed);
     let im = -cr * f;
+    ((re * re + im * im).sqrt(), im.atan2(re))
+}
+
+/// Theodorsen lift coefficient of a plate pitching as alpha = alpha0 sin(omega t) (nose
+/// up) about the point x = a b aft of mid-chord (a = -1/2: quarter chord):
+/// CL = pi b alpha'/U - pi a b^2 alpha''/U^2 + 2 pi C(k) (alpha + b (1/2 - a) alpha'/U),
+/// in phasor form CL = alpha0 [ i pi k + pi a k^2 + 2 pi C(k) (1 + i k (1/2 - a)) ], k = omega b / U
+/// (Theodorsen 1935 with lift positive up; Bisplinghoff, Ashley & Halfman eq. 5-311).
+/// Returns (amplitude, phase) of CL(t) = amplitude sin(omega t + phase), phase in rad.
+pub fn theodorsen_pitch(alpha0: f64, k: f64, a: f64) -> (f64, f64) {
+    use std::f64::consts::PI;
+    let (f, g) = theodorsen(k);
+    // 2 pi C (1 + i k (1/2 - a)) with C = f + i g.
+    let m = k * (0.5 - a);
+    let cr = 2.0 * PI * (f - g * m);
+    let ci = 2.0 * PI * (g + f * m);
+    let re = alpha0 * (PI * a * k * k + cr);
+    let im = alpha0 * (PI * k + ci);
     ((re * re + im * im).sqrt(), im.atan2(re))
 }

@@ -67,7 +67,8 @@ impl Motion {
                         "at least two times, as many as values",
                     ));
                 }
-                if t.windows(2).any(|w| !(w[1] > w[0])) || t.iter().chain(s).any(|v| !v.is_finite())
+                if t.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan())
+                    || t.iter().chain(s).any(|v| !v.is_finite())
                 {
                     return Err(ModelError::invalid(
                         format!("{field}.t"),

@@ -1,0 +1,135 @@
+//! The closed-form references themselves.
+
+use wingdyn_aero::theory::{bessel_jy, helmbold, kussner, theodorsen, theodorsen_heave, wagner};
+
+#[test]
+fn bessel_functions_match_tables() {
+    // Reference: Abramowitz & Stegun, Table 9.1 (10 digits). The polynomial fits
+    // (A&S 9.4.1-9.4.6) claim |error| < 1.1e-7 (Y1, small x) and < 5e-8 otherwise; 2e-7
+    // leaves headroom for the large-x asymptotic forms.
+    let table = [
+        (
+            0.1,
+            0.9975015605,
+            0.0499375260,
+            -1.5342386514,
+            -6.4589510947,
+        ),
+        (
+            0.5,
+            0.9384698072,
+            0.2422684577,
+            -0.4445187335,
+            -1.4714723927,
+        ),
+        (1.0, 0.7651976866, 0.4400505857, 0.0882569642, -0.7812128213),
+        (2.0, 0.2238907791, 0.5767248078, 0.5103756726, -0.1070324315),
+        (
+            5.0,
+            -0.1775967713,
+            -0.3275791376,
+            -0.3085176252,
+            0.1478631434,
+        ),
+        (
+            10.0,
+            -0.2459357645,
+            0.0434727462,
+            0.0556711673,
+            0.2490154242,
+        ),
+    ];
+    for (x, j0, j1, y0, y1) in table {
+        let (a, b, c, d) = bessel_jy(x);
+        // 9.4.5 bounds the error of x Y1(x), so Y1's own tolerance is 2e-7 / x for x < 1.
+        let tol_y1 = 2e-7 / x.min(1.0);
+        for (got, want, name, tol) in [
+            (a, j0, "J0", 2e-7),
+            (b, j1, "J1", 2e-7),
+            (c, y0, "Y0", 2e-7),
+            (d, y1, "Y1", tol_y1),
+        ] {
+            assert!(
+                (got - want).abs() < tol,
+                "{name}({x}) = {got}, table {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn theodorsen_function_matches_tabulated_values() {
+    // Reference: Bisplinghoff, Ashley & Halfman, Aeroelasticity, Table 5-1 (F, G to 3-4
+    // digits). Tolerance 1.5e-3: the table is rounded to 3 decimals.
+    let table = [
+        (0.1, 0.8319, -0.1723),
+        (0.3, 0.6650, -0.1801),
+        (0.5, 0.5979, -0.1507),
+        (1.0, 0.5394, -0.1003),
+    ];
+    for (k, f, g) in table {
+        let (cf, cg) = theodorsen(k);
+        assert!((cf - f).abs() < 1.5e-3, "F({k}) = {cf}, table {f}");
+        assert!((cg - g).abs() < 1.5e-3, "G({k}) = {cg}, table {g}");
+    }
+    // Quasi-steady limit: C(k) -> 1 as k -> 0 (F(0.001) = 0.999 within 1e-2).
+    assert!((theodorsen(0.001).0 - 1.0).abs() < 1e-2);
+}
+
+#[test]
+fn indicial_functions_and_helmbold_limits() {
+    // Wagner starts at 1/2 and tends to 1; Kussner starts at 0 and tends to 1
+    // (R.T. Jones / two-term approximations as defined in references.md): exact algebra,
+    // tolerance round-off.
+    assert!((wagner(0.0) - 0.5).abs() < 1e-12);
+    assert!((wagner(1e4) - 1.0).abs() < 1e-12);
+    assert!(kussner(0.0).abs() < 1e-12);
+    assert!((kussner(1e4) - 1.0).abs() < 1e-12);
+    // Helmbold tends to 2 pi as A grows and to pi A / 2 as A -> 0 (slender wing).
+    assert!((helmbold(1e6) / (2.0 * std::f64::consts::PI) - 1.0).abs() < 1e-5);
+    assert!((helmbold(1e-4) / (std::f64::consts::PI * 1e-4 / 2.0) - 1.0).abs() < 1e-3);
+    // Quasi-steady heave: at small k the lift lags the heave by 90 degrees
+    // (CL = -2 pi h'/U), amplitude 2 pi omega h0 / U.
+    // Pitch about the quarter chord at small k: CL = 2 pi alpha, in phase.
+    let (amp, ph) = wingdyn_aero::theory::theodorsen_pitch(0.01, 1e-4, -0.5);
+    assert!((amp / (2.0 * std::f64::consts::PI * 0.01) - 1.0).abs() < 1e-3);
+    assert!(ph.abs() < 1e-3);
+    let (amp, ph) = theodorsen_heave(0.01, 1.0, 10.0, 1e-3);
+    let omega = 1e-3 * 10.0 / 0.5;
+    assert!((amp / (2.0 * std::f64::consts::PI * omega * 0.01 / 10.0) - 1.0).abs() < 2e-2);
+    assert!((ph + std::f64::consts::FRAC_PI_2).abs() < 2e-2);
+}
+
+#[test]
+fn one_minus_cosine_gust_follows_cs25_341() {
+    // Reference: CS-25.341(a): U_ds = U_ref F_g (H/107)^(1/6); w = U_ds/2 (1 - cos(pi s/H))
+    // on 0 <= s <= 2H, zero outside; s = x0 + U t - x. Exact algebra, round-off tolerance.
+    use wingdyn_aero::gust::{design_gust_velocity, gust_velocity};
+    use wingdyn_aero::GustConfig;
+    assert!((design_gust_velocity(107.0, 17.07, 1.0) - 17.07).abs() < 1e-12);
+    let h = 30.0;
+    let uds = design_gust_velocity(h, 17.07, 0.8);
+    assert!((uds - 17.07 * 0.8 * (30.0f64 / 107.0).powf(1.0 / 6.0)).abs() < 1e-12);
+    let g = GustConfig::OneMinusCosine {
+        gradient: h,
+        u_ref: 17.07,
+        alleviation: 0.8,
+        x0: -5.0,
+        allow_any_gradient: false,
+    };
+    let u = 100.0;
+    // Front at x = -5 + U t. At x = 0: s = U t - 5.
+    let at = |s: f64| gust_velocity(&g, u, 0.0, (s + 5.0) / u);
+    assert_eq!(at(-0.1), 0.0);
+    assert!(at(0.0).abs() < 1e-12);
+    assert!((at(h) - uds).abs() < 1e-9 * uds);
+    assert!((at(0.5 * h) - 0.5 * uds).abs() < 1e-9 * uds);
+    assert!(at(2.0 * h + 0.1) == 0.0);
+    // Sharp-edged and sinusoidal gusts switch on at the front.
+    let s = GustConfig::SharpEdged {
+        amplitude: 2.0,
+        x0: 1.0,
+    };
+    assert_eq!(gust_velocity(&s, 10.0, 1.5, 0.0), 0.0);
+    assert_eq!(gust_velocity(&s, 10.0, 1.5, 0.06), 2.0);
+}
