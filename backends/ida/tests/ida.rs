@@ -1,0 +1,596 @@
+//! Validation of the IDA backend against SUNDIALS' documented output, closed forms
+//! and the interface contract.
+mod problems;
+
+use problems::*;
+use wingdyn_ida::Ida;
+use wingdyn_solver::{solve, Form, Method, Problem, ProblemError, SolverError, Stepper};
+
+/// Sign changes of `x = y[0]` over `[t, t_end]`, located by bisection on the dense
+/// output, plus the largest position and velocity constraint drift seen at step ends.
+pub fn x_crossings<P: Problem, S: Stepper<P>>(
+    s: &mut S,
+    t_end: f64,
+    drift: impl Fn(&[f64]) -> (f64, f64),
+) -> (Vec<f64>, f64, f64) {
+    let mut out = vec![];
+    let (mut dp, mut dv) = (0.0f64, 0.0f64);
+    let mut x_prev = s.y()[0];
+    let mut buf = vec![0.0; s.y().len()];
+    while s.t() < t_end {
+        let t0 = s.t();
+        s.step(t_end).expect("step");
+        let (p, v) = drift(s.y());
+        dp = dp.max(p);
+        dv = dv.max(v);
+        let x_new = s.y()[0];
+        if x_prev != 0.0 && x_prev.signum() != x_new.signum() {
+            let (mut a, mut b) = (t0, s.t());
+            for _ in 0..60 {
+                let m = 0.5 * (a + b);
+                s.interpolate(m, &mut buf).expect("interpolate");
+                if buf[0].signum() == x_prev.signum() {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            out.push(0.5 * (a + b));
+        }
+        x_prev = x_new;
+    }
+    (out, dp, dv)
+}
+
+/// Period from the crossings: T/4, 3T/4, 5T/4, ... are spaced T/2 apart.
+pub fn period_from_crossings(c: &[f64]) -> f64 {
+    2.0 * (c[c.len() - 1] - c[0]) / (c.len() - 1) as f64
+}
+
+/// Robertson through IDA at rtol 1e-8 against the documented `idaRoberts_dns`
+/// output (SUNDIALS, examples/ida/serial/idaRoberts_dns.out) at every printed time
+/// from 0.4 to 4e10: that output was computed at rtol 1e-4, so agreement is asked to
+/// 20 x its tolerance (see `matches_sundials_out`). Mass conservation y1 + y2 + y3 = 1
+/// holds to round-off since it is an equation of the system.
+#[test]
+fn robertson_matches_sundials_documented_output() {
+    for implicit in [false, true] {
+        let m = Ida::new(1e-8, 1e-14);
+        let t_out: Vec<f64> = ROBERTSON_SUNDIALS_OUT.iter().map(|r| r.0).collect();
+        let sol = if implicit {
+            solve(
+                &m,
+                RobertsonImplicit { analytic: true },
+                0.0,
+                &Robertson::Y0,
+                &t_out,
+                false,
+            )
+        } else {
+            solve(&m, Robertson::new(), 0.0, &Robertson::Y0, &t_out, false)
+        }
+        .expect("Robertson");
+        let mut worst_sum = 0.0f64;
+        for ((t, reference), y) in ROBERTSON_SUNDIALS_OUT.iter().zip(&sol.y) {
+            assert!(
+                matches_sundials_out(y, reference),
+                "implicit {implicit}, t = {t:e}: {y:?} vs {reference:?}"
+            );
+            worst_sum = worst_sum.max((y[0] + y[1] + y[2] - 1.0).abs());
+        }
+        // The linear constraint is met to the Newton tolerance (IDA scales its
+        // corrections by 2 / (1 + cj ratio) when the iteration matrix is old, so the
+        // constraint row is not solved exactly): bound 10 x rtol.
+        assert!(worst_sum < 1e-7, "mass conservation {worst_sum:e}");
+        let y = &sol.y[sol.y.len() - 1];
+        eprintln!(
+            "robertson (implicit {implicit}) at 4e10: {:.6e} {:.6e} {:.6e}; sum-1 {worst_sum:.1e}; {:?}",
+            y[0], y[1], y[2], sol.stats
+        );
+    }
+}
+
+/// The implicit form with the interface's default finite-difference iteration
+/// matrix, to t = 40 (beyond, with steps of 1e3 and more, its perturbation of
+/// y2 ~ 1e-10 by up to 1e-3 makes the 3e7 y2^2 term's derivative wrong and Newton
+/// fails: a limitation of the default, not of IDA). Same 20 x reference-rtol bound.
+#[test]
+fn robertson_implicit_with_fd_jacobian() {
+    let t_out: Vec<f64> = ROBERTSON_SUNDIALS_OUT[..3].iter().map(|r| r.0).collect();
+    let sol = solve(
+        &Ida::new(1e-8, 1e-14),
+        RobertsonImplicit { analytic: false },
+        0.0,
+        &Robertson::Y0,
+        &t_out,
+        false,
+    )
+    .expect("Robertson");
+    for ((t, reference), y) in ROBERTSON_SUNDIALS_OUT.iter().zip(&sol.y) {
+        assert!(matches_sundials_out(y, reference), "t = {t:e}: {y:?}");
+    }
+}
+
+/// At the example's own settings (rtol 1e-4, here a scalar atol of 1e-8) IDA
+/// reproduces the printed values to the printed digits' accuracy at t = 0.4 and 40:
+/// 2e-3 relative, 20 x rtol.
+#[test]
+fn robertson_at_example_tolerance() {
+    let sol = solve(
+        &Ida::new(1e-4, 1e-8),
+        Robertson::new(),
+        0.0,
+        &Robertson::Y0,
+        &[0.4, 40.0],
+        false,
+    )
+    .expect("Robertson");
+    for (y, r) in sol
+        .y
+        .iter()
+        .zip([&ROBERTSON_SUNDIALS_OUT[0].1, &ROBERTSON_SUNDIALS_OUT[2].1])
+    {
+        for i in [0, 2] {
+            assert!((y[i] - r[i]).abs() <= 2e-3 * r[i], "{y:?} vs {r:?}");
+        }
+    }
+}
+
+/// The index-3 pendulum (released at 1 rad) against the elliptic-integral period
+/// T = 4 sqrt(L/g) K(sin(theta0/2)) over 5 periods. IDA at rtol 1e-8 with the
+/// multiplier out of the error test and the h-scaled weights of the index-2/3
+/// components (velocities weighted by h, the multiplier by h^2, as in RADAU5): the
+/// velocities are thus controlled only to about rtol / h, so the period from 10 zero
+/// crossings of x is asked to 1e-5 relative (measured 2.2e-6). The position
+/// constraint is an equation and stays at the Newton tolerance (bound 1e-6 L^2,
+/// measured 2.3e-8); the hidden velocity constraint is not enforced in the index-3
+/// form and drifts (bound 1e-3 x 2 L v_max, measured 9.9e-4 / 11).
+#[test]
+fn index3_pendulum_period_and_drift() {
+    let p = Pendulum::new(PendulumForm::Index3);
+    let theta0 = 1.0;
+    let exact = pendulum_period(p.l, p.g, theta0);
+    let y0 = p.y0(theta0);
+    let l = p.l;
+    let mut s = Ida::new(1e-8, 1e-10).init(p, 0.0, &y0).expect("init");
+    let (c, dp, dv) = x_crossings(&mut s, 5.0 * exact, |y| {
+        (
+            (y[0] * y[0] + y[1] * y[1] - l * l).abs(),
+            (2.0 * (y[0] * y[2] + y[1] * y[3])).abs(),
+        )
+    });
+    assert_eq!(c.len(), 10, "crossings {c:?}");
+    let t = period_from_crossings(&c);
+    let rel = (t - exact).abs() / exact;
+    eprintln!(
+        "index-3 pendulum: T = {t:.12} vs {exact:.12} (rel {rel:.2e}), drift pos {dp:.2e} \
+         vel {dv:.2e}, {:?}",
+        s.stats()
+    );
+    assert!(rel < 1e-5, "period error {rel:e}");
+    assert!(dp < 1e-6 * l * l, "position drift {dp:e}");
+    let v_max = (2.0 * 9.81 * l * (1.0 - theta0.cos())).sqrt();
+    assert!(dv < 1e-3 * 2.0 * l * v_max, "velocity drift {dv:e}");
+}
+
+/// The GGL (index-2) pendulum: both position and velocity constraints are equations,
+/// so both drifts stay at the Newton tolerance: the iteration stops when its
+/// correction is below the weighted tolerance, so a constraint residual of
+/// rtol x the constrained quantity is left; bounds 10 x rtol x L^2 for the position
+/// and 10 x rtol x 2 L v_max (v_max = 3.7 m/s) for the velocity constraint. The
+/// period matches to 1e-6 relative and the extra multiplier mu stays zero
+/// (|mu| < 1e-6).
+#[test]
+fn ggl_pendulum_period_and_drift() {
+    let p = Pendulum::new(PendulumForm::Ggl);
+    let theta0 = 1.0;
+    let exact = pendulum_period(p.l, p.g, theta0);
+    let y0 = p.y0(theta0);
+    let l = p.l;
+    let mut s = Ida::new(1e-8, 1e-10).init(p, 0.0, &y0).expect("init");
+    let (c, dp, dv) = x_crossings(&mut s, 5.0 * exact, |y| {
+        (
+            (y[0] * y[0] + y[1] * y[1] - l * l).abs(),
+            (2.0 * (y[0] * y[2] + y[1] * y[3])).abs(),
+        )
+    });
+    assert_eq!(c.len(), 10);
+    let t = period_from_crossings(&c);
+    let rel = (t - exact).abs() / exact;
+    eprintln!(
+        "GGL pendulum: T = {t:.12} vs {exact:.12} (rel {rel:.2e}), drift pos {dp:.2e} vel \
+         {dv:.2e}, mu {:.2e}, {:?}",
+        s.y()[5],
+        s.stats()
+    );
+    assert!(rel < 1e-6, "period error {rel:e}");
+    let v_max = (2.0 * 9.81 * l * (1.0 - theta0.cos())).sqrt();
+    assert!(dp < 10.0 * 1e-8 * l * l, "position drift {dp:e}");
+    assert!(dv < 10.0 * 1e-8 * 2.0 * l * v_max, "velocity drift {dv:e}");
+    assert!(s.y()[5].abs() < 1e-6);
+}
+
+/// The index-3 start: y' of the differential components is M_dd^-1 f_d(y0), so at
+/// rest the velocities' derivatives are the accelerations -2 x lambda / m and
+/// -g - 2 y lambda / m (tangential, g sin(theta0) in magnitude), exactly.
+#[test]
+fn index3_initial_derivative_from_the_differential_rows() {
+    let p = Pendulum::new(PendulumForm::Index3);
+    let y0 = p.y0(0.7);
+    let (m, g) = (p.m, p.g);
+    let s = Ida::default().init(p, 0.0, &y0).expect("init");
+    let yp = s.yp();
+    assert_eq!(&yp[0..2], &[0.0, 0.0]);
+    assert!((yp[2] - (-2.0 * y0[0] * y0[4] / m)).abs() < 1e-14);
+    assert!((yp[3] - (-g - 2.0 * y0[1] * y0[4] / m)).abs() < 1e-14);
+    let a = (yp[2] * yp[2] + yp[3] * yp[3]).sqrt();
+    assert!((a - g * 0.7f64.sin()).abs() < 1e-12);
+    assert_eq!(yp[4], 0.0);
+}
+
+/// An index-1 start that is not consistent: IDACalcIC replaces the algebraic y3 so
+/// that y1 + y2 + y3 = 1 and computes y' from the differential equations.
+#[test]
+fn index1_calc_ic_corrects_algebraic_components() {
+    let s = Ida::default()
+        .init(Robertson::new(), 0.0, &[1.0, 0.0, 0.5])
+        .expect("init");
+    let y = s.y();
+    assert!((y[0] - 1.0).abs() < 1e-14 && y[1].abs() < 1e-14, "{y:?}");
+    assert!(y[2].abs() < 1e-10, "{y:?}");
+    // IDACalcIC's Newton stops at 0.33 x 0.01 of the weighted norm (its default
+    // epiccon), so y' carries a relative error up to about 1e-3 (measured 1.1e-4).
+    assert!((s.yp()[0] + 0.04).abs() < 4e-5, "{:?}", s.yp());
+    assert!((s.yp()[0] + s.yp()[1]).abs() < 1e-12);
+}
+
+/// The harmonic oscillator (explicit form, F = y' - f) against its closed form over
+/// 10 periods at rtol 1e-9: the global error of the BDF solution stays within
+/// 20 x rtol x the number of periods (BDF's global error grows about linearly with
+/// time on this undamped problem).
+#[test]
+fn oscillator_against_closed_form() {
+    let w = 3.0;
+    let t_end = 10.0 * 2.0 * std::f64::consts::PI / w;
+    let y0 = [1.0, 0.5];
+    let sol = solve(
+        &Ida::new(1e-9, 1e-12),
+        Oscillator::new(w),
+        0.0,
+        &y0,
+        &[t_end],
+        false,
+    )
+    .expect("oscillator");
+    let e = Oscillator::exact(w, 0.0, &y0, t_end);
+    let err = (sol.y[0][0] - e[0])
+        .abs()
+        .max((sol.y[0][1] - e[1]).abs() / w);
+    eprintln!("ida oscillator error {err:.2e}, {:?}", sol.stats);
+    assert!(err < 20.0 * 1e-9 * 10.0, "error {err:e}");
+}
+
+/// Every stop lands on the requested time to the bit, including stops 1e-9 apart,
+/// and going backwards is refused.
+#[test]
+fn stops_are_exact() {
+    let stops = [0.1, 0.1 + 1e-9, 0.37, 1.0 / 3.0 + 0.5, 1.7, 2.0, 1e3 / 7.0];
+    let y0 = [1.0, 0.0];
+    let mut s = Ida::new(1e-9, 1e-12)
+        .init(Oscillator::new(2.0), 0.0, &y0)
+        .expect("init");
+    for &t in &stops {
+        s.advance_to(t).expect("advance");
+        assert_eq!(s.t(), t);
+        let e = Oscillator::exact(2.0, 0.0, &y0, t);
+        assert!((s.y()[0] - e[0]).abs() < 1e-5, "t = {t}");
+    }
+    let mut s2 = Ida::new(1e-6, 1e-9)
+        .init(Oscillator::new(2.0), 0.0, &y0)
+        .expect("init");
+    let t = s2.step(0.05).expect("step");
+    assert!(t > 0.0 && t <= 0.05);
+    for _ in 0..1000 {
+        if s2.t() == 0.05 {
+            break;
+        }
+        s2.step(0.05).expect("step");
+        assert!(s2.t() <= 0.05);
+    }
+    assert_eq!(s2.t(), 0.05);
+    assert!(matches!(
+        s.advance_to(1.0),
+        Err(SolverError::InvalidInput { .. })
+    ));
+}
+
+/// Dense output from IDAGetDky inside the last step is accurate (at rtol 1e-9 the
+/// interpolated values are within 1e-6 of the closed form: the interpolating
+/// polynomial is of the current BDF order, one below the step's accuracy at worst),
+/// and a time outside the last step is refused.
+#[test]
+fn interpolation_inside_the_last_step() {
+    let y0 = [1.0, 0.0];
+    let mut s = Ida::new(1e-9, 1e-12)
+        .init(Oscillator::new(2.0), 0.0, &y0)
+        .expect("init");
+    let mut buf = [0.0; 2];
+    while s.t() < 1.0 {
+        let t0 = s.t();
+        let t1 = s.step(1.0).expect("step");
+        let tm = 0.5 * (t0 + t1);
+        s.interpolate(tm, &mut buf).expect("interpolate");
+        let e = Oscillator::exact(2.0, 0.0, &y0, tm);
+        assert!((buf[0] - e[0]).abs() < 1e-6, "t = {tm}");
+    }
+    assert!(matches!(
+        s.interpolate(-1.0, &mut buf),
+        Err(SolverError::InvalidInput { .. })
+    ));
+}
+
+#[derive(Debug)]
+struct OutOfRange(f64);
+impl std::fmt::Display for OutOfRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "load model out of range at t = {}", self.0)
+    }
+}
+impl std::error::Error for OutOfRange {}
+
+/// y' = -y whose residual fails for t > t1 (an error, or a panic).
+struct Failing {
+    t1: f64,
+    panic: bool,
+}
+impl Problem for Failing {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn form(&self) -> Form {
+        Form::Explicit
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        if t > self.t1 {
+            if self.panic {
+                panic!("deliberate panic in the model at t = {t}");
+            }
+            return Err(ProblemError::new(OutOfRange(t)));
+        }
+        f[0] = -y[0];
+        Ok(())
+    }
+}
+
+/// A residual error at t > t1 = 0.5 comes back as SolverError::Problem with the
+/// problem's own error inside and the time reached within one step (h_max = 0.01)
+/// before t1; a panic in the residual is caught at the FFI boundary and reported the
+/// same way instead of aborting the process.
+#[test]
+fn problem_errors_and_panics_are_typed() {
+    for panic in [false, true] {
+        let mut m = Ida::new(1e-8, 1e-10);
+        m.h_max = Some(0.01);
+        let mut s = m
+            .init(Failing { t1: 0.5, panic }, 0.0, &[1.0])
+            .expect("init");
+        let err = s.advance_to(2.0).expect_err("must fail");
+        match &err {
+            SolverError::Problem { t, source } => {
+                assert!(*t <= 0.5 && *t > 0.5 - 0.0101, "t = {t}");
+                assert_eq!(s.t(), *t);
+                if panic {
+                    assert!(source.to_string().contains("deliberate panic"), "{source}");
+                } else {
+                    let e = source.downcast_ref::<OutOfRange>().expect("own error type");
+                    assert!(e.0 > 0.5);
+                }
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+        // The state at the time reached is still the solution there.
+        assert!((s.y()[0] - (-s.t()).exp()).abs() < 1e-6);
+    }
+}
+
+/// The step budget maps to TooManySteps with the time reached.
+#[test]
+fn step_budget_maps_to_too_many_steps() {
+    let mut m = Ida::new(1e-10, 1e-12);
+    m.max_steps = 20;
+    let mut s = m
+        .init(Oscillator::new(2.0), 0.0, &[1.0, 0.0])
+        .expect("init");
+    match s.advance_to(100.0) {
+        Err(SolverError::TooManySteps { t, max_steps }) => {
+            assert_eq!(max_steps, 20);
+            assert!(t > 0.0 && t < 100.0);
+            assert_eq!(s.t(), t);
+        }
+        other => panic!("unexpected {other:?}"),
+    }
+}
+
+/// Options outside their ranges and forms beyond index 3 are refused.
+#[test]
+fn invalid_options_and_forms() {
+    let m = Ida {
+        max_order: 6,
+        ..Ida::default()
+    };
+    assert!(matches!(
+        m.init(Oscillator::new(1.0), 0.0, &[1.0, 0.0]),
+        Err(SolverError::InvalidInput {
+            field: "max_order",
+            ..
+        })
+    ));
+    let m = Ida::new(-1.0, 1e-8);
+    assert!(matches!(
+        m.init(Oscillator::new(1.0), 0.0, &[1.0, 0.0]),
+        Err(SolverError::InvalidInput { field: "rtol", .. })
+    ));
+    assert!(matches!(
+        Ida::default().init(Oscillator::new(1.0), 0.0, &[1.0]),
+        Err(SolverError::InvalidInput { field: "y0", .. })
+    ));
+    assert!(Ida::default().check_form(Form::Mass { index: 3 }).is_ok());
+    assert!(Ida::default()
+        .check_form(Form::Implicit { index: 3 })
+        .is_ok());
+    assert!(matches!(
+        Ida::default().check_form(Form::Implicit { index: 4 }),
+        Err(SolverError::UnsupportedForm { method: "ida", .. })
+    ));
+}
+
+/// restart() after an input change and set_state() both continue from the kept /
+/// given state with the new dynamics: the oscillator's frequency is switched at
+/// t = 1 and the state is replaced at t = 2, and each segment matches its closed
+/// form (1e-7 at rtol 1e-10). Restarts are counted and counters keep growing across
+/// IDAReInit.
+#[test]
+fn restart_and_set_state() {
+    let y0 = [1.0, 0.0];
+    let mut s = Ida::new(1e-10, 1e-12)
+        .init(Oscillator::new(2.0), 0.0, &y0)
+        .expect("init");
+    s.advance_to(1.0).expect("advance");
+    let y1 = [s.y()[0], s.y()[1]];
+    let before = s.stats();
+    s.problem_mut().w = 5.0;
+    s.restart().expect("restart");
+    assert_eq!(s.t(), 1.0);
+    assert_eq!(s.y(), &y1);
+    // y' is recomputed with the new frequency.
+    assert!((s.yp()[1] + 25.0 * y1[0]).abs() < 1e-9);
+    s.advance_to(2.0).expect("advance");
+    let e = Oscillator::exact(5.0, 1.0, &y1, 2.0);
+    assert!((s.y()[0] - e[0]).abs() < 1e-7, "{:?} vs {e:?}", s.y());
+    let mid = s.stats();
+    assert!(mid.steps > before.steps && mid.rhs_evals > before.rhs_evals);
+    assert_eq!(mid.restarts, 1);
+    let y2 = [0.0, 3.0];
+    s.set_state(&y2).expect("set_state");
+    s.advance_to(3.0).expect("advance");
+    let e = Oscillator::exact(5.0, 2.0, &y2, 3.0);
+    assert!((s.y()[0] - e[0]).abs() < 1e-7);
+    assert_eq!(s.stats().restarts, 2);
+    assert!(matches!(
+        s.set_state(&[1.0]),
+        Err(SolverError::InvalidInput { .. })
+    ));
+}
+
+/// The counters are non-zero and consistent: every Newton iteration is one residual
+/// evaluation and one linear solve, Jacobians are re-evaluated only occasionally
+/// (fewer than steps), and the problem saw at least as many residual calls as IDA
+/// reports.
+#[test]
+fn statistics_are_consistent() {
+    let mut s = Ida::new(1e-6, 1e-10)
+        .init(Robertson::new(), 0.0, &Robertson::Y0)
+        .expect("init");
+    s.advance_to(4e5).expect("advance");
+    let st = s.stats();
+    eprintln!(
+        "robertson 4e5 stats {st:?}, LU setups {}",
+        s.linear_setups()
+    );
+    assert!(st.steps > 50);
+    assert!(st.jacobian_evals >= 1 && st.jacobian_evals < st.steps);
+    assert!(st.nonlinear_iterations >= st.steps);
+    assert_eq!(st.linear_solves, st.nonlinear_iterations);
+    assert!(st.rhs_evals >= st.nonlinear_iterations);
+    assert!(st.rejected_steps >= st.nonlinear_failures);
+    assert!(s.linear_setups() >= st.jacobian_evals);
+    assert_eq!(st.restarts, 0);
+    let mut o = Ida::new(1e-8, 1e-10)
+        .init(Oscillator::new(2.0), 0.0, &[1.0, 0.0])
+        .expect("init");
+    o.advance_to(5.0).expect("advance");
+    // Each residual call of IDA is one call of the problem's rhs (the Jacobian is
+    // analytic here), so the problem's own count equals IDA's.
+    assert_eq!(o.problem().calls, o.stats().rhs_evals);
+}
+
+/// Callback timing: when enabled, time inside the callbacks is at least the time
+/// inside the problem's functions, and counts match IDA's residual counter.
+#[test]
+fn callback_timing() {
+    let mut s = Ida::new(1e-6, 1e-10)
+        .init(Robertson::new(), 0.0, &Robertson::Y0)
+        .expect("init");
+    s.enable_timing(true);
+    let before = s.stats().rhs_evals;
+    s.advance_to(40.0).expect("advance");
+    let tm = s.timing().expect("timing");
+    assert_eq!(tm.residual_calls, s.stats().rhs_evals - before);
+    assert!(tm.residual_total >= tm.residual_problem);
+    assert!(tm.jacobian_calls >= 1 && tm.jacobian_total >= tm.jacobian_problem);
+}
+
+/// y' = y^2 from y(0) = 1 blows up at t = 1 (y = 1 / (1 - t)). IDA cannot pass the
+/// singularity: the failure must be a typed error (step-size underflow, Newton
+/// failure, step budget or a non-finite value), with the time reached inside
+/// (0.9, 1) -- not a panic or a wrong result past t = 1.
+#[test]
+fn blow_up_gives_a_typed_error_before_the_singularity() {
+    struct BlowUp;
+    impl Problem for BlowUp {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn form(&self) -> Form {
+            Form::Explicit
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+            f[0] = y[0] * y[0];
+            Ok(())
+        }
+    }
+    let mut m = Ida::new(1e-8, 1e-10);
+    m.max_steps = 100_000;
+    let mut s = m.init(BlowUp, 0.0, &[1.0]).expect("init");
+    let err = s.advance_to(2.0).expect_err("cannot pass t = 1");
+    let t = err.time().expect("time reached");
+    eprintln!("blow-up: {err}");
+    assert!(t > 0.9 && t < 1.0, "t = {t}");
+    assert!(matches!(
+        err,
+        SolverError::StepSizeUnderflow { .. }
+            | SolverError::NonlinearConvergence { .. }
+            | SolverError::TooManySteps { .. }
+            | SolverError::NonFinite { .. }
+            | SolverError::Backend { .. }
+    ));
+}
+
+/// set_state() on the index-3 pendulum mid-run (the state is replaced by itself
+/// projected back onto the circle): y' is recomputed by the index-3 start and the
+/// run continues to the same period (1e-5 relative, as in the test above) over the
+/// remaining 4 periods.
+#[test]
+fn index3_set_state_mid_run() {
+    let p = Pendulum::new(PendulumForm::Index3);
+    let theta0 = 1.0;
+    let exact = pendulum_period(p.l, p.g, theta0);
+    let y0 = p.y0(theta0);
+    let l = p.l;
+    let mut s = Ida::new(1e-8, 1e-10).init(p, 0.0, &y0).expect("init");
+    s.advance_to(0.6 * exact).expect("advance");
+    let mut y = s.y().to_vec();
+    let r = (y[0] * y[0] + y[1] * y[1]).sqrt();
+    y[0] *= l / r;
+    y[1] *= l / r;
+    // Remove the radial velocity component too (consistent hidden constraint).
+    let vr = (y[0] * y[2] + y[1] * y[3]) / (l * l);
+    y[2] -= vr * y[0];
+    y[3] -= vr * y[1];
+    s.set_state(&y).expect("set_state");
+    assert_eq!(s.stats().restarts, 1);
+    let (c, _, _) = x_crossings(&mut s, 5.0 * exact, |_| (0.0, 0.0));
+    let t = period_from_crossings(&c);
+    assert!(c.len() >= 8, "{c:?}");
+    assert!((t - exact).abs() < 1e-5 * exact, "{t} vs {exact}");
+}
