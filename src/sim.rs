@@ -33,6 +33,29 @@ pub struct Record {
     pub dissipated: f64,
     /// Wall time since the start (s).
     pub wall: f64,
+    /// Air loads, in coupled runs.
+    pub aero: Option<AeroSample>,
+}
+
+/// Air loads of one output step of a coupled run.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AeroSample {
+    /// Lift (N).
+    pub lift: f64,
+    /// Induced drag (N).
+    pub induced_drag: f64,
+    /// Pitching moment about the reference point (N m).
+    pub pitching_moment: f64,
+    /// Lift coefficient.
+    pub cl: f64,
+    /// Induced-drag coefficient.
+    pub cdi: f64,
+    /// Pitching-moment coefficient.
+    pub cm: f64,
+    /// Work done by the air loads on the structure since t = 0 (J).
+    pub work: f64,
+    /// Wake rings.
+    pub wake_rings: usize,
 }
 
 /// A failed run: what went wrong and when. Records up to the failure were delivered.
@@ -41,6 +64,9 @@ pub enum RunError {
     /// The integrator failed.
     #[error("integration failed: {0}")]
     Solver(#[from] SolverError),
+    /// The aerodynamics failed (coupled runs).
+    #[error(transparent)]
+    Aero(#[from] crate::coupling::AeroFailure),
     /// The output sink failed.
     #[error("output failed at t = {t}: {message}")]
     Output {
@@ -75,7 +101,7 @@ pub struct Summary {
     pub records: usize,
 }
 
-fn constraint_norms(model: &Model, t: f64, q: &[f64], qd: &[f64]) -> (f64, f64) {
+pub(crate) fn constraint_norms(model: &Model, t: f64, q: &[f64], qd: &[f64]) -> (f64, f64) {
     let m = model.nc();
     let mut phi = vec![0.0; m];
     model.phi(q, t, &mut phi);
@@ -133,6 +159,7 @@ pub fn run<P: Structural, M: Method>(
             phid_norm,
             dissipated,
             wall: start.elapsed().as_secs_f64(),
+            aero: None,
         };
         *records += 1;
         sink.record(&r)

@@ -1,4 +1,6 @@
 //! Aeroelastic coupling: the vortex lattice rides on the bodies.
 mod map;
+mod run;
 
 pub use map::LatticeMap;
+pub use run::{run_loose, AeroFailure};
