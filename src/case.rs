@@ -158,6 +158,34 @@ pub enum BackendConfig {
         /// Absolute tolerance.
         atol: f64,
     },
+    /// SUNDIALS IDA (variable-order BDF; every formulation).
+    Ida {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+        /// Largest BDF order (1 to 5).
+        #[serde(default = "five")]
+        max_order: u8,
+    },
+    /// diffsol's BDF (ODEs and index-1 DAEs).
+    DiffsolBdf {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+    },
+    /// diffsol's ESDIRK34 singly diagonally implicit Runge-Kutta.
+    DiffsolSdirk {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+    },
+}
+
+fn five() -> u8 {
+    5
 }
 
 impl BackendConfig {
@@ -170,7 +198,36 @@ impl BackendConfig {
     pub fn rtol(&self) -> Option<f64> {
         match self {
             Self::Rk4 { .. } => None,
-            Self::Dopri5 { rtol, .. } => Some(*rtol),
+            Self::Dopri5 { rtol, .. }
+            | Self::Ida { rtol, .. }
+            | Self::DiffsolBdf { rtol, .. }
+            | Self::DiffsolSdirk { rtol, .. } => Some(*rtol),
+        }
+    }
+
+    /// The absolute tolerance, for adaptive methods.
+    pub fn atol(&self) -> Option<f64> {
+        match self {
+            Self::Rk4 { .. } => None,
+            Self::Dopri5 { atol, .. }
+            | Self::Ida { atol, .. }
+            | Self::DiffsolBdf { atol, .. }
+            | Self::DiffsolSdirk { atol, .. } => Some(*atol),
+        }
+    }
+
+    /// The same kind of backend with other tolerances (fixed-step RK4 unchanged).
+    pub fn with_tolerances(&self, rtol: f64, atol: f64) -> Self {
+        match *self {
+            Self::Rk4 { dt } => Self::Rk4 { dt },
+            Self::Dopri5 { .. } => Self::Dopri5 { rtol, atol },
+            Self::Ida { max_order, .. } => Self::Ida {
+                rtol,
+                atol,
+                max_order,
+            },
+            Self::DiffsolBdf { .. } => Self::DiffsolBdf { rtol, atol },
+            Self::DiffsolSdirk { .. } => Self::DiffsolSdirk { rtol, atol },
         }
     }
 
@@ -179,6 +236,9 @@ impl BackendConfig {
         match self {
             Self::Rk4 { .. } => "rk4",
             Self::Dopri5 { .. } => "dopri5",
+            Self::Ida { .. } => "ida",
+            Self::DiffsolBdf { .. } => "diffsol-bdf",
+            Self::DiffsolSdirk { .. } => "diffsol-sdirk",
         }
     }
 }
@@ -277,9 +337,26 @@ impl Case {
         positive("solver.output_dt", s.output_dt, "s")?;
         match s.backend {
             BackendConfig::Rk4 { dt } => positive("solver.backend.dt", dt, "s")?,
-            BackendConfig::Dopri5 { rtol, atol } => {
+            BackendConfig::Dopri5 { rtol, atol }
+            | BackendConfig::DiffsolBdf { rtol, atol }
+            | BackendConfig::DiffsolSdirk { rtol, atol } => {
                 positive("solver.backend.rtol", rtol, "")?;
                 positive("solver.backend.atol", atol, "")?;
+            }
+            BackendConfig::Ida {
+                rtol,
+                atol,
+                max_order,
+            } => {
+                positive("solver.backend.rtol", rtol, "")?;
+                positive("solver.backend.atol", atol, "")?;
+                if !(1..=5).contains(&max_order) {
+                    return Err(ModelError::invalid(
+                        "solver.backend.max_order",
+                        max_order,
+                        "1 ..= 5",
+                    ));
+                }
             }
         }
         if let FormulationKind::Index1 { alpha, beta, .. } = s.formulation {

@@ -56,22 +56,32 @@ pub fn all_formulations() -> Vec<FormulationKind> {
 
 /// The backends compared by default, at relative tolerance `rtol`.
 pub fn all_backends(rtol: f64, rk4_dt: f64) -> Vec<BackendConfig> {
+    let atol = rtol * 1e-2;
     vec![
         BackendConfig::Rk4 { dt: rk4_dt },
-        BackendConfig::Dopri5 {
+        BackendConfig::Dopri5 { rtol, atol },
+        BackendConfig::Ida {
             rtol,
-            atol: rtol * 1e-2,
+            atol,
+            max_order: 5,
         },
+        BackendConfig::DiffsolBdf { rtol, atol },
+        BackendConfig::DiffsolSdirk { rtol, atol },
     ]
 }
 
-/// Whether a pair is sensible: explicit methods need an ODE.
+/// Whether a pair is sensible: explicit methods and diffsol need an ODE (diffsol
+/// takes index-1 mass forms, but the index-1 formulation here is already an ODE); IDA
+/// takes every formulation; a build without IDA leaves its pairs out.
 pub fn sensible(f: &FormulationKind, b: &BackendConfig) -> bool {
     let ode = matches!(
         f,
         FormulationKind::JointCoordinates | FormulationKind::Index1 { .. }
     );
-    ode || !b.is_explicit()
+    match b {
+        BackendConfig::Ida { .. } => cfg!(feature = "ida"),
+        _ => ode,
+    }
 }
 
 fn energy_error(recs: &[Record]) -> f64 {

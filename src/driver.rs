@@ -4,6 +4,7 @@ use crate::formulation::{FormulationKind, Ggl, Index1, Index3, JointCoordinates,
 use crate::model::{Model, ModelError};
 use crate::modes::static_equilibrium;
 use crate::sim::{run, RunError, Sink, Summary};
+use wingdyn_diffsol::{DiffsolBdf, DiffsolSdirk};
 use wingdyn_rk::{Dopri5, Rk4};
 
 /// A run that could not start or did not finish.
@@ -45,6 +46,37 @@ fn with_backend<P: Structural>(
         BackendConfig::Dopri5 { rtol, atol } => {
             run(&Dopri5::new(rtol, atol), problem, 0.0, y0, t_out, sink)
         }
+        BackendConfig::DiffsolBdf { rtol, atol } => {
+            run(&DiffsolBdf::new(rtol, atol), problem, 0.0, y0, t_out, sink)
+        }
+        BackendConfig::DiffsolSdirk { rtol, atol } => run(
+            &DiffsolSdirk::new(rtol, atol),
+            problem,
+            0.0,
+            y0,
+            t_out,
+            sink,
+        ),
+        #[cfg(feature = "ida")]
+        BackendConfig::Ida {
+            rtol,
+            atol,
+            max_order,
+        } => {
+            let mut m = wingdyn_ida::Ida::new(rtol, atol);
+            m.max_order = max_order;
+            run(&m, problem, 0.0, y0, t_out, sink)
+        }
+        #[cfg(not(feature = "ida"))]
+        BackendConfig::Ida { .. } => Err(RunError::Solver(
+            wingdyn_solver::SolverError::UnsupportedForm {
+                method: "ida",
+                form: "any problem".into(),
+                hint: "this build has no SUNDIALS IDA (built without the `ida` feature); \
+                       use diffsol-bdf or diffsol-sdirk"
+                    .into(),
+            },
+        )),
     }
 }
 

@@ -41,6 +41,9 @@ enum Formulation {
 enum Backend {
     Rk4,
     Dopri5,
+    Ida,
+    DiffsolBdf,
+    DiffsolSdirk,
 }
 
 #[derive(Subcommand)]
@@ -129,13 +132,18 @@ fn apply_overrides(
         };
     }
     if let Some(b) = b {
-        let (rtol, atol) = match case.solver.backend {
-            BackendConfig::Dopri5 { rtol, atol } => (rtol, atol),
-            BackendConfig::Rk4 { .. } => (1e-8, 1e-10),
-        };
+        let b0 = case.solver.backend;
+        let (rtol, atol) = (b0.rtol().unwrap_or(1e-8), b0.atol().unwrap_or(1e-10));
         case.solver.backend = match b {
             Backend::Rk4 => BackendConfig::Rk4 { dt: 1e-4 },
             Backend::Dopri5 => BackendConfig::Dopri5 { rtol, atol },
+            Backend::Ida => BackendConfig::Ida {
+                rtol,
+                atol,
+                max_order: 5,
+            },
+            Backend::DiffsolBdf => BackendConfig::DiffsolBdf { rtol, atol },
+            Backend::DiffsolSdirk => BackendConfig::DiffsolSdirk { rtol, atol },
         };
     }
     if let Some(t) = t_end {

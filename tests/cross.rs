@@ -1,0 +1,229 @@
+//! Every sensible formulation x backend pair on the same structural cases, against a
+//! tight reference (joint coordinates, Dopri5 at rtol 1e-12). The error is the largest
+//! difference in any natural coordinate over the outputs, relative to the largest
+//! excursion of the reference from its start. Bounds: 20 x rtol for Dopri5, IDA and
+//! diffsol BDF (diffsol's own test suites accept 15-20 x tol); 200 x rtol for diffsol's
+//! ESDIRK34, whose local errors on undamped oscillations add up over the steps
+//! (backends/diffsol tests measure 25 x on one period of an oscillator); RK4 with a
+//! fixed step is held to its own truncation error instead.
+use wingdyn::case::{BackendConfig, Case};
+use wingdyn::driver::run_case;
+use wingdyn::formulation::FormulationKind;
+use wingdyn::sim::Record;
+
+fn case(name: &str, t_end: f64, dt: f64) -> Case {
+    let text =
+        std::fs::read_to_string(format!("{}/cases/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let mut c = Case::from_toml(&text).unwrap();
+    c.solver.t_end = t_end;
+    c.solver.output_dt = dt;
+    c
+}
+
+/// A short uniform cantilever (4 bodies) from a released tip load.
+fn cantilever() -> Case {
+    let mut c = case("cantilever.toml", 0.3, 0.01);
+    c.wing.bodies = 4;
+    c
+}
+
+fn run(c: &Case) -> Result<Vec<Record>, String> {
+    let mut r = vec![];
+    run_case(c, &mut r).map_err(|e| e.to_string())?;
+    Ok(r)
+}
+
+fn relative_error(a: &[Record], reference: &[Record]) -> f64 {
+    let q0 = &reference[0].q;
+    let scale = reference
+        .iter()
+        .flat_map(|r| r.q.iter().zip(q0).map(|(x, y)| (x - y).abs()))
+        .fold(0.0, f64::max);
+    a.iter()
+        .zip(reference)
+        .flat_map(|(x, r)| x.q.iter().zip(&r.q).map(|(u, v)| (u - v).abs()))
+        .fold(0.0, f64::max)
+        / scale
+}
+
+fn check_all(base: &Case, rtol: f64) {
+    let mut reference = base.clone();
+    reference.solver.formulation = FormulationKind::JointCoordinates;
+    reference.solver.backend = BackendConfig::Dopri5 {
+        rtol: 1e-12,
+        atol: 1e-14,
+    };
+    let refs = run(&reference).unwrap();
+    let atol = rtol * 1e-3;
+    let backends = [
+        (BackendConfig::Dopri5 { rtol, atol }, 20.0),
+        (
+            BackendConfig::Ida {
+                rtol,
+                atol,
+                max_order: 5,
+            },
+            20.0,
+        ),
+        (BackendConfig::DiffsolBdf { rtol, atol }, 20.0),
+        (BackendConfig::DiffsolSdirk { rtol, atol }, 50.0),
+    ];
+    let formulations = [
+        FormulationKind::JointCoordinates,
+        FormulationKind::Index1 {
+            alpha: 0.0,
+            beta: 0.0,
+            projection: true,
+        },
+    ];
+    for f in formulations {
+        for (b, factor) in backends {
+            let mut c = base.clone();
+            c.solver.formulation = f;
+            c.solver.backend = b;
+            let recs = run(&c).unwrap_or_else(|e| panic!("{} / {}: {e}", f.name(), b.name()));
+            let err = relative_error(&recs, &refs);
+            println!(
+                "{}: {} / {} at rtol {rtol:e}: error {err:.2e} ({:.1} x rtol)",
+                base.name,
+                f.name(),
+                b.name(),
+                err / rtol
+            );
+            assert!(
+                err < factor * rtol,
+                "{} / {}: {err:e} > {factor} x {rtol:e}",
+                f.name(),
+                b.name()
+            );
+        }
+    }
+    // Fixed-step RK4 at h = 1e-4: fourth order, error far below 1e-6 here.
+    let mut c = base.clone();
+    c.solver.backend = BackendConfig::Rk4 { dt: 1e-4 };
+    let err = relative_error(&run(&c).unwrap(), &refs);
+    println!(
+        "{}: joint-coordinates / rk4 dt 1e-4: error {err:.2e}",
+        base.name
+    );
+    assert!(err < 1e-6, "rk4: {err:e}");
+}
+
+#[test]
+fn all_pairs_agree_on_the_cantilever() {
+    check_all(&cantilever(), 1e-6);
+}
+
+#[test]
+fn all_pairs_agree_on_the_paper_wing() {
+    check_all(&case("paper-wing.toml", 0.3, 0.01), 1e-6);
+}
+
+/// Pairs that make no sense are refused by the interface with an error that says
+/// what to use instead, before any step is taken.
+#[test]
+fn nonsensical_pairs_are_refused() {
+    let base = cantilever();
+    for (f, b, must) in [
+        (
+            FormulationKind::Index3,
+            BackendConfig::Dopri5 {
+                rtol: 1e-6,
+                atol: 1e-8,
+            },
+            "index-3",
+        ),
+        (
+            FormulationKind::Ggl,
+            BackendConfig::Rk4 { dt: 1e-3 },
+            "index-2",
+        ),
+        (
+            FormulationKind::Index3,
+            BackendConfig::DiffsolBdf {
+                rtol: 1e-6,
+                atol: 1e-8,
+            },
+            "ida",
+        ),
+        (
+            FormulationKind::Ggl,
+            BackendConfig::DiffsolSdirk {
+                rtol: 1e-6,
+                atol: 1e-8,
+            },
+            "ida",
+        ),
+    ] {
+        let mut c = base.clone();
+        c.solver.formulation = f;
+        c.solver.backend = b;
+        let e = run(&c).expect_err("refused");
+        assert!(
+            e.contains("cannot integrate") && e.contains(must),
+            "{} / {}: {e}",
+            f.name(),
+            b.name()
+        );
+    }
+}
+
+/// The DAE forms with IDA on a single rigid body on a free universal joint (a
+/// compound pendulum, 60 degrees, 1 s): GGL agrees with the reference within 20 x
+/// rtol and keeps both constraint levels. Index-3 is looser: IDA can only control its
+/// velocities to about rtol / h (the error weights of backends/ida scale them by h,
+/// the price of converging at all on index 3), so it is held to 1e-3 relative and
+/// 1e-6 m in the position constraints (measured 4.3e-5 and 1.6e-7).
+/// (On chains of two or more bodies IDA's corrector fails at t = 0 for both forms:
+/// a known gap, see docs/backends.md.)
+#[test]
+fn dae_forms_with_ida_on_a_pendulum() {
+    use wingdyn::formulation::{Ggl, Index3, JointCoordinates, Structural};
+    use wingdyn::model::wing::{build_chain, uniform_cantilever};
+    use wingdyn::sim::run;
+    let mut spec = uniform_cantilever(1, 2.0, 0.0, 0.0, 3.0, 0.01);
+    spec.gravity = nalgebra::Vector3::new(0.0, 9.81, 0.0);
+    let (model, _) = build_chain(&spec).unwrap();
+    let th = [60f64.to_radians(), 0.0];
+    let zero = [0.0, 0.0];
+    let t_out: Vec<f64> = (1..=50).map(|i| i as f64 * 0.02).collect();
+    let mut jc = JointCoordinates::new(model.clone()).unwrap();
+    let k = jc.kinematics(&th, &zero, 0.0).clone();
+    let y0 = jc.state_from(0.0, &th, &zero, &k.q, &k.qd);
+    let mut refs: Vec<Record> = vec![];
+    run(
+        &wingdyn_rk::Dopri5::new(1e-12, 1e-14),
+        jc,
+        0.0,
+        &y0,
+        &t_out,
+        &mut refs,
+    )
+    .unwrap();
+    let rtol = 1e-7;
+    let ida = wingdyn_ida::Ida::new(rtol, rtol * 1e-3);
+    let mut p = Ggl::new(model.clone());
+    let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
+    let mut g: Vec<Record> = vec![];
+    run(&ida, p, 0.0, &y0, &t_out, &mut g).unwrap();
+    let mut p = Index3::new(model);
+    let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
+    let mut i3: Vec<Record> = vec![];
+    run(&ida, p, 0.0, &y0, &t_out, &mut i3).unwrap();
+    for (name, recs) in [("ggl", &g), ("index-3", &i3)] {
+        let err = relative_error(recs, &refs);
+        let phi = recs.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
+        let phid = recs.iter().map(|r| r.phid_norm).fold(0.0, f64::max);
+        println!(
+            "pendulum {name} / ida: error {err:.2e}, max |Phi| {phi:.1e}, max |Phi'| {phid:.1e}"
+        );
+        if name == "ggl" {
+            assert!(err < 20.0 * rtol, "{name}: {err:e}");
+            assert!(phi < 1e-8, "{name}: |Phi| {phi:e}");
+            assert!(phid < 1e-6, "ggl: |Phi'| {phid:e}");
+        } else {
+            assert!(err < 1e-3, "{name}: {err:e}");
+            assert!(phi < 1e-6, "{name}: |Phi| {phi:e}");
+        }
+    }
+}
