@@ -19,5 +19,8 @@ pub mod output;
 pub mod sim;
 
 pub use wingdyn_aero as aero;
+pub use wingdyn_diffsol as diffsol;
+#[cfg(feature = "ida")]
+pub use wingdyn_ida as ida;
 pub use wingdyn_rk as rk;
 pub use wingdyn_solver as solver;

@@ -77,7 +77,7 @@ fn check_all(base: &Case, rtol: f64) {
         },
     ];
     for f in formulations {
-        for (b, factor) in backends {
+        for &(b, factor) in &backends {
             let mut c = base.clone();
             c.solver.formulation = f;
             c.solver.backend = b;
@@ -176,6 +176,7 @@ fn nonsensical_pairs_are_refused() {
 /// 1e-6 m in the position constraints (measured 4.3e-5 and 1.6e-7).
 /// (On chains of two or more bodies IDA's corrector fails at t = 0 for both forms:
 /// a known gap, see docs/backends.md.)
+#[cfg(feature = "ida")]
 #[test]
 fn dae_forms_with_ida_on_a_pendulum() {
     use wingdyn::formulation::{Ggl, Index3, JointCoordinates, Structural};
@@ -201,7 +202,7 @@ fn dae_forms_with_ida_on_a_pendulum() {
     )
     .unwrap();
     let rtol = 1e-7;
-    let ida = wingdyn_ida::Ida::new(rtol, rtol * 1e-3);
+    let ida = wingdyn::ida::Ida::new(rtol, rtol * 1e-3);
     let mut p = Ggl::new(model.clone());
     let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
     let mut g: Vec<Record> = vec![];
