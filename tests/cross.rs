@@ -55,19 +55,19 @@ fn check_all(base: &Case, rtol: f64) {
     };
     let refs = run(&reference).unwrap();
     let atol = rtol * 1e-3;
-    let backends = [
+    let mut backends = vec![
         (BackendConfig::Dopri5 { rtol, atol }, 20.0),
-        (
-            BackendConfig::Ida {
-                rtol,
-                atol,
-                max_order: 5,
-            },
-            20.0,
-        ),
         (BackendConfig::DiffsolBdf { rtol, atol }, 20.0),
         (BackendConfig::DiffsolSdirk { rtol, atol }, 50.0),
     ];
+    if cfg!(feature = "ida") {
+        let ida = BackendConfig::Ida {
+            rtol,
+            atol,
+            max_order: 5,
+        };
+        backends.push((ida, 20.0));
+    }
     let formulations = [
         FormulationKind::JointCoordinates,
         FormulationKind::Index1 {

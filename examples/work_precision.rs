@@ -1,0 +1,77 @@
+//! Work-precision study on the seed's wing (structure only, released tip load):
+//! error against a tight reference vs wall time, rtol 1e-4 .. 1e-10, for every
+//! sensible formulation x backend pair. Prints a markdown table (docs/performance.md).
+//!
+//! `cargo run --release --example work_precision -- [t_end_joint] [t_end_index1]`
+use wingdyn::case::{BackendConfig, Case};
+use wingdyn::compare::{compare, sensible};
+use wingdyn::formulation::FormulationKind;
+
+fn main() -> Result<(), String> {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let args: Vec<f64> = std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect();
+    let t_joint = args.first().copied().unwrap_or(10.0);
+    let t_index1 = args.get(1).copied().unwrap_or(1.0);
+    let text = include_str!("../cases/paper-wing.toml");
+    let base = Case::from_toml(text).map_err(|e| e.to_string())?;
+    println!("| formulation | backend | rtol | t_end (s) | wall (s) | steps | f evals | jac evals | max abs dq (m) |");
+    println!("| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    for (f, t_end) in [
+        (FormulationKind::JointCoordinates, t_joint),
+        (
+            FormulationKind::Index1 {
+                alpha: 0.0,
+                beta: 0.0,
+                projection: true,
+            },
+            t_index1,
+        ),
+    ] {
+        let mut case = base.clone();
+        case.solver.t_end = t_end;
+        case.solver.output_dt = 0.01;
+        for k in [4, 6, 8, 10] {
+            let rtol = 10f64.powi(-k);
+            let atol = rtol * 1e-2;
+            let pairs: Vec<_> = [
+                BackendConfig::Dopri5 { rtol, atol },
+                BackendConfig::Ida {
+                    rtol,
+                    atol,
+                    max_order: 5,
+                },
+                BackendConfig::DiffsolBdf { rtol, atol },
+                BackendConfig::DiffsolSdirk { rtol, atol },
+            ]
+            .into_iter()
+            .filter(|b| sensible(&f, b))
+            .map(|b| (f, b))
+            .collect();
+            for r in compare(&case, &pairs, 1e-12)? {
+                if r.error.is_empty() {
+                    println!(
+                        "| {} | {} | {:.0e} | {} | {:.3} | {} | {} | {} | {:.2e} |",
+                        r.formulation,
+                        r.backend,
+                        r.rtol,
+                        t_end,
+                        r.wall_s,
+                        r.steps,
+                        r.f_evals,
+                        r.jac_evals,
+                        r.max_diff
+                    );
+                } else {
+                    println!(
+                        "| {} | {} | {:.0e} | {} | failed: {} | | | | |",
+                        r.formulation, r.backend, r.rtol, t_end, r.error
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
