@@ -1,10 +1,9 @@
 //! The DAE forms for implicit backends, both with a constant mass matrix so that
 //! IDA and diffsol can take them as `M y' = f(t, y)`.
-use faer::linalg::solvers::Solve;
 use faer::Mat;
 use wingdyn_solver::{Form, Problem, ProblemError};
 
-use super::{add_matvec_t, matvec, Structural};
+use super::{add_matvec_t, matvec, Index1, Structural};
 use crate::model::{Model, ModelError};
 
 fn block_mass(model: &Model, extra: usize) -> Mat<f64> {
@@ -24,35 +23,8 @@ fn block_mass(model: &Model, extra: usize) -> Mat<f64> {
 
 /// Consistent multipliers `lambda` at `(q, q', t)` from the index-1 system.
 fn consistent_lambda(model: &Model, t: f64, q: &[f64], qd: &[f64]) -> Result<Vec<f64>, ModelError> {
-    let (n, m) = (model.nq(), model.nc());
-    let mut phi_q = Mat::zeros(m, n);
-    model.phi_q(q, &mut phi_q);
-    let mut aug = Mat::zeros(n + m, n + m);
-    for j in 0..n {
-        for i in 0..n {
-            aug[(i, j)] = model.mass()[(i, j)];
-        }
-    }
-    for r in 0..m {
-        for j in 0..n {
-            aug[(n + r, j)] = phi_q[(r, j)];
-            aug[(j, n + r)] = phi_q[(r, j)];
-        }
-    }
-    let mut b = vec![0.0; n + m];
-    model.forces(q, qd, &mut b[..n]);
-    model.gamma(q, qd, t, &mut b[n..]);
-    let mut x = Mat::from_fn(n + m, 1, |i, _| b[i]);
-    aug.partial_piv_lu().solve_in_place(x.as_mut());
-    let lam: Vec<f64> = (0..m).map(|i| x[(n + i, 0)]).collect();
-    if lam.iter().any(|v| !v.is_finite()) {
-        return Err(ModelError::Singular {
-            what: "augmented matrix [M Phi_q^T; Phi_q 0]",
-            t,
-            hint: "redundant constraints or a massless degree of freedom",
-        });
-    }
-    Ok(lam)
+    let mut index1 = Index1::new(model.clone(), 0.0, 0.0, false);
+    index1.multipliers(t, q, qd)
 }
 
 /// The index-3 DAE as it stands: `y = [q, v, lambda]`,

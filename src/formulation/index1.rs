@@ -41,6 +41,19 @@ impl Index1 {
         }
     }
 
+    /// The Lagrange multipliers of the constraints at `(q, q', t)` (without Baumgarte
+    /// terms): consistent initial values for the DAE forms.
+    pub fn multipliers(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<Vec<f64>, ModelError> {
+        let n = self.model.nq();
+        self.accelerations(t, q, qd)
+            .map_err(|_| ModelError::Singular {
+                what: "augmented matrix [M Phi_q^T; Phi_q 0]",
+                t,
+                hint: "redundant constraints or a massless degree of freedom",
+            })?;
+        Ok(self.buf[n..].to_vec())
+    }
+
     /// Accelerations and multipliers at `(q, q', t)`, into `self.buf`.
     fn accelerations(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), ProblemError> {
         let (n, m) = (self.model.nq(), self.model.nc());
