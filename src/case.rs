@@ -189,11 +189,6 @@ fn five() -> u8 {
 }
 
 impl BackendConfig {
-    /// Whether the method is explicit (accepts only ODEs).
-    pub fn is_explicit(&self) -> bool {
-        matches!(self, Self::Rk4 { .. } | Self::Dopri5 { .. })
-    }
-
     /// The relative tolerance, for adaptive methods.
     pub fn rtol(&self) -> Option<f64> {
         match self {
@@ -213,21 +208,6 @@ impl BackendConfig {
             | Self::Ida { atol, .. }
             | Self::DiffsolBdf { atol, .. }
             | Self::DiffsolSdirk { atol, .. } => Some(*atol),
-        }
-    }
-
-    /// The same kind of backend with other tolerances (fixed-step RK4 unchanged).
-    pub fn with_tolerances(&self, rtol: f64, atol: f64) -> Self {
-        match *self {
-            Self::Rk4 { dt } => Self::Rk4 { dt },
-            Self::Dopri5 { .. } => Self::Dopri5 { rtol, atol },
-            Self::Ida { max_order, .. } => Self::Ida {
-                rtol,
-                atol,
-                max_order,
-            },
-            Self::DiffsolBdf { .. } => Self::DiffsolBdf { rtol, atol },
-            Self::DiffsolSdirk { .. } => Self::DiffsolSdirk { rtol, atol },
         }
     }
 

@@ -172,7 +172,7 @@ fn nonsensical_pairs_are_refused() {
 /// compound pendulum, 60 degrees, 1 s): GGL agrees with the reference within 20 x
 /// rtol and keeps both constraint levels. Index-3 is looser: IDA can only control its
 /// velocities to about rtol / h (the error weights of backends/ida scale them by h,
-/// the price of converging at all on index 3), so it is held to 1e-3 relative and
+/// the price of converging at all on index 3), so it is held to 2e-4 relative and
 /// 1e-6 m in the position constraints (measured 4.3e-5 and 1.6e-7).
 /// (On chains of two or more bodies IDA's corrector fails at t = 0 for both forms:
 /// a known gap, see docs/backends.md.)
@@ -223,7 +223,7 @@ fn dae_forms_with_ida_on_a_pendulum() {
             assert!(phi < 1e-8, "{name}: |Phi| {phi:e}");
             assert!(phid < 1e-6, "ggl: |Phi'| {phid:e}");
         } else {
-            assert!(err < 1e-3, "{name}: {err:e}");
+            assert!(err < 2e-4, "{name}: {err:e}");
             assert!(phi < 1e-6, "{name}: |Phi| {phi:e}");
         }
     }

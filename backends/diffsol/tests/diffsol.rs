@@ -2,6 +2,7 @@
 //! forms and the interface contract.
 #[path = "../../ida/tests/problems/mod.rs"]
 mod problems;
+use problems::{Failing, OutOfRange};
 
 use problems::*;
 use wingdyn_diffsol::{DiffsolBdf, DiffsolSdirk};
@@ -308,39 +309,6 @@ fn refused_forms() {
         Form::Mass { index: 1 },
     ] {
         assert!(DiffsolBdf::new(1e-6, 1e-8).check_form(form).is_ok());
-    }
-}
-
-#[derive(Debug)]
-struct OutOfRange(f64);
-impl std::fmt::Display for OutOfRange {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "load model out of range at t = {}", self.0)
-    }
-}
-impl std::error::Error for OutOfRange {}
-
-/// y' = -y whose right-hand side fails for t > t1 (an error, or a panic).
-struct Failing {
-    t1: f64,
-    panic: bool,
-}
-impl Problem for Failing {
-    fn dim(&self) -> usize {
-        1
-    }
-    fn form(&self) -> Form {
-        Form::Explicit
-    }
-    fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
-        if t > self.t1 {
-            if self.panic {
-                panic!("deliberate panic in the model at t = {t}");
-            }
-            return Err(ProblemError::new(OutOfRange(t)));
-        }
-        f[0] = -y[0];
-        Ok(())
     }
 }
 

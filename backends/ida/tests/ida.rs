@@ -1,6 +1,7 @@
 //! Validation of the IDA backend against SUNDIALS' documented output, closed forms
 //! and the interface contract.
 mod problems;
+use problems::{Failing, OutOfRange};
 
 use problems::*;
 use wingdyn_ida::Ida;
@@ -327,39 +328,6 @@ fn interpolation_inside_the_last_step() {
         s.interpolate(-1.0, &mut buf),
         Err(SolverError::InvalidInput { .. })
     ));
-}
-
-#[derive(Debug)]
-struct OutOfRange(f64);
-impl std::fmt::Display for OutOfRange {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "load model out of range at t = {}", self.0)
-    }
-}
-impl std::error::Error for OutOfRange {}
-
-/// y' = -y whose residual fails for t > t1 (an error, or a panic).
-struct Failing {
-    t1: f64,
-    panic: bool,
-}
-impl Problem for Failing {
-    fn dim(&self) -> usize {
-        1
-    }
-    fn form(&self) -> Form {
-        Form::Explicit
-    }
-    fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
-        if t > self.t1 {
-            if self.panic {
-                panic!("deliberate panic in the model at t = {t}");
-            }
-            return Err(ProblemError::new(OutOfRange(t)));
-        }
-        f[0] = -y[0];
-        Ok(())
-    }
 }
 
 /// A residual error at t > t1 = 0.5 comes back as SolverError::Problem with the

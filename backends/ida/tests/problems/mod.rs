@@ -315,3 +315,39 @@ impl Problem for Pendulum {
         Ok(())
     }
 }
+
+/// The error [`Failing`] returns.
+#[derive(Debug)]
+pub struct OutOfRange(pub f64);
+impl std::fmt::Display for OutOfRange {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "load model out of range at t = {}", self.0)
+    }
+}
+impl std::error::Error for OutOfRange {}
+
+/// y' = -y whose right-hand side (and so residual) fails for t > t1 (an error, or a panic).
+pub struct Failing {
+    /// Time after which the right-hand side fails.
+    pub t1: f64,
+    /// Panic instead of returning an error.
+    pub panic: bool,
+}
+impl Problem for Failing {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn form(&self) -> Form {
+        Form::Explicit
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        if t > self.t1 {
+            if self.panic {
+                panic!("deliberate panic in the model at t = {t}");
+            }
+            return Err(ProblemError::new(OutOfRange(t)));
+        }
+        f[0] = -y[0];
+        Ok(())
+    }
+}
