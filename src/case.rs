@@ -4,6 +4,9 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
+use wingdyn_aero::{AeroConfig, MotionConfig};
+
+use crate::coupling::{aero_steps, CouplingConfig};
 use crate::formulation::FormulationKind;
 use crate::model::wing::{
     build_chain, BodyMass, BoxSection, ChainSlots, ChainSpec, RootKind, Stiffness,
@@ -36,6 +39,13 @@ pub struct Case {
     /// Output file.
     #[serde(default)]
     pub output: OutputConfig,
+    /// Air loads: the UVLM (docs/aero.md) riding on the wing, which makes the case a
+    /// coupled one (docs/cases.md). Its `time.dt` is the aero step.
+    #[serde(default)]
+    pub aero: Option<AeroConfig>,
+    /// How structure and air are coupled (coupled cases).
+    #[serde(default)]
+    pub coupling: CouplingConfig,
 }
 
 fn default_gravity() -> [f64; 3] {
@@ -440,7 +450,71 @@ impl Case {
             }
         }
         self.motion.validate("motion")?;
+        self.coupling.validate()?;
+        if self.aero.is_some() {
+            self.coupled_aero()?;
+        }
         Ok(())
+    }
+
+    /// The UVLM configuration of a coupled case, with the lattice placed on the
+    /// structure (the mesh's z raised to the wing's height where there is no ground;
+    /// with a ground plane the mesh is raised by `aero.ground.height`, which must be
+    /// the wing's height). `None` for a structure-only case.
+    pub fn coupled_aero(&self) -> Result<Option<AeroConfig>, ModelError> {
+        let Some(a) = &self.aero else {
+            return Ok(None);
+        };
+        let bad = |field: &str, value: String, allowed: String| {
+            Err(ModelError::invalid(field, value, allowed))
+        };
+        a.validate()
+            .map_err(|e| ModelError::invalid("aero", e.to_string(), "a valid [aero] table"))?;
+        if a.motion != MotionConfig::Fixed {
+            return bad(
+                "aero.motion",
+                format!("{:?}", a.motion),
+                "absent (kind = \"fixed\"): in a coupled case the structure moves the lattice; \
+                 give the fuselage motion in [motion]"
+                    .into(),
+            );
+        }
+        if a.time.steps.is_some() || a.time.t_end.is_some() {
+            return bad(
+                "aero.time",
+                "steps / t_end".into(),
+                "only dt in a coupled case (the run's length is solver.t_end)".into(),
+            );
+        }
+        let mut a = a.clone();
+        match &a.ground {
+            Some(g) if (g.height - self.wing.height).abs() > 1e-9 => {
+                return bad(
+                    "aero.ground.height",
+                    format!("{} m", g.height),
+                    format!("the wing's height wing.height = {} m", self.wing.height),
+                );
+            }
+            Some(_) => {}
+            None => a.surface.origin[2] += self.wing.height,
+        }
+        let (_, dt) = wingdyn_aero::time_grid(&a);
+        aero_steps(self.solver.t_end, dt, "solver.t_end")?;
+        let ratio = self.solver.output_dt / dt;
+        if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) || ratio.round() < 1.0 {
+            return bad(
+                "solver.output_dt",
+                format!("{} s", self.solver.output_dt),
+                format!("a positive whole multiple of the aero step dt = {dt} s"),
+            );
+        }
+        Ok(Some(a))
+    }
+
+    /// Span stations of the bodies along y (m): y_0 = 0 .. y_N = semi-span.
+    pub fn span_stations(&self) -> Vec<f64> {
+        let h = self.wing.semi_span / self.wing.bodies as f64;
+        (0..=self.wing.bodies).map(|i| i as f64 * h).collect()
     }
 
     /// The chain specification of the wing.

@@ -1,11 +1,14 @@
 //! From a case to a run: model, initial state, formulation and backend dispatch.
 use crate::case::{BackendConfig, Case, CaseError, Initial};
+use crate::coupling::{run_coupled, Coupled, CouplingConfig, LatticeMap};
 use crate::formulation::{FormulationKind, Ggl, Index1, Index3, JointCoordinates, Structural};
 use crate::model::{Model, ModelError};
 use crate::modes::static_equilibrium;
 use crate::sim::{run, RunError, Sink, Summary};
+use wingdyn_aero::UvlmSolver;
 use wingdyn_diffsol::{DiffsolBdf, DiffsolSdirk};
 use wingdyn_rk::{Dopri5, Rk4};
+use wingdyn_solver::Method;
 
 /// A run that could not start or did not finish.
 #[derive(Debug, thiserror::Error)]
@@ -34,29 +37,88 @@ pub fn initial_theta(case: &Case, model: &Model) -> Result<Vec<f64>, ModelError>
     }
 }
 
-fn with_backend<P: Structural>(
+/// What to do with a formulation on a backend: integrate the structure alone, or
+/// couple it to the UVLM.
+pub trait Job {
+    /// Run `problem` from `y0` at t = 0 with `method`.
+    fn go<P: Structural, M: Method>(
+        &mut self,
+        method: &M,
+        problem: P,
+        y0: &[f64],
+    ) -> Result<Summary, RunError>;
+}
+
+/// A structure-only run with records at `t_out`.
+pub struct Plain<'a> {
+    /// Output times.
+    pub t_out: &'a [f64],
+    /// Where records go.
+    pub sink: &'a mut dyn Sink,
+}
+
+impl Job for Plain<'_> {
+    fn go<P: Structural, M: Method>(
+        &mut self,
+        method: &M,
+        problem: P,
+        y0: &[f64],
+    ) -> Result<Summary, RunError> {
+        run(method, problem, 0.0, y0, self.t_out, self.sink)
+    }
+}
+
+/// A coupled run.
+pub struct CoupledJob<'a> {
+    /// The UVLM at its initial state (cloned for each run).
+    pub aero: &'a UvlmSolver,
+    /// Lattice nodes on the bodies.
+    pub map: &'a LatticeMap,
+    /// Coupling options.
+    pub config: &'a CouplingConfig,
+    /// End time.
+    pub t_end: f64,
+    /// A record every this many aero steps.
+    pub output_every: usize,
+    /// Where records go.
+    pub sink: &'a mut dyn Sink,
+}
+
+impl Job for CoupledJob<'_> {
+    fn go<P: Structural, M: Method>(
+        &mut self,
+        method: &M,
+        problem: P,
+        y0: &[f64],
+    ) -> Result<Summary, RunError> {
+        let mut aero = self.aero.clone();
+        let c = Coupled {
+            aero: &mut aero,
+            map: self.map,
+            config: self.config,
+            t_end: self.t_end,
+            output_every: self.output_every,
+        };
+        run_coupled(method, problem, y0, c, self.sink)
+    }
+}
+
+/// Run `job` with the backend `backend` builds.
+pub fn with_backend<P: Structural, J: Job>(
     backend: BackendConfig,
     problem: P,
     y0: &[f64],
-    t_out: &[f64],
-    sink: &mut dyn Sink,
+    job: &mut J,
 ) -> Result<Summary, RunError> {
     match backend {
-        BackendConfig::Rk4 { dt } => run(&Rk4::new(dt), problem, 0.0, y0, t_out, sink),
-        BackendConfig::Dopri5 { rtol, atol } => {
-            run(&Dopri5::new(rtol, atol), problem, 0.0, y0, t_out, sink)
-        }
+        BackendConfig::Rk4 { dt } => job.go(&Rk4::new(dt), problem, y0),
+        BackendConfig::Dopri5 { rtol, atol } => job.go(&Dopri5::new(rtol, atol), problem, y0),
         BackendConfig::DiffsolBdf { rtol, atol } => {
-            run(&DiffsolBdf::new(rtol, atol), problem, 0.0, y0, t_out, sink)
+            job.go(&DiffsolBdf::new(rtol, atol), problem, y0)
         }
-        BackendConfig::DiffsolSdirk { rtol, atol } => run(
-            &DiffsolSdirk::new(rtol, atol),
-            problem,
-            0.0,
-            y0,
-            t_out,
-            sink,
-        ),
+        BackendConfig::DiffsolSdirk { rtol, atol } => {
+            job.go(&DiffsolSdirk::new(rtol, atol), problem, y0)
+        }
         #[cfg(feature = "ida")]
         BackendConfig::Ida {
             rtol,
@@ -65,7 +127,7 @@ fn with_backend<P: Structural>(
         } => {
             let mut m = wingdyn_ida::Ida::new(rtol, atol);
             m.max_order = max_order;
-            run(&m, problem, 0.0, y0, t_out, sink)
+            job.go(&m, problem, y0)
         }
         #[cfg(not(feature = "ida"))]
         BackendConfig::Ida { .. } => Err(RunError::Solver(
@@ -86,19 +148,34 @@ fn start<P: Structural>(mut p: P, theta: &[f64], q: &[f64], qd: &[f64]) -> (P, V
     (p, y0)
 }
 
-/// Run a case, handing records to `sink`.
-pub fn run_case(case: &Case, sink: &mut dyn Sink) -> Result<Summary, DriverError> {
-    let (model, _) = case.model()?;
+/// The UVLM and the lattice map of a coupled case (`None` for a structure-only case).
+pub fn coupled_parts(
+    case: &Case,
+    model: &Model,
+) -> Result<Option<(UvlmSolver, LatticeMap)>, DriverError> {
+    let Some(cfg) = case.coupled_aero()? else {
+        return Ok(None);
+    };
+    let aero_err = |e: wingdyn_aero::AeroError| {
+        ModelError::invalid("aero", e.to_string(), "a valid [aero] table")
+    };
+    let mesh = wingdyn_aero::build_mesh(&cfg).map_err(aero_err)?;
+    let map = LatticeMap::new(model, &case.span_stations(), &mesh.nodes)?;
+    let aero = UvlmSolver::from_config(&cfg).map_err(aero_err)?;
+    Ok(Some((aero, map)))
+}
+
+/// Run `job` for the case's formulation and backend from its initial condition.
+pub fn run_job<J: Job>(case: &Case, model: Model, job: &mut J) -> Result<Summary, DriverError> {
     let theta0 = initial_theta(case, &model)?;
     let zero = vec![0.0; theta0.len()];
     let mut jc = JointCoordinates::new(model.clone())?;
     let k = jc.kinematics(&theta0, &zero, 0.0).clone();
-    let t_out = case.output_times();
     let b = case.solver.backend;
     let summary = match case.solver.formulation {
         FormulationKind::JointCoordinates => {
             let (p, y0) = start(jc, &theta0, &k.q, &k.qd);
-            with_backend(b, p, &y0, &t_out, sink)
+            with_backend(b, p, &y0, job)
         }
         FormulationKind::Index1 {
             alpha,
@@ -111,16 +188,46 @@ pub fn run_case(case: &Case, sink: &mut dyn Sink) -> Result<Summary, DriverError
                 &k.q,
                 &k.qd,
             );
-            with_backend(b, p, &y0, &t_out, sink)
+            with_backend(b, p, &y0, job)
         }
         FormulationKind::Ggl => {
             let (p, y0) = start(Ggl::new(model), &theta0, &k.q, &k.qd);
-            with_backend(b, p, &y0, &t_out, sink)
+            with_backend(b, p, &y0, job)
         }
         FormulationKind::Index3 => {
             let (p, y0) = start(Index3::new(model), &theta0, &k.q, &k.qd);
-            with_backend(b, p, &y0, &t_out, sink)
+            with_backend(b, p, &y0, job)
         }
     }?;
     Ok(summary)
+}
+
+/// Run a case (structure-only or coupled), handing records to `sink`.
+pub fn run_case(case: &Case, sink: &mut dyn Sink) -> Result<Summary, DriverError> {
+    let (model, _) = case.model()?;
+    match coupled_parts(case, &model)? {
+        None => {
+            let t_out = case.output_times();
+            run_job(
+                case,
+                model,
+                &mut Plain {
+                    t_out: &t_out,
+                    sink,
+                },
+            )
+        }
+        Some((aero, map)) => {
+            let output_every = (case.solver.output_dt / aero.dt()).round().max(1.0) as usize;
+            let mut job = CoupledJob {
+                aero: &aero,
+                map: &map,
+                config: &case.coupling,
+                t_end: case.solver.t_end,
+                output_every,
+                sink,
+            };
+            run_job(case, model, &mut job)
+        }
+    }
 }

@@ -16,6 +16,8 @@ pub mod model;
 pub mod modes;
 #[cfg(feature = "hdf5")]
 pub mod output;
+#[cfg(feature = "hdf5")]
+pub mod runfile;
 pub mod sim;
 
 pub use wingdyn_aero as aero;

@@ -12,11 +12,22 @@ macro_rules! out {
 }
 use wingdyn::aero_case::{is_aero_only, AeroCase};
 use wingdyn::case::{BackendConfig, Case};
-use wingdyn::driver::{run_case, DriverError};
+#[cfg(not(feature = "hdf5"))]
+use wingdyn::driver::run_case;
+use wingdyn::driver::DriverError;
 use wingdyn::formulation::{FormulationKind, JointCoordinates};
 use wingdyn::modes::modes;
 #[cfg(not(feature = "hdf5"))]
 use wingdyn::sim::{Record, Sink};
+
+/// Set when a run stopped on SIGINT: the process exits with 130.
+static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+#[derive(Clone, Copy, ValueEnum)]
+enum CouplingArg {
+    Loose,
+    Strong,
+}
 
 #[derive(Parser)]
 #[command(
@@ -64,9 +75,15 @@ enum Command {
         /// End time in s (overrides solver.t_end).
         #[arg(long)]
         t_end: Option<f64>,
-        /// No summary on stdout.
+        /// No summary on stdout and no progress bar.
         #[arg(long)]
         quiet: bool,
+        /// Coupled cases: remove the ground plane (the same case in free air).
+        #[arg(long)]
+        free_air: bool,
+        /// Coupled cases: the coupling scheme (overrides coupling.scheme).
+        #[arg(long, value_enum)]
+        coupling: Option<CouplingArg>,
     },
     /// Natural frequencies and mode shapes about the static equilibrium.
     Modes {
@@ -214,57 +231,76 @@ fn cmd_run_aero(
     Ok(())
 }
 
+/// Command-line overrides of `run`.
+struct RunOverrides {
+    formulation: Option<Formulation>,
+    backend: Option<Backend>,
+    t_end: Option<f64>,
+    free_air: bool,
+    coupling: Option<CouplingArg>,
+}
+
 fn cmd_run(
     case_path: &str,
     output: Option<String>,
-    f: Option<Formulation>,
-    b: Option<Backend>,
-    t_end: Option<f64>,
+    o: RunOverrides,
     quiet: bool,
 ) -> Result<(), String> {
+    let (f, b, t_end) = (o.formulation, o.backend, o.t_end);
     let text = read_text(case_path)?;
     if is_aero_only(&text) {
         return cmd_run_aero(&text, stem(case_path), output, quiet);
     }
     let mut case = Case::from_toml(&text).map_err(|e| e.to_string())?;
+    if o.free_air {
+        if let Some(a) = &mut case.aero {
+            a.ground = None;
+        }
+    }
+    if let Some(c) = o.coupling {
+        case.coupling.scheme = match c {
+            CouplingArg::Loose => wingdyn::coupling::Scheme::Loose,
+            CouplingArg::Strong => wingdyn::coupling::Scheme::Strong,
+        };
+    }
     apply_overrides(&mut case, f, b, t_end).map_err(|e| e.to_string())?;
     let path = output.unwrap_or_else(|| case.output.path.clone());
     #[cfg(feature = "hdf5")]
     {
-        let (model, _) = case.model().map_err(|e| e.to_string())?;
-        let meta = [
-            ("name", case.name.clone()),
-            ("formulation", case.solver.formulation.name().to_string()),
-            ("backend", case.solver.backend.name().to_string()),
-            ("backend_options", format!("{:?}", case.solver.backend)),
-        ];
-        let mut w = wingdyn::output::H5Writer::create(
-            &path,
-            &text,
-            &meta,
-            model.nq(),
-            model.ndof(),
-            case.output.flush_every,
-        )
-        .map_err(|e| format!("cannot create {path}: {e}"))?;
-        let result = run_case(&case, &mut w);
-        let (ok, reason, stats) = match &result {
-            Ok(s) => (
-                true,
-                format!("reached t_end = {}", case.solver.t_end),
-                Some(s.stats),
-            ),
-            Err(e) => (false, e.to_string(), None),
+        use std::sync::atomic::{AtomicBool, Ordering};
+        use std::sync::Arc;
+        use wingdyn::runfile::{run_to_hdf5, RunOptions};
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        // A second SIGINT while the step finishes kills the process as usual.
+        let _ = ctrlc::set_handler(move || {
+            if flag.swap(true, Ordering::Relaxed) {
+                std::process::exit(130);
+            }
+        });
+        let opts = RunOptions {
+            progress: !quiet,
+            stop: Some(stop),
         };
-        w.finish(ok, &reason, stats)
-            .map_err(|e| format!("cannot finish {path}: {e}"))?;
-        let s = result.map_err(|e| format!("{e} (records up to the failure are in {path})"))?;
+        let s = match run_to_hdf5(&case, &text, &path, &opts) {
+            Ok(s) => s,
+            Err(e) if e.interrupted() => {
+                INTERRUPTED.store(true, Ordering::Relaxed);
+                return Err(e.to_string());
+            }
+            Err(e) => return Err(e.to_string()),
+        };
         if !quiet {
             out!(
-                "{}: {} / {}, t_end = {} s, {} records -> {path}; {} steps ({} rejected), {} f evals, wall {:.3} s (real-time factor {:.1})",
+                "{}: {} / {}{}, t_end = {} s, {} records -> {path}; {} steps ({} rejected), {} f evals, wall {:.3} s (real-time factor {:.2})",
                 case.name,
                 case.solver.formulation.name(),
                 case.solver.backend.name(),
+                if case.aero.is_some() {
+                    format!(" + UVLM ({:?} coupling)", case.coupling.scheme).to_lowercase()
+                } else {
+                    String::new()
+                },
                 case.solver.t_end,
                 s.records,
                 s.stats.steps,
@@ -348,7 +384,7 @@ fn cmd_modes(
             )
             .map_err(|e| e.to_string())?;
             w.write_modes(&md).map_err(|e| e.to_string())?;
-            w.finish(true, "modes only", None)
+            w.finish("completed", "modes only", None)
                 .map_err(|e| e.to_string())?;
         }
         #[cfg(not(feature = "hdf5"))]
@@ -477,7 +513,20 @@ fn main() -> ExitCode {
             backend,
             t_end,
             quiet,
-        } => cmd_run(&case, output, formulation, backend, t_end, quiet),
+            free_air,
+            coupling,
+        } => cmd_run(
+            &case,
+            output,
+            RunOverrides {
+                formulation,
+                backend,
+                t_end,
+                free_air,
+                coupling,
+            },
+            quiet,
+        ),
         Command::Modes {
             case,
             count,
@@ -499,7 +548,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            if INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                ExitCode::from(130)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }

@@ -173,3 +173,50 @@ pub fn modes(jc: &mut JointCoordinates, count: usize) -> Result<Modes, ModelErro
     jc.model_mut().root.motion = saved;
     out
 }
+
+/// Projection of joint-coordinate responses on mass-normalized modes:
+/// `eta_i = phi_i^T M_bar (theta - theta_eq)`, with `M_bar` at the equilibrium, so
+/// that `theta - theta_eq = sum_i eta_i phi_i` for a response in the span of the
+/// modes.
+#[derive(Debug, Clone)]
+pub struct ModalProjection {
+    /// Rows `phi_i^T M_bar`.
+    pub rows: Vec<Vec<f64>>,
+    /// Static equilibrium `theta_eq`.
+    pub equilibrium: Vec<f64>,
+}
+
+impl ModalProjection {
+    /// The projection onto `modes` (computed about their equilibrium).
+    pub fn new(jc: &mut JointCoordinates, modes: &Modes) -> Self {
+        let eq = modes.equilibrium.clone();
+        let zero = vec![0.0; eq.len()];
+        let (mbar, _) = jc.reduced(&eq, &zero, 0.0);
+        let rows = modes
+            .shapes
+            .iter()
+            .map(|phi| {
+                (0..eq.len())
+                    .map(|k| (0..eq.len()).map(|j| phi[j] * mbar[(j, k)]).sum())
+                    .collect()
+            })
+            .collect();
+        Self {
+            rows,
+            equilibrium: eq,
+        }
+    }
+
+    /// Modal amplitudes of the joint coordinates `theta`.
+    pub fn amplitudes(&self, theta: &[f64]) -> Vec<f64> {
+        self.rows
+            .iter()
+            .map(|row| {
+                row.iter()
+                    .zip(theta.iter().zip(&self.equilibrium))
+                    .map(|(a, (t, e))| a * (t - e))
+                    .sum()
+            })
+            .collect()
+    }
+}

@@ -6,25 +6,90 @@ use hdf5::types::VarLenUnicode;
 use hdf5::{File, Group};
 use ndarray::{s, Array2};
 
-use crate::modes::Modes;
-use crate::sim::{Record, Sink};
+use crate::modes::{ModalProjection, Modes};
+use crate::sim::{AeroRecord, AeroSample, Record, Sink};
 use wingdyn_solver::Stats;
 
-/// Columns of the time series: dataset path and width (0 = 1-D).
-struct Column {
-    path: &'static str,
-    width: usize,
-    buf: Vec<f64>,
-    ds: Option<hdf5::Dataset>,
+/// What a column takes from a record.
+type Extract = Box<dyn Fn(&Record, &Derived, &mut Vec<f64>)>;
+
+/// Quantities computed from a record by the writer itself.
+#[derive(Default)]
+struct Derived {
+    /// E(t) + D(t) - E(0) - W(t) (J).
+    balance: f64,
+    /// Modal amplitudes.
+    modal: Vec<f64>,
 }
 
-/// An incremental HDF5 writer of [`Record`]s.
+/// A chunked, extendable dataset filled row by row.
+struct Column {
+    path: String,
+    /// Shape of one row (empty: a scalar per row).
+    dims: Vec<usize>,
+    /// Stored as u64 (offsets, counts).
+    int: bool,
+    extract: Extract,
+    buf: Vec<f64>,
+    ds: hdf5::Dataset,
+    written: usize,
+}
+
+impl Column {
+    fn row_len(&self) -> usize {
+        self.dims.iter().product::<usize>().max(1)
+    }
+
+    fn flush(&mut self) -> hdf5::Result<()> {
+        let n = self.buf.len() / self.row_len();
+        if n == 0 {
+            return Ok(());
+        }
+        let start = self.written;
+        let err = |e: ndarray::ShapeError| hdf5::Error::from(e.to_string().as_str());
+        let buf = std::mem::take(&mut self.buf);
+        match (self.dims.as_slice(), self.int) {
+            ([], false) => {
+                self.ds.resize(start + n)?;
+                self.ds.write_slice(&buf, s![start..start + n])?;
+            }
+            ([], true) => {
+                let v: Vec<u64> = buf.iter().map(|&x| x as u64).collect();
+                self.ds.resize(start + n)?;
+                self.ds.write_slice(&v, s![start..start + n])?;
+            }
+            ([w], false) => {
+                self.ds.resize((start + n, *w))?;
+                let a = Array2::from_shape_vec((n, *w), buf).map_err(err)?;
+                self.ds.write_slice(&a, s![start..start + n, ..])?;
+            }
+            ([w], true) => {
+                self.ds.resize((start + n, *w))?;
+                let v: Vec<u64> = buf.iter().map(|&x| x as u64).collect();
+                let a = Array2::from_shape_vec((n, *w), v).map_err(err)?;
+                self.ds.write_slice(&a, s![start..start + n, ..])?;
+            }
+            ([a, b], _) => {
+                self.ds.resize((start + n, *a, *b))?;
+                let arr = ndarray::Array3::from_shape_vec((n, *a, *b), buf).map_err(err)?;
+                self.ds.write_slice(&arr, s![start..start + n, .., ..])?;
+            }
+            _ => return Err("unsupported column rank".into()),
+        }
+        self.written += n;
+        Ok(())
+    }
+}
+
+/// An incremental HDF5 writer of [`Record`]s (docs/output.md).
 pub struct H5Writer {
     file: File,
     columns: Vec<Column>,
-    rows_written: usize,
     rows_buffered: usize,
     flush_every: usize,
+    energy0: Option<f64>,
+    modal: Option<ModalProjection>,
+    has_aero: bool,
 }
 
 fn text(s: &str) -> hdf5::Result<VarLenUnicode> {
@@ -52,6 +117,30 @@ pub fn set_num_attr(loc: &Group, name: &str, value: f64) -> hdf5::Result<()> {
     }
 }
 
+fn scalar(f: fn(&Record) -> f64) -> Extract {
+    Box::new(move |r, _, out| out.push(f(r)))
+}
+
+fn aero_scalar(f: fn(&AeroSample) -> f64) -> Extract {
+    Box::new(move |r, _, out| out.push(r.aero.as_ref().map_or(f64::NAN, |a| f(&a.sample))))
+}
+
+fn points(f: fn(&AeroRecord) -> &[[f64; 3]]) -> Extract {
+    Box::new(move |r, _, out| {
+        if let Some(a) = &r.aero {
+            out.extend(f(a).iter().flatten());
+        }
+    })
+}
+
+fn values(f: fn(&AeroRecord) -> &[f64]) -> Extract {
+    Box::new(move |r, _, out| {
+        if let Some(a) = &r.aero {
+            out.extend_from_slice(f(a));
+        }
+    })
+}
+
 impl H5Writer {
     /// Create the file with the case metadata under `/case`.
     pub fn create(
@@ -74,53 +163,253 @@ impl H5Writer {
         for g in ["structure", "structure/energy", "diagnostics"] {
             file.create_group(g)?;
         }
-        let col = |path, width| Column {
-            path,
-            width,
-            buf: Vec::new(),
-            ds: None,
-        };
         let mut w = Self {
-            columns: vec![
-                col("time", 0),
-                col("structure/q", nq),
-                col("structure/qd", nq),
-                col("structure/joint_angles", ndof),
-                col("structure/joint_rates", ndof),
-                col("structure/constraint_position", 0),
-                col("structure/constraint_velocity", 0),
-                col("structure/energy/kinetic", 0),
-                col("structure/energy/gravity", 0),
-                col("structure/energy/spring", 0),
-                col("structure/energy/load", 0),
-                col("structure/energy/dissipated", 0),
-                col("structure/energy/total", 0),
-                col("diagnostics/wall_time", 0),
-            ],
+            columns: Vec::new(),
             file,
-            rows_written: 0,
             rows_buffered: 0,
             flush_every: flush_every.max(1),
+            energy0: None,
+            modal: None,
+            has_aero: false,
         };
-        for c in &mut w.columns {
-            let width = c.width.max(1);
-            let chunk_rows = (4096 / width).clamp(1, 256);
-            let ds = if c.width == 0 {
-                w.file
-                    .new_dataset::<f64>()
-                    .chunk(chunk_rows)
-                    .shape(hdf5::Extents::resizable(0.into()))
-                    .create(c.path)?
-            } else {
-                w.file
-                    .new_dataset::<f64>()
-                    .chunk((chunk_rows, c.width))
-                    .shape([hdf5::Extent::resizable(0), hdf5::Extent::fixed(c.width)])
-                    .create(c.path)?
-            };
-            c.ds = Some(ds);
-        }
+        w.add("time", &[], scalar(|r| r.t))?;
+        w.add(
+            "structure/q",
+            &[nq],
+            Box::new(|r, _, o| o.extend_from_slice(&r.q)),
+        )?;
+        w.add(
+            "structure/qd",
+            &[nq],
+            Box::new(|r, _, o| o.extend_from_slice(&r.qd)),
+        )?;
+        w.add(
+            "structure/joint_angles",
+            &[ndof],
+            Box::new(|r, _, o| o.extend_from_slice(&r.angles)),
+        )?;
+        w.add(
+            "structure/joint_rates",
+            &[ndof],
+            Box::new(|r, _, o| o.extend_from_slice(&r.rates)),
+        )?;
+        w.add("structure/constraint_position", &[], scalar(|r| r.phi_norm))?;
+        w.add(
+            "structure/constraint_velocity",
+            &[],
+            scalar(|r| r.phid_norm),
+        )?;
+        w.add(
+            "structure/energy/kinetic",
+            &[],
+            scalar(|r| r.energy.kinetic),
+        )?;
+        w.add(
+            "structure/energy/gravity",
+            &[],
+            scalar(|r| r.energy.gravity),
+        )?;
+        w.add("structure/energy/spring", &[], scalar(|r| r.energy.spring))?;
+        w.add("structure/energy/load", &[], scalar(|r| r.energy.load))?;
+        w.add("structure/energy/dissipated", &[], scalar(|r| r.dissipated))?;
+        w.add(
+            "structure/energy/total",
+            &[],
+            scalar(|r| r.energy.total() + r.dissipated),
+        )?;
+        w.add("diagnostics/wall_time", &[], scalar(|r| r.wall))?;
         Ok(w)
+    }
+
+    fn add(&mut self, path: &str, dims: &[usize], extract: Extract) -> hdf5::Result<()> {
+        self.add_typed(path, dims, false, extract)
+    }
+
+    fn add_typed(
+        &mut self,
+        path: &str,
+        dims: &[usize],
+        int: bool,
+        extract: Extract,
+    ) -> hdf5::Result<()> {
+        let row: usize = dims.iter().product::<usize>().max(1);
+        let chunk_rows = (8192 / row).clamp(1, 256);
+        let mut shape = vec![hdf5::Extent::resizable(0)];
+        shape.extend(dims.iter().map(|&d| hdf5::Extent::fixed(d)));
+        let mut chunk = vec![chunk_rows];
+        chunk.extend_from_slice(dims);
+        let b = self.file.new_dataset_builder();
+        let ds = if int {
+            b.empty::<u64>().chunk(chunk).shape(shape).create(path)?
+        } else {
+            b.empty::<f64>().chunk(chunk).shape(shape).create(path)?
+        };
+        self.columns.push(Column {
+            path: path.into(),
+            dims: dims.to_vec(),
+            int,
+            extract,
+            buf: Vec::new(),
+            ds,
+            written: 0,
+        });
+        Ok(())
+    }
+
+    /// The tip point's position, `/structure/tip` (n, 3), from slot `slot` of q.
+    pub fn add_tip(&mut self, slot: usize) -> hdf5::Result<()> {
+        self.add(
+            "structure/tip",
+            &[3],
+            Box::new(move |r, _, o| o.extend_from_slice(&r.q[3 * slot..3 * slot + 3])),
+        )
+    }
+
+    /// Modal amplitudes under `/modal`: frequencies and the amplitude of each mode
+    /// at each output time.
+    pub fn add_modal(&mut self, modes: &Modes, projection: ModalProjection) -> hdf5::Result<()> {
+        let g = self.file.create_group("modal")?;
+        g.new_dataset_builder()
+            .with_data(&modes.frequencies_hz)
+            .create("frequencies_hz")?;
+        set_text_attr(&g, "labels", &modes.labels.join(","))?;
+        let m = projection.rows.len();
+        self.modal = Some(projection);
+        self.add(
+            "modal/amplitudes",
+            &[m],
+            Box::new(|_, d, o| o.extend_from_slice(&d.modal)),
+        )
+    }
+
+    /// The datasets of a coupled run: `/aero` time series, the lattice, per-body
+    /// loads, the ragged `/wake`, coupling diagnostics and the energy balance.
+    /// `shape` is [nc, ns] per surface.
+    pub fn add_aero(
+        &mut self,
+        shape: &[[usize; 2]],
+        n_bodies: usize,
+        ground_height: Option<f64>,
+    ) -> hdf5::Result<()> {
+        self.has_aero = true;
+        let n_nodes: usize = shape.iter().map(|[a, b]| (a + 1) * (b + 1)).sum();
+        let n_panels: usize = shape.iter().map(|[a, b]| a * b).sum();
+        let aero = self.file.create_group("aero")?;
+        self.file.create_group("aero/lattice")?;
+        self.file.create_group("wake")?;
+        if let Some(h) = ground_height {
+            set_num_attr(&aero, "ground_height", h)?;
+        }
+        let flat: Vec<u64> = shape.iter().flatten().map(|&v| v as u64).collect();
+        let a = Array2::from_shape_vec((shape.len(), 2), flat)
+            .map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
+        self.file
+            .new_dataset_builder()
+            .with_data(&a)
+            .create("aero/lattice/shape")?;
+        self.add("aero/lift", &[], aero_scalar(|a| a.lift))?;
+        self.add("aero/induced_drag", &[], aero_scalar(|a| a.induced_drag))?;
+        self.add(
+            "aero/pitching_moment",
+            &[],
+            aero_scalar(|a| a.pitching_moment),
+        )?;
+        self.add("aero/cl", &[], aero_scalar(|a| a.cl))?;
+        self.add("aero/cdi", &[], aero_scalar(|a| a.cdi))?;
+        self.add("aero/cm", &[], aero_scalar(|a| a.cm))?;
+        self.add("aero/circulation", &[n_panels], values(|a| &a.gamma))?;
+        self.add("aero/delta_p", &[n_panels], values(|a| &a.delta_p))?;
+        self.add("aero/lattice/nodes", &[n_nodes, 3], points(|a| &a.nodes))?;
+        self.add(
+            "aero/body_forces",
+            &[n_bodies, 3],
+            points(|a| &a.body_forces),
+        )?;
+        self.add(
+            "aero/body_moments",
+            &[n_bodies, 3],
+            points(|a| &a.body_moments),
+        )?;
+        self.add("structure/energy/air_work", &[], aero_scalar(|a| a.work))?;
+        self.add(
+            "structure/energy/balance",
+            &[],
+            Box::new(|_, d, o| o.push(d.balance)),
+        )?;
+        self.add_typed(
+            "diagnostics/coupling_iterations",
+            &[],
+            true,
+            Box::new(|r, _, o| o.push(r.aero.as_ref().map_or(0.0, |a| a.sample.iterations as f64))),
+        )?;
+        self.add(
+            "diagnostics/coupling_residual",
+            &[],
+            aero_scalar(|a| a.residual),
+        )?;
+        // Ragged wake: snapshot k of /wake/time has nodes node_offsets[k] ..
+        // node_offsets[k + 1] and rings ring_offsets[k] .. ring_offsets[k + 1].
+        let wake_time: Extract = Box::new(|r, _, o| {
+            if let Some(a) = &r.aero {
+                o.extend(a.wake.iter().map(|w| w.time));
+            }
+        });
+        self.add("wake/time", &[], wake_time)?;
+        self.add(
+            "wake/nodes",
+            &[3],
+            Box::new(|r, _, o| {
+                if let Some(a) = &r.aero {
+                    o.extend(a.wake.iter().flat_map(|w| w.nodes.iter().flatten()));
+                }
+            }),
+        )?;
+        self.add(
+            "wake/gamma",
+            &[],
+            Box::new(|r, _, o| {
+                if let Some(a) = &r.aero {
+                    o.extend(a.wake.iter().flat_map(|w| w.gamma.iter()));
+                }
+            }),
+        )?;
+        self.add_typed(
+            "wake/rows_ns",
+            &[2],
+            true,
+            Box::new(|r, _, o| {
+                if let Some(a) = &r.aero {
+                    o.extend(a.wake.iter().flat_map(|w| [w.rows as f64, w.ns as f64]));
+                }
+            }),
+        )?;
+        // Offsets start with a 0 row; each snapshot appends its end.
+        for (name, count) in [
+            (
+                "wake/node_offsets",
+                (|w| w.nodes.len()) as fn(&wingdyn_aero::WakeSnapshot) -> usize,
+            ),
+            ("wake/ring_offsets", |w| w.gamma.len()),
+        ] {
+            let total = std::cell::Cell::new(0usize);
+            self.add_typed(
+                name,
+                &[],
+                true,
+                Box::new(move |r, _, o| {
+                    if let Some(a) = &r.aero {
+                        for w in &a.wake {
+                            total.set(total.get() + count(w));
+                            o.push(total.get() as f64);
+                        }
+                    }
+                }),
+            )?;
+            if let Some(c) = self.columns.last_mut() {
+                c.buf.push(0.0);
+            }
+        }
+        Ok(())
     }
 
     /// The open file (for extra groups such as /modes).
@@ -129,30 +418,19 @@ impl H5Writer {
     }
 
     fn push(&mut self, r: &Record) {
-        let e = r.energy;
-        let scalars = [
-            r.t,
-            f64::NAN,
-            f64::NAN,
-            f64::NAN,
-            f64::NAN,
-            r.phi_norm,
-            r.phid_norm,
-            e.kinetic,
-            e.gravity,
-            e.spring,
-            e.load,
-            r.dissipated,
-            e.total() + r.dissipated,
-            r.wall,
-        ];
-        let vectors: [&[f64]; 4] = [&r.q, &r.qd, &r.angles, &r.rates];
-        for (i, c) in self.columns.iter_mut().enumerate() {
-            if c.width == 0 {
-                c.buf.push(scalars[i]);
-            } else {
-                c.buf.extend_from_slice(vectors[i - 1]);
-            }
+        let total = r.energy.total();
+        let e0 = *self.energy0.get_or_insert(total);
+        let work = r.aero.as_ref().map_or(0.0, |a| a.sample.work);
+        let modal = self
+            .modal
+            .as_ref()
+            .map_or_else(Vec::new, |p| p.amplitudes(&r.angles));
+        let d = Derived {
+            balance: total + r.dissipated - e0 - work,
+            modal,
+        };
+        for c in &mut self.columns {
+            (c.extract)(r, &d, &mut c.buf);
         }
         self.rows_buffered += 1;
     }
@@ -162,21 +440,10 @@ impl H5Writer {
         if self.rows_buffered == 0 {
             return Ok(());
         }
-        let (start, n) = (self.rows_written, self.rows_buffered);
         for c in &mut self.columns {
-            let Some(ds) = &c.ds else { continue };
-            if c.width == 0 {
-                ds.resize(start + n)?;
-                ds.write_slice(&c.buf, s![start..start + n])?;
-            } else {
-                ds.resize((start + n, c.width))?;
-                let a = Array2::from_shape_vec((n, c.width), std::mem::take(&mut c.buf))
-                    .map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
-                ds.write_slice(&a, s![start..start + n, ..])?;
-            }
-            c.buf.clear();
+            c.flush()
+                .map_err(|e| hdf5::Error::from(format!("{}: {e}", c.path).as_str()))?;
         }
-        self.rows_written += n;
         self.rows_buffered = 0;
         self.file.flush()
     }
@@ -199,19 +466,11 @@ impl H5Writer {
         Ok(())
     }
 
-    /// Record how the run ended, with the solver statistics, and flush.
-    pub fn finish(
-        &mut self,
-        completed: bool,
-        reason: &str,
-        stats: Option<Stats>,
-    ) -> hdf5::Result<()> {
+    /// Record how the run ended (`completed`, `failed` or `interrupted`), with the
+    /// solver statistics, and flush.
+    pub fn finish(&mut self, status: &str, reason: &str, stats: Option<Stats>) -> hdf5::Result<()> {
         self.flush()?;
-        set_text_attr(
-            &self.file,
-            "status",
-            if completed { "completed" } else { "failed" },
-        )?;
+        set_text_attr(&self.file, "status", status)?;
         set_text_attr(&self.file, "stop_reason", reason)?;
         if let Some(st) = stats {
             let g = self.file.group("diagnostics")?;
@@ -233,6 +492,9 @@ impl H5Writer {
 
 impl Sink for H5Writer {
     fn record(&mut self, r: &Record) -> Result<(), String> {
+        if r.aero.is_some() && !self.has_aero {
+            return Err("a coupled record reached a writer without add_aero".into());
+        }
         self.push(r);
         if self.rows_buffered >= self.flush_every {
             self.flush().map_err(|e| e.to_string())?;

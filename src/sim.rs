@@ -34,7 +34,7 @@ pub struct Record {
     /// Wall time since the start (s).
     pub wall: f64,
     /// Air loads, in coupled runs.
-    pub aero: Option<AeroSample>,
+    pub aero: Option<Box<AeroRecord>>,
 }
 
 /// Air loads of one output step of a coupled run.
@@ -56,6 +56,29 @@ pub struct AeroSample {
     pub work: f64,
     /// Wake rings.
     pub wake_rings: usize,
+    /// Coupling iterations of the step that ended here (1 for loose coupling).
+    pub iterations: usize,
+    /// Relative load residual of the last iteration (0 for loose coupling).
+    pub residual: f64,
+}
+
+/// Everything the aerodynamics gives at one output step of a coupled run.
+#[derive(Debug, Clone, Default)]
+pub struct AeroRecord {
+    /// Integral loads and bookkeeping.
+    pub sample: AeroSample,
+    /// Ring circulations (m^2/s), panel order of the UVLM.
+    pub gamma: Vec<f64>,
+    /// Pressure jump per panel (Pa).
+    pub delta_p: Vec<f64>,
+    /// Lattice node positions (m).
+    pub nodes: Vec<[f64; 3]>,
+    /// Resultant air force on each body (N).
+    pub body_forces: Vec<[f64; 3]>,
+    /// Air moment on each body about its first basic point (N m).
+    pub body_moments: Vec<[f64; 3]>,
+    /// Wake of each surface after the step's shedding.
+    pub wake: Vec<wingdyn_aero::WakeSnapshot>,
 }
 
 /// A failed run: what went wrong and when. Records up to the failure were delivered.
@@ -67,6 +90,28 @@ pub enum RunError {
     /// The aerodynamics failed (coupled runs).
     #[error(transparent)]
     Aero(#[from] crate::coupling::AeroFailure),
+    /// The strongly coupled iteration of a step did not converge.
+    #[error(
+        "coupling did not converge at t = {t}: load residual {residual:.3e} after \
+         {iterations} iterations (coupling.tolerance = {tolerance:e}); reduce the aero \
+         step, raise coupling.max_iterations or lower coupling.relaxation"
+    )]
+    Coupling {
+        /// Start of the step that failed (last converged time).
+        t: f64,
+        /// Iterations made.
+        iterations: usize,
+        /// Relative residual of the last iterate.
+        residual: f64,
+        /// Tolerance asked.
+        tolerance: f64,
+    },
+    /// The run was interrupted (SIGINT) after the step ending at `t`.
+    #[error("interrupted at t = {t}")]
+    Interrupted {
+        /// Last time completed.
+        t: f64,
+    },
     /// The output sink failed.
     #[error("output failed at t = {t}: {message}")]
     Output {
@@ -81,6 +126,15 @@ pub enum RunError {
 pub trait Sink {
     /// Take one record.
     fn record(&mut self, r: &Record) -> Result<(), String>;
+
+    /// The run reached `t` (called at every output time, and at every aero step of a
+    /// coupled run); for progress display. `steps` counts steps of the driving loop.
+    fn progress(&mut self, _t: f64, _steps: usize) {}
+
+    /// Whether the run should stop after the current step (an interrupt).
+    fn stop_requested(&self) -> bool {
+        false
+    }
 }
 
 impl Sink for Vec<Record> {
@@ -163,7 +217,12 @@ pub fn run<P: Structural, M: Method>(
         };
         *records += 1;
         sink.record(&r)
-            .map_err(|message| RunError::Output { t, message })
+            .map_err(|message| RunError::Output { t, message })?;
+        sink.progress(t, *records);
+        if sink.stop_requested() {
+            return Err(RunError::Interrupted { t });
+        }
+        Ok(())
     };
     emit(&mut stepper, &mut records)?;
     for &t in t_out {

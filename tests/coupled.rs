@@ -1,122 +1,452 @@
-//! The seed's wing with the UVLM riding on its bodies (loose coupling).
-use wingdyn::case::Case;
-use wingdyn::coupling::{run_loose, LatticeMap};
-use wingdyn::formulation::{JointCoordinates, Structural};
+//! The seed's wing with the UVLM riding on its bodies: the bundled coupled cases
+//! (cases/paper-wing-heave-ground.toml, -heave-free-air.toml, -gust.toml), shortened.
+use wingdyn::case::{BackendConfig, Case};
+use wingdyn::coupling::Scheme;
+use wingdyn::driver::run_case;
+use wingdyn::formulation::{FormulationKind, JointCoordinates};
 use wingdyn::model::Motion;
-use wingdyn::sim::Record;
-use wingdyn_aero::{build_mesh, AeroConfig, ChordConfig, GroundConfig, UvlmSolver, WakeConfig};
-use wingdyn_rk::Dopri5;
+use wingdyn::modes::{modes, ModalProjection};
+use wingdyn::sim::{Record, RunError};
+use wingdyn_aero::{MotionConfig, WakeConfig};
 
-/// The flight condition of the coupled tests: 70 m/s at sea level, 4 deg incidence,
-/// the planform of the seed's wing as a half wing with its mirror image.
-fn aero_config(ground: bool) -> AeroConfig {
-    let mut a = AeroConfig::default();
-    a.surface.chord = ChordConfig::Linear {
-        root: 7.7,
-        tip: 7.7 * 0.3,
-    };
-    a.surface.span = 32.92;
-    a.surface.symmetry = true;
-    a.surface.nc = 4;
-    a.surface.ns = 12;
-    a.surface.incidence_deg = 4.0;
-    a.surface.origin = [-0.25 * 7.7, 0.0, 0.0];
-    a.flow.speed = 70.0;
-    a.flow.density = 1.225;
-    a.wake = prescribed_wake();
-    a.ground = ground.then_some(GroundConfig { height: 2.7 });
-    a
+fn case(name: &str) -> Case {
+    let path = format!("{}/cases/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).expect("bundled case");
+    Case::from_toml(&text).expect("valid bundled case")
 }
 
 fn prescribed_wake() -> WakeConfig {
-    let text = "kind = \"prescribed\"";
-    toml::from_str(text).expect("prescribed wake")
+    toml::from_str("kind = \"prescribed\"").expect("prescribed wake")
 }
 
-fn run(ground: bool, heave: f64) -> Vec<Record> {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/cases/paper-wing.toml"
-    ))
-    .unwrap();
-    let mut case = Case::from_toml(&text).unwrap();
-    case.motion = Motion::Heave {
-        amplitude: heave,
-        omega: 2.0 * std::f64::consts::PI * 2.0,
-        phase: 0.0,
-    };
-    case.gravity = [0.0; 3];
-    let (model, slots) = case.model().unwrap();
-    let mut cfg = aero_config(ground);
-    // The lattice sits on the elastic axis height of the structure.
-    if !ground {
-        cfg.surface.origin[2] = case.wing.height;
-    }
-    let mesh = build_mesh(&cfg).unwrap();
-    let h = case.wing.semi_span / case.wing.bodies as f64;
-    let stations: Vec<f64> = (0..=case.wing.bodies).map(|i| i as f64 * h).collect();
-    let map = LatticeMap::new(&model, &stations, &mesh.nodes).unwrap();
-    let mut aero = UvlmSolver::from_config(&cfg).unwrap();
-    let mut jc = JointCoordinates::new(model).unwrap();
-    let d = jc.model().ndof();
-    let zero = vec![0.0; d];
-    let k = jc.kinematics(&zero, &zero, 0.0).clone();
-    let y0 = jc.state_from(0.0, &zero, &zero, &k.q, &k.qd);
-    let _ = slots;
-    let mut recs: Vec<Record> = vec![];
-    let t_end = 60.0 * aero.dt();
-    run_loose(
-        &Dopri5::new(1e-8, 1e-10),
-        jc,
-        &y0,
-        &mut aero,
-        &map,
-        t_end,
-        1,
-        &mut recs,
-    )
-    .unwrap();
+fn run(c: &Case) -> Vec<Record> {
+    let mut recs = Vec::new();
+    run_case(c, &mut recs).expect("coupled run");
     recs
 }
 
-/// Near the ground (2.7 m, h/c = 0.35 at the root) the air loads and the wing's
-/// bending are larger than in free air, as the seed reports ("near ground the
-/// vertical displacements of the wing are higher ... due to increasing of aerodynamic
-/// loads"): mean lift, lift amplitude under a 0.1 m, 2 Hz fuselage heave, and the
-/// peak root bending angle over the second half of a 1.65 s run. (The oscillating
-/// part of the bending is dominated by the wing's inertia under the root
-/// acceleration, about equal near and far; it is printed, not asserted.)
+fn lift(r: &Record) -> f64 {
+    r.aero.as_ref().map_or(f64::NAN, |a| a.sample.lift)
+}
+
+fn tip_z(r: &Record, c: &Case) -> f64 {
+    let (model, _) = c.model().expect("model");
+    let slot = model.bodies.last().expect("bodies").generators[0];
+    r.q[3 * slot + 2]
+}
+
+/// Tip deflection relative to the fuselage (the root body's origin).
+fn tip_deflection(r: &Record, c: &Case) -> f64 {
+    let (model, _) = c.model().expect("model");
+    let root = model.bodies[0].origin;
+    tip_z(r, c) - r.q[3 * root + 2]
+}
+
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Half the peak-to-peak range over the second half of a series.
+fn amplitude(v: &[f64]) -> f64 {
+    let tail = &v[v.len() / 2..];
+    let (lo, hi) = tail
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    0.5 * (hi - lo)
+}
+
+/// With the air loads not applied, the coupled loop (lattice riding along, loads
+/// computed and recorded) integrates exactly what the structure-only run does: the
+/// same stops, no restarts, so the same floating-point operations. Reference: the
+/// structure-only run of the same case; tolerance: bitwise (0), because any
+/// difference would mean the coupling changed the structural integration.
+#[test]
+fn aero_off_reproduces_structure_only() {
+    let mut c = case("paper-wing-heave-ground");
+    c.solver.t_end = 0.5;
+    c.coupling.apply_loads = false;
+    let coupled = run(&c);
+    let mut s = c.clone();
+    s.aero = None;
+    let alone = run(&s);
+    assert_eq!(coupled.len(), alone.len());
+    for (a, b) in coupled.iter().zip(&alone) {
+        assert_eq!(a.t, b.t);
+        assert_eq!(max_abs_diff(&a.q, &b.q), 0.0, "t = {}", a.t);
+        assert_eq!(a.aero.as_ref().map(|x| x.sample.work), Some(0.0));
+    }
+    // The loads were computed all the same.
+    assert!(coupled.iter().all(|r| lift(r) > 1e5));
+}
+
+/// A rigid wing (E and G x 1e4: first bending 430 Hz) on the prescribed fuselage heave
+/// meets the same air as the aero-only UVLM with the same heave: the lift histories
+/// agree. Reference: `wingdyn_aero::run_prescribed` with a harmonic heave of the same
+/// amplitude and frequency; tolerance 1e-3 of the mean lift, above the residual elastic
+/// deflection (about 1e-5 m of tip deflection under 200 kN, against 0.1 m of heave)
+/// and the integration error of the node velocities (rtol 1e-8).
+#[test]
+fn rigid_wing_reproduces_aero_only_uvlm() {
+    let mut c = case("paper-wing-heave-ground");
+    c.solver.t_end = 0.5;
+    c.gravity = [0.0; 3];
+    c.initial = wingdyn::case::Initial::Rest;
+    c.wing.stiffness_damping = 0.0;
+    c.coupling.spin_up = 0;
+    if let wingdyn::case::StiffnessConfig::Box { young, shear, .. } = &mut c.wing.stiffness {
+        *young *= 1e4;
+        *shear *= 1e4;
+    }
+    let aero = c.aero.as_mut().expect("aero");
+    aero.wake = prescribed_wake();
+    let (a0, w0) = match c.motion {
+        Motion::Heave {
+            amplitude, omega, ..
+        } => (amplitude, omega),
+        _ => panic!("the heave case heaves"),
+    };
+    // The aero-only heave is a sine: start the fuselage the same way.
+    c.motion = Motion::Heave {
+        amplitude: a0,
+        omega: w0,
+        phase: 0.0,
+    };
+    let recs = run(&c);
+    let mut cfg = c.coupled_aero().expect("valid").expect("coupled");
+    cfg.motion = MotionConfig::Harmonic {
+        heave_amplitude: a0,
+        pitch_amplitude_deg: 0.0,
+        pitch_phase_deg: 0.0,
+        omega: Some(w0),
+        reduced_frequency: None,
+        pivot: None,
+    };
+    cfg.time.t_end = Some(c.solver.t_end);
+    let h = wingdyn_aero::run_prescribed(&cfg).expect("aero-only run");
+    let mean = h.lift.iter().sum::<f64>() / h.lift.len() as f64;
+    let mut worst: f64 = 0.0;
+    let mut compared = 0;
+    for r in &recs {
+        if let Some(i) = h.time.iter().position(|&t| (t - r.t).abs() < 1e-9) {
+            worst = worst.max((lift(r) - h.lift[i]).abs() / mean);
+            compared += 1;
+        }
+    }
+    assert!(
+        compared + 1 >= recs.len(),
+        "{compared} of {} times matched",
+        recs.len()
+    );
+    println!("rigid wing vs aero-only UVLM: max lift difference {worst:.3e} of the mean lift {mean:.1} N");
+    assert!(worst < 1e-3, "{worst}");
+}
+
+struct Response {
+    mean_lift: f64,
+    lift_amplitude: f64,
+    tip_amplitude: f64,
+    peak_deflection: f64,
+    peak_modal: Vec<f64>,
+    modal_amplitude: Vec<f64>,
+}
+
+fn response(c: &Case) -> Response {
+    let recs = run(c);
+    let (model, _) = c.model().expect("model");
+    let mut jc = JointCoordinates::new(model).expect("tree");
+    let md = modes(&mut jc, 6).expect("modes");
+    let proj = ModalProjection::new(&mut jc, &md);
+    let tail = &recs[recs.len() / 2..];
+    let lifts: Vec<f64> = recs.iter().map(lift).collect();
+    let tips: Vec<f64> = recs.iter().map(|r| tip_z(r, c)).collect();
+    let eta: Vec<Vec<f64>> = recs.iter().map(|r| proj.amplitudes(&r.angles)).collect();
+    let per_mode = |m: usize| -> Vec<f64> { eta.iter().map(|e| e[m]).collect() };
+    Response {
+        mean_lift: tail.iter().map(lift).sum::<f64>() / tail.len() as f64,
+        lift_amplitude: amplitude(&lifts),
+        tip_amplitude: amplitude(&tips),
+        peak_deflection: recs[recs.len() / 2..]
+            .iter()
+            .map(|r| tip_deflection(r, c))
+            .fold(f64::NEG_INFINITY, f64::max),
+        peak_modal: (0..6)
+            .map(|m| {
+                per_mode(m)[recs.len() / 2..]
+                    .iter()
+                    .fold(0.0f64, |a, b| a.max(b.abs()))
+            })
+            .collect(),
+        modal_amplitude: (0..6).map(|m| amplitude(&per_mode(m))).collect(),
+    }
+}
+
+/// Near the ground the heave response is larger than in free air, as the seed
+/// reports ("near ground the vertical displacements of the wing are higher ... due
+/// to increasing of aerodynamic loads"): mean lift, lift amplitude, peak tip
+/// deflection relative to the fuselage and the peak amplitude of the first (bending)
+/// mode, over the second half of a 2 s run of the two bundled heave cases (free
+/// wake). (The oscillating part of the tip motion is dominated by the wing's inertia
+/// under the fuselage's acceleration, nearly the same near and far: printed, not
+/// asserted.)
+/// Reference: the seed's qualitative result and the ground-effect factors of the
+/// UVLM validation (aero/tests); the comparison is strict (near > far) because the
+/// effect is 20-30 %, far above the integration and coupling errors.
 #[test]
 fn heave_response_is_larger_near_ground() {
-    let near = run(true, 0.1);
-    let far = run(false, 0.1);
-    let amp = |r: &[Record], f: &dyn Fn(&Record) -> f64| {
-        let tail = &r[r.len() / 2..];
-        let (lo, hi) = tail
-            .iter()
-            .map(f)
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            });
-        0.5 * (hi - lo)
+    let mut near = case("paper-wing-heave-ground");
+    let mut far = case("paper-wing-heave-free-air");
+    near.solver.t_end = 2.0;
+    far.solver.t_end = 2.0;
+    let (n, f) = (response(&near), response(&far));
+    println!(
+        "mean lift near {:.1} N far {:.1} N; lift amplitude near {:.1} N far {:.1} N; tip amplitude near {:.4e} m far {:.4e} m",
+        n.mean_lift, f.mean_lift, n.lift_amplitude, f.lift_amplitude, n.tip_amplitude, f.tip_amplitude
+    );
+    println!(
+        "peak tip deflection relative to the fuselage near {:.4} m far {:.4} m",
+        n.peak_deflection, f.peak_deflection
+    );
+    println!("peak modal amplitudes near {:?}", n.peak_modal);
+    println!("peak modal amplitudes far  {:?}", f.peak_modal);
+    println!("modal amplitudes (half range) near {:?}", n.modal_amplitude);
+    println!("modal amplitudes (half range) far  {:?}", f.modal_amplitude);
+    assert!(n.mean_lift > f.mean_lift);
+    assert!(n.lift_amplitude > f.lift_amplitude);
+    assert!(n.peak_deflection > f.peak_deflection);
+    assert!(n.peak_modal[0] > f.peak_modal[0]);
+}
+
+fn tip_history(c: &Case) -> Vec<f64> {
+    run(c).iter().map(|r| tip_z(r, c)).collect()
+}
+
+/// Loose coupling holds the loads of the step's start (first order in the aero
+/// step), strong coupling the converged trapezoidal mean (second order): their
+/// difference must shrink at least linearly as the aero step halves (the UVLM's own
+/// discretization changes with the step too, identically in both). This needs inputs
+/// without impulses: the fuselage starts at rest (the case's cosine heave) and the
+/// wing in steady flight (1 s of spin-up at every step), since an impulse (a velocity
+/// jump of the lattice, or the impulsive start's rho Gamma / dt) is held for one step
+/// by either scheme in a different share that does not vanish with the step.
+/// Measured ratios 2.06, 2.05, 1.98. Reference: the two schemes themselves; the bound
+/// 1.6 on each ratio leaves room below the exact first-order 2.
+#[test]
+fn loose_and_strong_coupling_agree_as_the_step_shrinks() {
+    let mut diffs = Vec::new();
+    for dt in [0.05, 0.025, 0.0125, 0.00625] {
+        let mut c = case("paper-wing-heave-ground");
+        c.solver.t_end = 0.5;
+        c.solver.output_dt = 0.05;
+        c.coupling.extrapolate = false;
+        let a = c.aero.as_mut().expect("aero");
+        a.wake = prescribed_wake();
+        a.time.dt = Some(dt);
+        // The same 1 s of steady flight before t = 0 at every step.
+        c.coupling.spin_up = (1.0 / dt).round() as usize;
+        let loose = tip_history(&c);
+        c.coupling.scheme = Scheme::Strong;
+        c.coupling.tolerance = 1e-9;
+        let strong = tip_history(&c);
+        diffs.push(max_abs_diff(&loose, &strong));
+    }
+    println!(
+        "loose vs strong, max tip difference at dt = 0.05, 0.025, 0.0125, 0.00625 s: {diffs:?}"
+    );
+    assert!(diffs[0] / diffs[1] > 1.6, "{diffs:?}");
+    assert!(diffs[1] / diffs[2] > 1.6, "{diffs:?}");
+    assert!(diffs[2] / diffs[3] > 1.6, "{diffs:?}");
+}
+
+/// The gust case with its root at rest and no structural damping: the work of the
+/// air loads equals the change of mechanical energy. The loads are held constant over
+/// each aero step, so their work Q . dq is exact and the balance is limited by the
+/// integration only. Reference: energy conservation; tolerance 1e-6 of the largest
+/// work, about 100 x the rtol 1e-8 of the integration (errors accumulate over 60
+/// restarts). With damping, the dissipation is integrated by the trapezoidal rule over
+/// the aero steps (second order in the step): the balance holds to 3 % of the
+/// dissipated energy.
+#[test]
+fn energy_balance_of_the_air_loads() {
+    let mut c = case("paper-wing-gust");
+    c.solver.t_end = 1.5;
+    c.wing.stiffness_damping = 0.0;
+    let recs = run(&c);
+    let e0 = recs[0].energy.total();
+    let w_max = recs
+        .iter()
+        .map(|r| r.aero.as_ref().map_or(0.0, |a| a.sample.work.abs()))
+        .fold(0.0, f64::max);
+    let worst = recs
+        .iter()
+        .map(|r| {
+            let w = r.aero.as_ref().map_or(f64::NAN, |a| a.sample.work);
+            (r.energy.total() + r.dissipated - e0 - w).abs()
+        })
+        .fold(0.0, f64::max);
+    println!(
+        "energy balance, undamped: max |E - E0 - W| = {worst:.3e} J of max |W| = {w_max:.3e} J"
+    );
+    assert!(w_max > 1e3, "the gust does work");
+    assert!(worst < 1e-6 * w_max, "{worst} vs {w_max}");
+    c.wing.stiffness_damping = 1e-3;
+    let recs = run(&c);
+    let e0 = recs[0].energy.total();
+    let last = recs.last().expect("records");
+    let w = last.aero.as_ref().map_or(f64::NAN, |a| a.sample.work);
+    let gap = last.energy.total() + last.dissipated - e0 - w;
+    println!(
+        "energy balance, damped: E - E0 + D - W = {gap:.3e} J with D = {:.3e} J",
+        last.dissipated
+    );
+    assert!(last.dissipated > 0.0);
+    assert!(gap.abs() < 0.03 * last.dissipated, "{gap}");
+}
+
+/// Every backend on the coupled gust case (loose coupling: the same discrete coupled
+/// system for all) against Dopri5 at rtol 1e-10: the tip histories agree within
+/// 200 x the backend's tolerance of the tip deflection scale (0.1 m) — a factor that
+/// covers the error growth over 40 restarts and the BDF's looser error control.
+#[test]
+fn backends_agree_on_the_coupled_case() {
+    let mut c = case("paper-wing-gust");
+    c.solver.t_end = 1.0;
+    c.aero.as_mut().expect("aero").wake = prescribed_wake();
+    c.solver.backend = BackendConfig::Dopri5 {
+        rtol: 1e-10,
+        atol: 1e-12,
     };
-    let lift = |r: &Record| r.aero.map_or(f64::NAN, |a| a.lift);
-    let tip = |r: &Record| r.angles[0];
-    let (ln, lf) = (amp(&near, &lift), amp(&far, &lift));
-    let (tn, tf) = (amp(&near, &tip), amp(&far, &tip));
-    println!("lift amplitude near {ln:.1} N far {lf:.1} N; root bending angle amplitude near {tn:.3e} far {tf:.3e}");
-    let mean_near = near.iter().map(lift).sum::<f64>() / near.len() as f64;
-    let mean_far = far.iter().map(lift).sum::<f64>() / far.len() as f64;
-    println!("mean lift near {mean_near:.1} N far {mean_far:.1} N");
-    assert!(ln > lf, "lift amplitude near {ln} vs far {lf}");
-    let peak = |r: &[Record]| {
-        r[r.len() / 2..]
-            .iter()
-            .map(|x| x.angles[0].abs())
-            .fold(0.0, f64::max)
+    let reference = tip_history(&c);
+    let rtol = 1e-7;
+    let mut pairs = vec![
+        (
+            FormulationKind::JointCoordinates,
+            BackendConfig::DiffsolBdf {
+                rtol,
+                atol: rtol * 1e-2,
+            },
+        ),
+        (
+            FormulationKind::Index1 {
+                alpha: 0.0,
+                beta: 0.0,
+                projection: true,
+            },
+            BackendConfig::Dopri5 {
+                rtol,
+                atol: rtol * 1e-2,
+            },
+        ),
+    ];
+    if cfg!(feature = "ida") {
+        pairs.push((
+            FormulationKind::JointCoordinates,
+            BackendConfig::Ida {
+                rtol,
+                atol: rtol * 1e-2,
+                max_order: 5,
+            },
+        ));
+    }
+    for (f, b) in pairs {
+        c.solver.formulation = f;
+        c.solver.backend = b;
+        let d = max_abs_diff(&tip_history(&c), &reference);
+        println!("{} / {}: max tip difference {d:.3e} m", f.name(), b.name());
+        assert!(d < 200.0 * rtol * 0.1, "{} / {}: {d}", f.name(), b.name());
+    }
+}
+
+/// Strong coupling that cannot converge in the iterations allowed is a typed error
+/// with the time of the step, never a warning that carries on.
+#[test]
+fn coupling_non_convergence_is_a_typed_error() {
+    let mut c = case("paper-wing-gust");
+    c.solver.t_end = 0.1;
+    c.coupling.scheme = Scheme::Strong;
+    c.coupling.tolerance = 1e-15;
+    c.coupling.max_iterations = 2;
+    let mut recs = Vec::new();
+    match run_case(&c, &mut recs) {
+        Err(wingdyn::driver::DriverError::Run(RunError::Coupling { t, iterations, .. })) => {
+            assert_eq!(iterations, 2);
+            assert_eq!(t, 0.0);
+            assert_eq!(recs.len(), 1, "the record at t = 0 was delivered");
+        }
+        other => panic!("expected a coupling error, got {other:?}"),
+    }
+}
+
+/// A lattice node that reaches the ground plane stops the run with the aero error
+/// and its time; the records before it were delivered.
+#[test]
+fn lattice_reaching_the_ground_is_a_typed_error() {
+    let mut c = case("paper-wing-heave-ground");
+    c.solver.t_end = 1.0;
+    c.motion = Motion::Heave {
+        amplitude: 3.0,
+        omega: 2.0 * std::f64::consts::PI,
+        phase: std::f64::consts::PI,
     };
-    let (pn, pf) = (peak(&near), peak(&far));
-    println!("peak root bending near {pn:.4e} rad far {pf:.4e} rad");
-    assert!(pn > pf, "peak bending near {pn} vs far {pf}");
-    assert!(mean_near > mean_far, "ground effect raises the mean lift");
+    let mut recs = Vec::new();
+    match run_case(&c, &mut recs) {
+        Err(wingdyn::driver::DriverError::Run(RunError::Aero(e))) => {
+            println!("{e}");
+            assert!(
+                e.t > 0.1 && e.t < 0.5,
+                "the root goes below 2.7 m at t ~ 0.25 s: {}",
+                e.t
+            );
+            assert!(matches!(
+                e.source,
+                wingdyn_aero::AeroError::GroundCrossing { .. }
+            ));
+            assert!(recs.len() > 2);
+            assert!(recs.last().expect("records").t < e.t);
+        }
+        other => panic!("expected a ground crossing, got {other:?}"),
+    }
+}
+
+fn field_error(text: &str) -> String {
+    match Case::from_toml(text) {
+        Ok(_) => panic!("accepted"),
+        Err(e) => e.to_string(),
+    }
+}
+
+/// Inconsistent coupled-case input names the field, the value and what is allowed.
+#[test]
+fn coupled_case_bad_input() {
+    let path = format!(
+        "{}/cases/paper-wing-heave-ground.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let text = std::fs::read_to_string(path).expect("case");
+    let e = field_error(&text.replace("output_dt = 0.025", "output_dt = 0.03"));
+    assert!(e.contains("solver.output_dt") && e.contains("0.025"), "{e}");
+    let e = field_error(&text.replace("t_end = 4.0", "t_end = 4.01"));
+    assert!(e.contains("solver.t_end") && e.contains("multiple"), "{e}");
+    let e =
+        field_error(&text.replace("[aero.ground]\nheight = 2.7", "[aero.ground]\nheight = 3.0"));
+    assert!(e.contains("aero.ground.height") && e.contains("2.7"), "{e}");
+    let e = field_error(&text.replace(
+        "[aero.time]",
+        "[aero.motion]\nkind = \"harmonic\"\nheave_amplitude = 0.1\nomega = 1.0\n\n[aero.time]",
+    ));
+    assert!(e.contains("aero.motion"), "{e}");
+    let e = field_error(&text.replace("scheme = \"loose\"", "scheme = \"tight\""));
+    assert!(e.contains("tight"), "{e}");
+    let e = field_error(&text.replace(
+        "scheme = \"loose\"",
+        "scheme = \"strong\"\nrelaxation = 1.5",
+    ));
+    assert!(
+        e.contains("coupling.relaxation") && e.contains("1.5"),
+        "{e}"
+    );
 }

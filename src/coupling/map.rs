@@ -20,6 +20,11 @@ const ON_JOINT: f64 = 1e-9;
 pub struct LatticeMap {
     /// One [`Dir`] per node.
     pub nodes: Vec<Dir>,
+    /// The bodies each node is attached to, with its weight (1, or 1/2 on a joint
+    /// line).
+    pub owners: Vec<Vec<(usize, f64)>>,
+    /// Origin slot of each body (the moment reference of the per-body loads).
+    pub body_origins: Vec<usize>,
 }
 
 impl LatticeMap {
@@ -40,6 +45,7 @@ impl LatticeMap {
         }
         let (y_min, y_max) = (span_stations[0], span_stations[nb]);
         let mut nodes = Vec::with_capacity(nodes_ref.len());
+        let mut node_owners = Vec::with_capacity(nodes_ref.len());
         for (k, p) in nodes_ref.iter().enumerate() {
             let y = p[1];
             if y < y_min - ON_JOINT || y > y_max + ON_JOINT {
@@ -60,6 +66,7 @@ impl LatticeMap {
             let w = 1.0 / owners.len() as f64;
             let mut dir = Dir::default();
             let r = Vector3::new(p[0], p[1], p[2]);
+            node_owners.push(owners.iter().map(|&b| (b, w)).collect());
             for b in owners {
                 let body = &model.bodies[b];
                 let g = body.shape(&body.local_coords(&r));
@@ -69,7 +76,11 @@ impl LatticeMap {
             }
             nodes.push(dir);
         }
-        Ok(Self { nodes })
+        Ok(Self {
+            nodes,
+            owners: node_owners,
+            body_origins: model.bodies.iter().map(|b| b.origin).collect(),
+        })
     }
 
     /// Node positions (or velocities, from `q'`).
@@ -78,6 +89,31 @@ impl LatticeMap {
             let v = d.eval(q);
             *o = [v[0], v[1], v[2]];
         }
+    }
+
+    /// Resultant force on each body and its moment about the body's origin point, from
+    /// node forces at node positions `x` (natural coordinates `q`).
+    pub fn body_loads(
+        &self,
+        q: &[f64],
+        x: &[[f64; 3]],
+        forces: &[[f64; 3]],
+    ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
+        let nb = self.body_origins.len();
+        let (mut f, mut m) = (vec![[0.0; 3]; nb], vec![[0.0; 3]; nb]);
+        for ((owners, p), force) in self.owners.iter().zip(x).zip(forces) {
+            let fv = Vector3::from(*force);
+            for &(b, w) in owners {
+                let o = 3 * self.body_origins[b];
+                let arm = Vector3::new(p[0] - q[o], p[1] - q[o + 1], p[2] - q[o + 2]);
+                let mv = arm.cross(&fv) * w;
+                for k in 0..3 {
+                    f[b][k] += w * fv[k];
+                    m[b][k] += mv[k];
+                }
+            }
+        }
+        (f, m)
     }
 
     /// Add the generalized forces `sum C^T F` of node forces into `q_out`.

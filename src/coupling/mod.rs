@@ -3,4 +3,4 @@ mod map;
 mod run;
 
 pub use map::LatticeMap;
-pub use run::{run_loose, AeroFailure};
+pub use run::{aero_steps, run_coupled, AeroFailure, Coupled, CouplingConfig, Scheme};

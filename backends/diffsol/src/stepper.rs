@@ -671,6 +671,14 @@ impl<P: Problem> Stepper<P> for DiffsolStepper<P> {
         self.restart()
     }
 
+    fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+        if !t.is_finite() {
+            return Err(SolverError::invalid("t", t, "a finite time"));
+        }
+        self.t = t;
+        self.set_state(y)
+    }
+
     fn stats(&self) -> Stats {
         let mut s = self.base;
         s += self.engine_stats();

@@ -836,6 +836,14 @@ impl<P: Problem> Stepper<P> for IdaStepper<P> {
         self.restart()
     }
 
+    fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+        if !t.is_finite() {
+            return Err(SolverError::invalid("t", t, "a finite time"));
+        }
+        self.t = t;
+        self.set_state(y)
+    }
+
     fn stats(&self) -> Stats {
         let m = self.mem.raw();
         let (mut nst, mut nre, mut nje, mut nni, mut ncfn, mut netf) = (0, 0, 0, 0, 0, 0);

@@ -220,6 +220,15 @@ impl<P: Problem> Stepper<P> for Rk4Stepper<P> {
         self.restart()
     }
 
+    fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+        if !t.is_finite() {
+            return Err(SolverError::invalid("t", t, "a finite time"));
+        }
+        self.t = t;
+        self.t_prev = t;
+        self.set_state(y)
+    }
+
     fn stats(&self) -> Stats {
         self.stats
     }

@@ -53,6 +53,11 @@ pub trait Stepper<P> {
     /// the constraints) and restart.
     fn set_state(&mut self, y: &[f64]) -> Result<(), SolverError>;
 
+    /// Go back (or forward) to time `t` with state `y` and restart there, as if the
+    /// integration had started at `(t, y)`: for the sub-iterations of a strongly
+    /// coupled step, which repeat a step from its start. Counters keep running.
+    fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError>;
+
     /// Work counters since `init`.
     fn stats(&self) -> Stats;
 
