@@ -2,7 +2,10 @@
 //! error against a tight reference vs wall time, rtol 1e-4 .. 1e-10, for every
 //! sensible formulation x backend pair. Prints a markdown table (docs/performance.md).
 //!
-//! `cargo run --release --example work_precision -- [t_end_joint] [t_end_index1]`
+//! `cargo run --release --example work_precision -- [t_end_joint] [t_end_index1]
+//! [formulation ...]`: the numbers are the spans of the joint-coordinate runs and of
+//! the natural-coordinate runs (index-1, GGL, index-3); names (`joint-coordinates`,
+//! `index-1`, `ggl`, `index-3`) keep only those formulations.
 use wingdyn::case::{BackendConfig, Case};
 use wingdyn::compare::{compare, sensible};
 use wingdyn::formulation::FormulationKind;
@@ -15,6 +18,10 @@ fn main() -> Result<(), String> {
         .collect();
     let t_joint = args.first().copied().unwrap_or(10.0);
     let t_index1 = args.get(1).copied().unwrap_or(1.0);
+    let only: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a.parse::<f64>().is_err())
+        .collect();
     let text = include_str!("../cases/paper-wing.toml");
     let base = Case::from_toml(text).map_err(|e| e.to_string())?;
     println!("| formulation | backend | rtol | t_end (s) | wall (s) | steps | f evals | jac evals | max abs dq (m) |");
@@ -29,7 +36,12 @@ fn main() -> Result<(), String> {
             },
             t_index1,
         ),
+        (FormulationKind::Ggl, t_index1),
+        (FormulationKind::Index3, t_index1),
     ] {
+        if !only.is_empty() && !only.iter().any(|n| n == f.name()) {
+            continue;
+        }
         let mut case = base.clone();
         case.solver.t_end = t_end;
         case.solver.output_dt = 0.01;

@@ -1,12 +1,18 @@
-//! Every sensible formulation x backend pair on the same structural cases, against a
-//! tight reference (joint coordinates, Dopri5 at rtol 1e-12). The error is the largest
-//! difference in any natural coordinate over the outputs, relative to the largest
-//! excursion of the reference from its start. Bounds: 20 x rtol for Dopri5, IDA and
-//! diffsol BDF (diffsol's own test suites accept 15-20 x tol); 200 x rtol for diffsol's
-//! ESDIRK34, whose local errors on undamped oscillations add up over the steps
-//! (backends/diffsol tests measure 25 x on one period of an oscillator); RK4 with a
-//! fixed step is held to its own truncation error instead.
+//! Every sensible formulation x backend pair (`wingdyn::compare::sensible`) on the
+//! same structural cases, against a tight reference (joint coordinates, Dopri5 at
+//! rtol 1e-12). The error is the largest difference in any natural coordinate over
+//! the outputs, relative to the largest excursion of the reference from its start.
+//! Bounds: 20 x rtol for Dopri5, IDA and diffsol BDF on the ODE forms and for the GGL
+//! (index-2) DAE with IDA (diffsol's own test suites accept 15-20 x tol; GGL / IDA
+//! measures 0.7-3 x here); 50 x rtol for diffsol's ESDIRK34, whose local errors on
+//! undamped oscillations add up over the steps (backends/diffsol tests measure 25 x
+//! on one period of an oscillator); 60 x rtol for the index-3 DAE with IDA, whose
+//! velocities IDA controls only to about rtol / h (backends/ida scales their error
+//! weights by h to converge at all on index 3), so that the positions drift more
+//! (measured 14 x on the cantilever and 27 x on the paper wing at rtol 1e-6). RK4
+//! with a fixed step is held to its own truncation error instead.
 use wingdyn::case::{BackendConfig, Case};
+use wingdyn::compare::{all_formulations, sensible};
 use wingdyn::driver::run_case;
 use wingdyn::formulation::FormulationKind;
 use wingdyn::sim::Record;
@@ -56,32 +62,33 @@ fn check_all(base: &Case, rtol: f64) {
     let refs = run(&reference).unwrap();
     let atol = rtol * 1e-3;
     let mut backends = vec![
-        (BackendConfig::Dopri5 { rtol, atol }, 20.0),
-        (BackendConfig::DiffsolBdf { rtol, atol }, 20.0),
-        (BackendConfig::DiffsolSdirk { rtol, atol }, 50.0),
+        BackendConfig::Dopri5 { rtol, atol },
+        BackendConfig::DiffsolBdf { rtol, atol },
+        BackendConfig::DiffsolSdirk { rtol, atol },
     ];
     if cfg!(feature = "ida") {
-        let ida = BackendConfig::Ida {
+        backends.push(BackendConfig::Ida {
             rtol,
             atol,
             max_order: 5,
-        };
-        backends.push((ida, 20.0));
+        });
     }
-    let formulations = [
-        FormulationKind::JointCoordinates,
-        FormulationKind::Index1 {
-            alpha: 0.0,
-            beta: 0.0,
-            projection: true,
-        },
-    ];
-    for f in formulations {
-        for &(b, factor) in &backends {
+    let mut pairs = 0;
+    for f in all_formulations() {
+        for &b in &backends {
+            if !sensible(&f, &b) {
+                continue;
+            }
+            let factor = match (f, b) {
+                (_, BackendConfig::DiffsolSdirk { .. }) => 50.0,
+                (FormulationKind::Index3, _) => 60.0,
+                _ => 20.0,
+            };
             let mut c = base.clone();
             c.solver.formulation = f;
             c.solver.backend = b;
             let recs = run(&c).unwrap_or_else(|e| panic!("{} / {}: {e}", f.name(), b.name()));
+            assert_eq!(recs.len(), refs.len(), "{} / {}", f.name(), b.name());
             let err = relative_error(&recs, &refs);
             println!(
                 "{}: {} / {} at rtol {rtol:e}: error {err:.2e} ({:.1} x rtol)",
@@ -96,8 +103,12 @@ fn check_all(base: &Case, rtol: f64) {
                 f.name(),
                 b.name()
             );
+            pairs += 1;
         }
     }
+    // 2 ODE forms x 3 backends, plus 4 IDA pairs (both ODE forms, GGL, index-3).
+    let expected = if cfg!(feature = "ida") { 10 } else { 6 };
+    assert_eq!(pairs, expected, "pairs checked");
     // Fixed-step RK4 at h = 1e-4: fourth order, error far below 1e-6 here.
     let mut c = base.clone();
     c.solver.backend = BackendConfig::Rk4 { dt: 1e-4 };
@@ -114,9 +125,11 @@ fn all_pairs_agree_on_the_cantilever() {
     check_all(&cantilever(), 1e-6);
 }
 
+/// The paper wing released from its 50 kN tip load, 1 s (most of a first bending
+/// period).
 #[test]
 fn all_pairs_agree_on_the_paper_wing() {
-    check_all(&case("paper-wing.toml", 0.3, 0.01), 1e-6);
+    check_all(&case("paper-wing.toml", 1.0, 0.01), 1e-6);
 }
 
 /// Pairs that make no sense are refused by the interface with an error that says
@@ -168,63 +181,75 @@ fn nonsensical_pairs_are_refused() {
     }
 }
 
-/// The DAE forms with IDA on a single rigid body on a free universal joint (a
-/// compound pendulum, 60 degrees, 1 s): GGL agrees with the reference within 20 x
-/// rtol and keeps both constraint levels. Index-3 is looser: IDA can only control its
-/// velocities to about rtol / h (the error weights of backends/ida scale them by h,
-/// the price of converging at all on index 3), so it is held to 2e-4 relative and
-/// 1e-6 m in the position constraints (measured 4.3e-5 and 1.6e-7).
-/// (On chains of two or more bodies IDA's corrector fails at t = 0 for both forms:
-/// a known gap, see docs/backends.md.)
+/// The DAE forms with IDA on one and two rigid bodies on free universal joints
+/// (compound pendulums released at 60 degrees, the second body at 30 degrees to the
+/// first, 1 s; the two-body chain is the smallest that stopped at t = 0 before the
+/// first-step error weights were fixed, issue #4). GGL agrees with the reference
+/// within 20 x rtol (measured 4.4 and 6.9 x) and keeps both constraint levels.
+/// Index-3 is looser: IDA can only control its velocities to about rtol / h (the
+/// error weights of backends/ida scale them by h, the price of converging at all on
+/// index 3), so it is held to 2e-4 relative (measured 1.5e-5 and 2.7e-5) and 1e-6 m
+/// in the position constraints (measured 7.6e-8 and 3.4e-8).
 #[cfg(feature = "ida")]
 #[test]
-fn dae_forms_with_ida_on_a_pendulum() {
+fn dae_forms_with_ida_on_pendulums() {
     use wingdyn::formulation::{Ggl, Index3, JointCoordinates, Structural};
     use wingdyn::model::wing::{build_chain, uniform_cantilever};
     use wingdyn::sim::run;
-    let mut spec = uniform_cantilever(1, 2.0, 0.0, 0.0, 3.0, 0.01);
-    spec.gravity = nalgebra::Vector3::new(0.0, 9.81, 0.0);
-    let (model, _) = build_chain(&spec).unwrap();
-    let th = [60f64.to_radians(), 0.0];
-    let zero = [0.0, 0.0];
-    let t_out: Vec<f64> = (1..=50).map(|i| i as f64 * 0.02).collect();
-    let mut jc = JointCoordinates::new(model.clone()).unwrap();
-    let k = jc.kinematics(&th, &zero, 0.0).clone();
-    let y0 = jc.state_from(0.0, &th, &zero, &k.q, &k.qd);
-    let mut refs: Vec<Record> = vec![];
-    run(
-        &wingdyn_rk::Dopri5::new(1e-12, 1e-14),
-        jc,
-        0.0,
-        &y0,
-        &t_out,
-        &mut refs,
-    )
-    .unwrap();
-    let rtol = 1e-7;
-    let ida = wingdyn::ida::Ida::new(rtol, rtol * 1e-3);
-    let mut p = Ggl::new(model.clone());
-    let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
-    let mut g: Vec<Record> = vec![];
-    run(&ida, p, 0.0, &y0, &t_out, &mut g).unwrap();
-    let mut p = Index3::new(model);
-    let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
-    let mut i3: Vec<Record> = vec![];
-    run(&ida, p, 0.0, &y0, &t_out, &mut i3).unwrap();
-    for (name, recs) in [("ggl", &g), ("index-3", &i3)] {
-        let err = relative_error(recs, &refs);
-        let phi = recs.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
-        let phid = recs.iter().map(|r| r.phid_norm).fold(0.0, f64::max);
-        println!(
-            "pendulum {name} / ida: error {err:.2e}, max |Phi| {phi:.1e}, max |Phi'| {phid:.1e}"
-        );
-        if name == "ggl" {
-            assert!(err < 20.0 * rtol, "{name}: {err:e}");
-            assert!(phi < 1e-8, "{name}: |Phi| {phi:e}");
-            assert!(phid < 1e-6, "ggl: |Phi'| {phid:e}");
-        } else {
-            assert!(err < 2e-4, "{name}: {err:e}");
-            assert!(phi < 1e-6, "{name}: |Phi| {phi:e}");
+    for bodies in [1, 2] {
+        let mut spec = uniform_cantilever(bodies, 2.0, 0.0, 0.0, 3.0, 0.01);
+        spec.gravity = nalgebra::Vector3::new(0.0, 9.81, 0.0);
+        let (model, _) = build_chain(&spec).unwrap();
+        let mut th = vec![0.0; 2 * bodies];
+        th[0] = 60f64.to_radians();
+        if bodies > 1 {
+            th[2] = 30f64.to_radians();
+        }
+        let zero = vec![0.0; 2 * bodies];
+        let t_out: Vec<f64> = (1..=50).map(|i| i as f64 * 0.02).collect();
+        let mut jc = JointCoordinates::new(model.clone()).unwrap();
+        let k = jc.kinematics(&th, &zero, 0.0).clone();
+        let y0 = jc.state_from(0.0, &th, &zero, &k.q, &k.qd);
+        let mut refs: Vec<Record> = vec![];
+        run(
+            &wingdyn_rk::Dopri5::new(1e-12, 1e-14),
+            jc,
+            0.0,
+            &y0,
+            &t_out,
+            &mut refs,
+        )
+        .unwrap();
+        let rtol = 1e-7;
+        let ida = wingdyn::ida::Ida::new(rtol, rtol * 1e-3);
+        let mut p = Ggl::new(model.clone());
+        let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
+        let mut g: Vec<Record> = vec![];
+        run(&ida, p, 0.0, &y0, &t_out, &mut g)
+            .unwrap_or_else(|e| panic!("{bodies} bodies, ggl: {e}"));
+        let mut p = Index3::new(model);
+        let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
+        let mut i3: Vec<Record> = vec![];
+        run(&ida, p, 0.0, &y0, &t_out, &mut i3)
+            .unwrap_or_else(|e| panic!("{bodies} bodies, index-3: {e}"));
+        for (name, recs) in [("ggl", &g), ("index-3", &i3)] {
+            assert_eq!(recs.len(), refs.len(), "{bodies} bodies, {name}");
+            let err = relative_error(recs, &refs);
+            let phi = recs.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
+            let phid = recs.iter().map(|r| r.phid_norm).fold(0.0, f64::max);
+            println!(
+                "pendulum of {bodies} bodies, {name} / ida: error {err:.2e} ({:.1} x rtol), \
+                 max |Phi| {phi:.1e}, max |Phi'| {phid:.1e}",
+                err / rtol
+            );
+            if name == "ggl" {
+                assert!(err < 20.0 * rtol, "{bodies} bodies, {name}: {err:e}");
+                assert!(phi < 1e-8, "{bodies} bodies, {name}: |Phi| {phi:e}");
+                assert!(phid < 1e-6, "{bodies} bodies, ggl: |Phi'| {phid:e}");
+            } else {
+                assert!(err < 2e-4, "{bodies} bodies, {name}: {err:e}");
+                assert!(phi < 1e-6, "{bodies} bodies, {name}: |Phi| {phi:e}");
+            }
         }
     }
 }

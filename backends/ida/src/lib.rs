@@ -42,6 +42,17 @@
 //! about `rtol / h`; prefer the GGL (index-2) or an index-1 form where accuracy of
 //! the velocities matters.
 //!
+//! IDA evaluates the error weights of its first step (after `init` and after every
+//! re-initialisation) before it has chosen that step, and keeps them through all
+//! retries of the first step. The wrapper therefore chooses the first step itself
+//! (IDA's rule: `0.001 |t_out - t0|`, reduced so that the weighted norm of `h y'` over
+//! the differential components is 0.5; or [`Ida::h0`]; clipped to [`Ida::h_max`]),
+//! passes it to `IDASetInitStep`, and scales the first weights with it. (Scaled with
+//! IDA's current step, zero at that point, the multipliers and index-3 velocities
+//! were weighted as for h = 1; their round-off, of order `eps / h`, then failed every
+//! Newton test and IDA stopped at t = 0 with the step at its minimum on every chain of
+//! two or more bodies: issue #4.)
+//!
 //! The same procedure runs again after [`Stepper::restart`] and
 //! [`Stepper::set_state`], followed by `IDAReInit`.
 //!

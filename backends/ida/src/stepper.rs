@@ -52,6 +52,12 @@ struct UserData<P> {
     /// Power of the step size that scales each component's error weight (0 for
     /// index-1 components; see `index_powers`).
     h_power: Vec<u8>,
+    /// The step the first IDA step after `init` or a re-initialisation will try
+    /// (index-2/3 forms; 0 until [`IdaStepper::solve`] chose it). IDA evaluates the
+    /// error weights of that step before it has set its step size and does not
+    /// evaluate them again until a step has succeeded, so they must be scaled by
+    /// this step, not by the (zero or stale) current step.
+    h_first: f64,
 }
 
 fn panic_message(p: &(dyn Any + Send)) -> String {
@@ -222,8 +228,18 @@ unsafe extern "C" fn error_weights_cb<P: Problem>(
     let n = ud.n;
     let mut h = 0.0;
     if !ud.mem.is_null() {
+        let mut steps: c_long = 0;
         // SAFETY: the IDA memory is alive while IDA calls back.
-        unsafe { sun::IDAGetCurrentStep(ud.mem, &mut h) };
+        unsafe { sun::IDAGetNumSteps(ud.mem, &mut steps) };
+        if steps == 0 {
+            // Before the first step IDA's current step is zero (or, after a
+            // re-initialisation, the last step of the previous run), and these
+            // weights serve the first step and all its retries.
+            h = ud.h_first;
+        } else {
+            // SAFETY: as above.
+            unsafe { sun::IDAGetCurrentStep(ud.mem, &mut h) };
+        }
     }
     let h = if h.is_finite() && h != 0.0 {
         h.abs().min(1.0)
@@ -270,6 +286,9 @@ pub struct IdaStepper<P: Problem> {
     /// LU factorisations before the last re-initialisation.
     base_setups: usize,
     restarts: usize,
+    /// Whether the next IDASolve takes the first step after `init` or a
+    /// re-initialisation of an index-2/3 form (see `first_step`).
+    first_step_pending: bool,
 }
 
 impl<P: Problem> IdaStepper<P> {
@@ -347,6 +366,7 @@ impl<P: Problem> IdaStepper<P> {
             rtol: opts.rtol,
             atol: opts.atol,
             h_power: vec![0; n],
+            h_first: 0.0,
         });
         let mut s = Self {
             mem,
@@ -366,6 +386,7 @@ impl<P: Problem> IdaStepper<P> {
             own_res_evals: 0,
             base_setups: 0,
             restarts: 0,
+            first_step_pending: index >= 2,
         };
         if index >= 2 {
             s.high_index_yp(&differential)?;
@@ -648,6 +669,7 @@ impl<P: Problem> IdaStepper<P> {
         // SAFETY: valid memory and vectors.
         let flag = unsafe { sun::IDAReInit(m, self.t, self.y.raw(), self.yp.raw()) };
         self.check(flag)?;
+        self.first_step_pending = self.index >= 2;
         if self.index <= 1 {
             self.calc_ic()?;
         }
@@ -683,11 +705,62 @@ impl<P: Problem> IdaStepper<P> {
         Ok(())
     }
 
+    /// Fix the first step of an index-2/3 run towards `t_stop` and tell IDA: the
+    /// step IDA itself would choose (`0.001 |t_stop - t|`, or less so that the
+    /// weighted norm of `h y'` over the differential components is 0.5; IDA guide,
+    /// section on the initial step), or `h0` when given, clipped to `h_max`. The
+    /// error-weight callback scales the weights of the first step with it: IDA
+    /// evaluates them before it has chosen the step and keeps them through every
+    /// retry of the first step, so with the current step (zero at that point) the
+    /// multipliers and (index 3) the velocities were weighted as for h = 1, their
+    /// round-off of order `eps / h` failed every Newton test, and IDA stopped at
+    /// t = 0 with h at its minimum (issue #4).
+    fn first_step(&mut self, t_stop: f64) -> Result<(), SolverError> {
+        let tdist = (t_stop - self.t).abs();
+        let h = match self.opts.h0 {
+            Some(h) => h,
+            None => {
+                let y = self.y.as_slice();
+                let yp = self.yp.as_slice();
+                let differential = self.user.problem.differential();
+                let mut sum = 0.0;
+                for i in 0..self.n {
+                    if differential[i] {
+                        let w = 1.0 / (self.opts.rtol * y[i].abs() + self.opts.atol);
+                        sum += (yp[i] * w).powi(2);
+                    }
+                }
+                let ypnorm = (sum / self.n as f64).sqrt();
+                let mut h = 1e-3 * tdist;
+                if ypnorm > 0.5 / h {
+                    h = 0.5 / ypnorm;
+                }
+                h
+            }
+        };
+        let h = self.opts.h_max.map_or(h, |hm| h.min(hm)).min(tdist);
+        if !(h.is_finite() && h > 0.0) {
+            return Err(SolverError::invalid(
+                "h0",
+                h,
+                "a finite first step > 0 (from the initial derivative)",
+            ));
+        }
+        self.user.h_first = h;
+        // SAFETY: valid memory.
+        let flag = unsafe { sun::IDASetInitStep(self.mem.raw(), h) };
+        self.check(flag)
+    }
+
     /// One IDASolve call towards `t_stop` in `mode`, with the stop time set.
     fn solve(&mut self, t_stop: f64, mode: c_int) -> Result<c_int, SolverError> {
         let m = self.mem.raw();
         self.user.error = None;
         self.user.nonfinite = None;
+        if self.first_step_pending {
+            self.first_step(t_stop)?;
+            self.first_step_pending = false;
+        }
         // SAFETY: valid memory.
         let flag = unsafe { sun::IDASetStopTime(m, t_stop) };
         self.check(flag)?;

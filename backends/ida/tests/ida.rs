@@ -142,7 +142,7 @@ fn robertson_at_example_tolerance() {
 /// multiplier out of the error test and the h-scaled weights of the index-2/3
 /// components (velocities weighted by h, the multiplier by h^2, as in RADAU5): the
 /// velocities are thus controlled only to about rtol / h, so the period from 10 zero
-/// crossings of x is asked to 1e-5 relative (measured 2.2e-6). The position
+/// crossings of x is asked to 1e-5 relative (measured 1.8e-6). The position
 /// constraint is an equation and stays at the Newton tolerance (bound 1e-6 L^2,
 /// measured 2.3e-8); the hidden velocity constraint is not enforced in the index-3
 /// form and drifts (bound 1e-3 x 2 L v_max, measured 9.9e-4 / 11).
