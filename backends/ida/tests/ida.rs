@@ -562,3 +562,36 @@ fn index3_set_state_mid_run() {
     assert!(c.len() >= 8, "{c:?}");
     assert!((t - exact).abs() < 1e-5 * exact, "{t} vs {exact}");
 }
+
+/// A start off the constraint by round-off-like amounts (x scaled by 1 + 1e-10, so
+/// |Phi(q0)| = 3.2e-10 m^2, far inside rtol 1e-8 x L^2): the first Newton
+/// corrections of the GGL multiplier mu and of the index-3 velocities are then of
+/// order |Phi(q0)| / h. IDA evaluates the error weights of its first step before
+/// choosing that step and keeps them through its retries, so unless they are scaled
+/// by the first step (not by IDA's current step, still zero), these corrections fail
+/// every Newton test and IDA stops at t = 0 with h at its minimum (issue #4, seen on
+/// every multibody chain). Checked: with the weights of the first step scaled by
+/// IDA's current step the index-3 form stops at t = 0 here for offsets from 1e-12 to
+/// 1e-8 (the GGL pendulum happens to pass; its failure shows on the chains of
+/// tests/cross.rs). Required: both forms run 1 s and end on the constraint within the
+/// Newton tolerance (bound 10 x rtol x L^2, as above).
+#[test]
+fn first_step_weights_scaled_by_the_first_step() {
+    for form in [PendulumForm::Ggl, PendulumForm::Index3] {
+        let p = Pendulum::new(form);
+        let mut y0 = p.y0(1.0);
+        y0[0] *= 1.0 + 1e-10;
+        let l = p.l;
+        let phi0 = p.position_drift(&y0);
+        assert!(phi0 > 1e-10 && phi0 < 1e-9, "start off by {phi0:e}");
+        let mut s = Ida::new(1e-8, 1e-10).init(p, 0.0, &y0).expect("init");
+        s.advance_to(1.0)
+            .unwrap_or_else(|e| panic!("{form:?}: {e}"));
+        let drift = (s.y()[0].powi(2) + s.y()[1].powi(2) - l * l).abs();
+        eprintln!(
+            "{form:?} from |Phi(q0)| = {phi0:.1e}: |Phi(1 s)| {drift:.1e}, {:?}",
+            s.stats()
+        );
+        assert!(drift < 10.0 * 1e-8 * l * l, "{form:?}: drift {drift:e}");
+    }
+}
