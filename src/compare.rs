@@ -84,6 +84,9 @@ pub fn sensible(f: &FormulationKind, b: &BackendConfig) -> bool {
     }
 }
 
+/// Largest |E(t) + D(t) - E(0) - W(t)| over the run, relative to the energy scale,
+/// where W is the work of the air loads in a coupled run (0 otherwise). (With a
+/// prescribed root motion the fuselage also does work, which this does not count.)
 fn energy_error(recs: &[Record]) -> f64 {
     let Some(first) = recs.first() else {
         return f64::NAN;
@@ -94,7 +97,10 @@ fn energy_error(recs: &[Record]) -> f64 {
         .map(|r| r.energy.kinetic.abs().max(r.energy.spring.abs()))
         .fold(e0.abs().max(f64::MIN_POSITIVE), f64::max);
     recs.iter()
-        .map(|r| (r.energy.total() + r.dissipated - e0).abs() / scale)
+        .map(|r| {
+            let work = r.aero.as_ref().map_or(0.0, |a| a.sample.work);
+            (r.energy.total() + r.dissipated - e0 - work).abs() / scale
+        })
         .fold(0.0, f64::max)
 }
 

@@ -1,4 +1,5 @@
-"""Read a wingdyn structural run with h5py and check its layout (docs/output.md).
+"""Read a wingdyn structural or coupled run with h5py and check its layout
+(docs/output.md).
 
 Usage: python3 tests/check_output.py out.h5
 """
@@ -20,11 +21,43 @@ def main(path):
         for name in ["qd", "joint_angles", "joint_rates", "constraint_position", "constraint_velocity"]:
             assert f["structure/" + name].shape[0] == n, name
         e = f["structure/energy/total"][:]
-        # Undamped free vibration: the energy is conserved to the integration tolerance.
-        assert np.max(np.abs(e - e[0])) <= 1e-6 * max(abs(e[0]), 1.0), "energy"
+        if "aero" not in f:
+            # Undamped free vibration: energy conserved to the integration tolerance.
+            assert np.max(np.abs(e - e[0])) <= 1e-6 * max(abs(e[0]), 1.0), "energy"
+        else:
+            check_coupled(f, n)
         assert np.max(f["structure/constraint_position"][:]) < 1e-8, "constraints"
         assert f["diagnostics"].attrs["steps"] > 0
+        if "modal" in f:
+            m = f["modal/frequencies_hz"].size
+            assert f["modal/amplitudes"].shape == (n, m)
+            assert np.all(np.diff(f["modal/frequencies_hz"][:]) > 0)
     print(f"{path}: {n} records, layout and invariants OK")
+
+
+def check_coupled(f, n):
+    """The /aero, /wake and coupling datasets of a coupled run."""
+    nc, ns = (int(v) for v in f["aero/lattice/shape"][0])
+    assert f["aero/lattice/nodes"].shape == (n, (nc + 1) * (ns + 1), 3)
+    for name in ["circulation", "delta_p"]:
+        assert f["aero/" + name].shape == (n, nc * ns), name
+    lift = f["aero/lift"][:]
+    assert lift.shape == (n,) and np.all(np.isfinite(lift)) and lift.mean() > 0, "lift"
+    nb = f["aero/body_forces"].shape[1]
+    # The per-body forces add up to the lift of the modelled half (the total is
+    # doubled under symmetry).
+    fz = f["aero/body_forces"][:, :, 2].sum(axis=1)
+    assert np.allclose(2 * fz, lift, rtol=1e-6) or np.allclose(fz, lift, rtol=1e-6), "body loads"
+    assert nb >= 1
+    assert np.all(f["diagnostics/coupling_iterations"][:] >= 1)
+    no = f["wake/node_offsets"][:]
+    ro = f["wake/ring_offsets"][:]
+    rows_ns = f["wake/rows_ns"][:]
+    k = f["wake/time"].size
+    assert no.size == k + 1 and ro.size == k + 1 and no[0] == 0 and ro[0] == 0
+    assert np.all(np.diff(no) == (rows_ns[:, 0] + 1) * (rows_ns[:, 1] + 1)), "wake nodes"
+    assert np.all(np.diff(ro) == rows_ns[:, 0] * rows_ns[:, 1]), "wake rings"
+    assert f["wake/nodes"].shape == (no[-1], 3) and f["wake/gamma"].shape == (ro[-1],)
     return 0
 
 
