@@ -89,6 +89,36 @@ pub fn write_history(path: &str, case_text: &str, name: &str, h: &AeroHistory) -
     aero.new_dataset_builder()
         .with_data(&rows(&h.gamma)?)
         .create("circulation")?;
+    // Lattice nodes of every output step: (n_out, n_nodes, 3), surfaces concatenated.
+    let lattice = aero.create_group("lattice")?;
+    let n_nodes: usize = h.dims.iter().map(|d| d.nodes()).sum();
+    if let Some(bad) = h.nodes.iter().position(|n| n.len() != n_nodes) {
+        return Err(hdf5::Error::from(
+            format!(
+                "lattice of step {bad} has {} nodes, the surfaces {n_nodes}",
+                h.nodes[bad].len()
+            )
+            .as_str(),
+        ));
+    }
+    let flat: Vec<f64> = h.nodes.iter().flatten().flatten().copied().collect();
+    let nodes = ndarray::Array3::from_shape_vec((h.nodes.len(), n_nodes, 3), flat)
+        .map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
+    lattice
+        .new_dataset_builder()
+        .with_data(&nodes)
+        .create("nodes")?;
+    let shape: Vec<u64> = h
+        .dims
+        .iter()
+        .flat_map(|d| [d.nc as u64, d.ns as u64])
+        .collect();
+    let shape = Array2::from_shape_vec((h.dims.len(), 2), shape)
+        .map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
+    lattice
+        .new_dataset_builder()
+        .with_data(&shape)
+        .create("shape")?;
     let strips = aero.create_group("strips")?;
     let pick = |f: &dyn Fn(&wingdyn_aero::StripLoads) -> f64| -> Vec<Vec<f64>> {
         h.strips.iter().map(|s| s.iter().map(f).collect()).collect()
@@ -114,14 +144,17 @@ pub fn write_history(path: &str, case_text: &str, name: &str, h: &AeroHistory) -
         .with_data(&rows(&pick(&|s| s.cl))?)
         .create("cl")?;
     // Ragged wake snapshots: concatenated, with offsets (snapshot k's nodes are
-    // node_offsets[k] .. node_offsets[k + 1]).
+    // node_offsets[k] .. node_offsets[k + 1]); one snapshot per surface at each
+    // snapshot time, in surface order, /wake/surface naming the surface.
     let wake = file.create_group("wake")?;
     let mut nodes = Vec::new();
     let mut gamma = Vec::new();
     let (mut no, mut go) = (vec![0u64], vec![0u64]);
     let mut times = Vec::new();
     let mut rows_ns = Vec::new();
+    let mut surface = Vec::new();
     for s in &h.wake {
+        surface.push(s.surface as u64);
         nodes.extend(s.nodes.iter().flat_map(|p| p.iter().copied()));
         gamma.extend_from_slice(&s.gamma);
         no.push((nodes.len() / 3) as u64);
@@ -147,6 +180,9 @@ pub fn write_history(path: &str, case_text: &str, name: &str, h: &AeroHistory) -
     wake.new_dataset_builder()
         .with_data(&times)
         .create("time")?;
+    wake.new_dataset_builder()
+        .with_data(&surface)
+        .create("surface")?;
     let shape: Vec<u64> = rows_ns.iter().flatten().copied().collect();
     let shape = Array2::from_shape_vec((rows_ns.len(), 2), shape)
         .map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;

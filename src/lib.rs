@@ -16,7 +16,11 @@ pub mod model;
 pub mod modes;
 #[cfg(feature = "hdf5")]
 pub mod output;
+#[cfg(feature = "plot")]
+pub mod plot;
 pub mod sim;
+#[cfg(feature = "hdf5")]
+pub mod xdmf;
 
 pub use wingdyn_aero as aero;
 pub use wingdyn_diffsol as diffsol;

@@ -106,6 +106,17 @@ enum Command {
         #[arg(short, long)]
         output: Option<String>,
     },
+    /// Plot lift, tip displacement and modal amplitudes of one or two output files
+    /// (PNG; datasets a file lacks are skipped with a note).
+    Plot {
+        /// Output file (HDF5).
+        file: String,
+        /// A second output file, drawn on the same plots.
+        other: Option<String>,
+        /// Directory for the PNGs (default: the first file's directory).
+        #[arg(short, long)]
+        output: Option<String>,
+    },
     /// Parse, validate and summarize a case without running it.
     Check {
         /// Case file (TOML).
@@ -192,8 +203,15 @@ fn cmd_run_aero(
     let h = case.run().map_err(|e| e.to_string())?;
     let wall = start.elapsed().as_secs_f64();
     #[cfg(feature = "hdf5")]
-    wingdyn::aero_case::write_history(&path, text, &case.name, &h)
-        .map_err(|e| format!("cannot write {path}: {e}"))?;
+    let xdmf = {
+        wingdyn::aero_case::write_history(&path, text, &case.name, &h)
+            .map_err(|e| format!("cannot write {path}: {e}"))?;
+        let xdmf = std::path::Path::new(&path).with_extension("xdmf");
+        wingdyn::xdmf::write_xdmf(std::path::Path::new(&path), &xdmf).map_err(|e| e.to_string())?;
+        format!(" (+ {})", xdmf.display())
+    };
+    #[cfg(not(feature = "hdf5"))]
+    let xdmf = String::from(" (built without HDF5: nothing written)");
     if !quiet {
         let (lo, hi) =
             h.cl.iter()
@@ -201,7 +219,7 @@ fn cmd_run_aero(
                     (a.min(c), b.max(c))
                 });
         out!(
-            "{}: aero only, {} steps of {:.4e} s, CL final {:.5} (min {:.5}, max {:.5}), wall {:.3} s -> {path}",
+            "{}: aero only, {} steps of {:.4e} s, CL final {:.5} (min {:.5}, max {:.5}), wall {:.3} s -> {path}{xdmf}",
             case.name,
             h.cl.len(),
             h.dt,
@@ -422,6 +440,38 @@ fn cmd_compare(
     Ok(())
 }
 
+#[cfg(feature = "plot")]
+fn cmd_plot(file: &str, other: Option<String>, output: Option<String>) -> Result<(), String> {
+    use std::path::{Path, PathBuf};
+    let mut paths = vec![PathBuf::from(file)];
+    paths.extend(other.map(PathBuf::from));
+    let dir = match output {
+        Some(d) => PathBuf::from(d),
+        None => Path::new(file)
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default(),
+    };
+    let dir = if dir.as_os_str().is_empty() {
+        PathBuf::from(".")
+    } else {
+        dir
+    };
+    let r = wingdyn::plot::plot_files(&paths, &dir).map_err(|e| e.to_string())?;
+    for n in &r.notes {
+        out!("note: {n}");
+    }
+    for p in &r.written {
+        out!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "plot"))]
+fn cmd_plot(_file: &str, _other: Option<String>, _output: Option<String>) -> Result<(), String> {
+    Err("built without the plot feature".into())
+}
+
 fn cmd_check(case_path: &str) -> Result<(), String> {
     let text = read_text(case_path)?;
     if is_aero_only(&text) {
@@ -493,6 +543,11 @@ fn main() -> ExitCode {
             json,
             output,
         } => cmd_compare(&case, rtol, rk4_dt, ref_rtol, t_end, json, output),
+        Command::Plot {
+            file,
+            other,
+            output,
+        } => cmd_plot(&file, other, output),
         Command::Check { case } => cmd_check(&case),
     };
     match r {

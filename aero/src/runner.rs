@@ -3,6 +3,7 @@
 use crate::config::AeroConfig;
 use crate::error::AeroError;
 use crate::geometry::{auto_dt, build_mesh, root_pitch_point};
+use crate::lattice::SurfaceDims;
 use crate::loads::StripLoads;
 use crate::motion::RigidMotion;
 use crate::solver::{SolverStats, UvlmSolver};
@@ -39,8 +40,14 @@ pub struct AeroHistory {
     pub strips: Vec<Vec<StripLoads>>,
     /// Ring circulations of each step, m^2/s.
     pub gamma: Vec<Vec<f64>>,
-    /// Wake snapshots (every `output.wake_every` steps, and always the last step).
+    /// Wake snapshots (every `output.wake_every` steps, and always the last step); at
+    /// each such step one snapshot per surface, in surface order.
     pub wake: Vec<WakeSnapshot>,
+    /// Lattice size of each surface.
+    pub dims: Vec<SurfaceDims>,
+    /// Lattice nodes of each step (the positions passed to [`UvlmSolver::step`]),
+    /// surfaces concatenated, node (i, j) of a surface at i (ns + 1) + j, m.
+    pub nodes: Vec<Vec<[f64; 3]>>,
     /// Lattice nodes at the last step, m.
     pub final_nodes: Vec<[f64; 3]>,
     /// Solver work counters.
@@ -82,6 +89,7 @@ pub fn run_prescribed(cfg: &AeroConfig) -> Result<AeroHistory, AeroError> {
     );
     let mut h = AeroHistory {
         dt,
+        dims: solver.dims().to_vec(),
         ..Default::default()
     };
     let every = cfg.output.wake_every;
@@ -105,13 +113,16 @@ pub fn run_prescribed(cfg: &AeroConfig) -> Result<AeroHistory, AeroError> {
         h.gamma.push(loads.gamma);
         let last = n + 1 == steps;
         if last || (every > 0 && n % every == 0) {
-            if let Some(w) = solver.wake_snapshot(0) {
-                h.wake.push(w);
+            for s in 0..solver.dims().len() {
+                if let Some(w) = solver.wake_snapshot(s) {
+                    h.wake.push(w);
+                }
             }
         }
         if last {
-            h.final_nodes = nodes;
+            h.final_nodes.clone_from(&nodes);
         }
+        h.nodes.push(nodes);
     }
     h.stats = solver.stats();
     Ok(h)

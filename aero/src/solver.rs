@@ -285,6 +285,7 @@ impl UvlmSolver {
         let w = self.wakes.get(s)?;
         Some(WakeSnapshot {
             time: self.t_prev.unwrap_or(0.0),
+            surface: s,
             ns: w.ns,
             rows: w.rows(),
             nodes: w.grid_with(&w.last_te_line),

@@ -61,6 +61,8 @@ impl Wake {
 pub struct WakeSnapshot {
     /// Time of the step after which the snapshot was taken, s.
     pub time: f64,
+    /// Index of the surface whose wake this is.
+    pub surface: usize,
     /// Spanwise rings per row.
     pub ns: usize,
     /// Ring rows.

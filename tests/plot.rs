@@ -1,0 +1,71 @@
+//! `wingdyn plot`: PNGs from aero-only files, one and two at a time.
+#![cfg(feature = "plot")]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use wingdyn::aero_case::write_history;
+use wingdyn_aero::{run_prescribed, AeroConfig};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("wingdyn-plot-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn aero_file(name: &str, incidence: f64) -> PathBuf {
+    let mut cfg = AeroConfig::default();
+    cfg.surface.incidence_deg = incidence;
+    cfg.surface.nc = 2;
+    cfg.surface.ns = 6;
+    cfg.time.steps = Some(12);
+    let h = run_prescribed(&cfg).unwrap();
+    let p = tmp(&format!("{name}.h5"));
+    write_history(p.to_str().unwrap(), "", name, &h).unwrap();
+    p
+}
+
+fn assert_png(p: &std::path::Path) {
+    let b = std::fs::read(p).unwrap();
+    assert!(b.len() > 1000, "{} is {} bytes", p.display(), b.len());
+    assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{}", p.display());
+}
+
+#[test]
+fn plots_one_and_two_files() {
+    let a = aero_file("alpha4", 4.0);
+    let b = aero_file("alpha2", 2.0);
+    let dir = tmp("one");
+    let r = wingdyn::plot::plot_files(std::slice::from_ref(&a), &dir).unwrap();
+    assert_eq!(r.written, vec![dir.join("lift.png")]);
+    assert_png(&dir.join("lift.png"));
+    // Aero-only files have no tip or modal histories: skipped with notes.
+    assert!(r.notes.iter().any(|n| n.contains("/structure/tip")));
+    assert!(r.notes.iter().any(|n| n.contains("/modal/amplitudes")));
+    // The command line, two files.
+    let dir2 = tmp("two");
+    let o = Command::new(env!("CARGO_BIN_EXE_wingdyn"))
+        .args(["plot", a.to_str().unwrap(), b.to_str().unwrap(), "-o"])
+        .arg(&dir2)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("lift.png"));
+    assert_png(&dir2.join("lift.png"));
+}
+
+#[test]
+fn an_unreadable_file_names_its_path() {
+    let bad = tmp("not-hdf5.h5");
+    std::fs::write(&bad, "plain text").unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_wingdyn"))
+        .args(["plot", bad.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("cannot read") && e.contains("not-hdf5.h5"),
+        "{e}"
+    );
+}
