@@ -56,15 +56,14 @@ fn report() {
             100.0 * (peak / base_peak - 1.0)
         );
         // Wall time per step over stretches of 20 steps, against the wake rows.
-        let per: Vec<String> = t
-            .0
-            .windows(21)
-            .step_by(20)
-            .map(|w| {
-                let (a, b) = (w[0], w[20]);
-                format!("{} rows: {:.1} ms/step", b.2 / 12, 1e3 * (b.3 - a.3) / 20.0)
-            })
-            .collect();
+        let per: Vec<String> =
+            t.0.windows(21)
+                .step_by(20)
+                .map(|w| {
+                    let (a, b) = (w[0], w[20]);
+                    format!("{} rows: {:.1} ms/step", b.2 / 12, 1e3 * (b.3 - a.3) / 20.0)
+                })
+                .collect();
         println!("  {}", per.join(", "));
     }
 }

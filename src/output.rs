@@ -355,6 +355,16 @@ impl H5Writer {
             }
         });
         self.add("wake/time", &[], wake_time)?;
+        self.add_typed(
+            "wake/surface",
+            &[],
+            true,
+            Box::new(|r, _, o| {
+                if let Some(a) = &r.aero {
+                    o.extend(a.wake.iter().map(|w| w.surface as f64));
+                }
+            }),
+        )?;
         self.add(
             "wake/nodes",
             &[3],

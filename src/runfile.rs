@@ -177,6 +177,17 @@ pub fn run_to_hdf5(
         Err(e) => ("failed", e.to_string(), None),
     };
     w.finish(status, &reason, stats).map_err(out_err)?;
+    drop(w);
+    if parts.is_some() {
+        // The lattice and wake for ParaView, also for a run that stopped early.
+        let h5 = std::path::Path::new(path);
+        crate::xdmf::write_xdmf(h5, &h5.with_extension("xdmf")).map_err(|e| {
+            RunFileError::Output {
+                path: path.into(),
+                message: e.to_string(),
+            }
+        })?;
+    }
     result.map_err(|error| RunFileError::Run {
         error,
         t: last_t,
