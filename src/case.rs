@@ -9,6 +9,7 @@ use crate::model::wing::{
     build_chain, BodyMass, BoxSection, ChainSlots, ChainSpec, RootKind, Stiffness,
 };
 use crate::model::{Model, ModelError, Motion, PointLoad};
+use crate::system::SystemConfig;
 
 /// A whole case file.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -20,8 +21,12 @@ pub struct Case {
     /// Free text: sources and assumptions.
     #[serde(default)]
     pub description: String,
-    /// The wing (chain) generator.
-    pub wing: WingConfig,
+    /// The wing (chain) generator; exactly one of `wing` and `system`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wing: Option<WingConfig>,
+    /// General bodies, joints, springs and loads (src/system.rs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system: Option<SystemConfig>,
     /// Prescribed root (fuselage) motion, vertical.
     #[serde(default)]
     pub motion: Motion,
@@ -350,7 +355,27 @@ impl Case {
                 }
             }
         }
-        let w = &self.wing;
+        let w = match (&self.wing, &self.system) {
+            (Some(w), None) => w,
+            (None, Some(_)) => {
+                self.motion.validate("motion")?;
+                if let Initial::ReleasedTipLoad { .. } = self.initial {
+                    return Err(ModelError::invalid(
+                        "initial.kind",
+                        "released-tip-load",
+                        "rest or static with [system] (the tip load belongs to [wing])",
+                    ));
+                }
+                return Ok(());
+            }
+            (w, _) => {
+                return Err(ModelError::invalid(
+                    "wing / system",
+                    if w.is_some() { "both" } else { "neither" },
+                    "exactly one of [wing] (the chain generator) and [system] (general bodies and joints)",
+                ))
+            }
+        };
         if w.bodies == 0 {
             return Err(ModelError::invalid("wing.bodies", 0, ">= 1"));
         }
@@ -444,8 +469,11 @@ impl Case {
     }
 
     /// The chain specification of the wing.
-    pub fn chain_spec(&self) -> ChainSpec {
-        let w = &self.wing;
+    pub fn chain_spec(&self) -> Result<ChainSpec, ModelError> {
+        let w = self
+            .wing
+            .as_ref()
+            .ok_or_else(|| ModelError::invalid("wing", "missing", "a [wing] table"))?;
         let h = w.semi_span / w.bodies as f64;
         let masses = match &w.mass {
             MassConfig::Table {
@@ -499,7 +527,7 @@ impl Case {
                 shear: *shear,
             }),
         };
-        ChainSpec {
+        Ok(ChainSpec {
             lengths: vec![h; w.bodies],
             masses,
             root: if w.root == "ground" {
@@ -512,12 +540,18 @@ impl Case {
             z0: w.height,
             motion: self.motion.clone(),
             gravity: Vector3::from(self.gravity),
-        }
+        })
     }
 
-    /// Build the model.
+    /// Build the model (the chain's slots are empty for `[system]`).
     pub fn model(&self) -> Result<(Model, ChainSlots), ModelError> {
-        build_chain(&self.chain_spec())
+        match &self.system {
+            Some(s) => Ok((
+                s.build(&self.motion, Vector3::from(self.gravity))?.model,
+                ChainSlots::default(),
+            )),
+            None => build_chain(&self.chain_spec()?),
+        }
     }
 
     /// The tip load of the initial condition, as a point load on the tip body.

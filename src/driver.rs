@@ -24,7 +24,10 @@ pub enum DriverError {
 /// Initial joint coordinates (at rest) for the case's initial condition.
 pub fn initial_theta(case: &Case, model: &Model) -> Result<Vec<f64>, ModelError> {
     match &case.initial {
-        Initial::Rest => Ok(vec![0.0; model.ndof()]),
+        Initial::Rest => Ok(match &case.system {
+            Some(s) => s.initial_joint_state().0,
+            None => vec![0.0; model.ndof()],
+        }),
         Initial::Static => static_equilibrium(&mut JointCoordinates::new(model.clone())?),
         Initial::ReleasedTipLoad { force } => {
             let mut loaded = model.clone();
@@ -80,9 +83,26 @@ fn with_backend<P: Structural>(
     }
 }
 
-fn start<P: Structural>(mut p: P, theta: &[f64], q: &[f64], qd: &[f64]) -> (P, Vec<f64>) {
-    let zero = vec![0.0; theta.len()];
-    let y0 = p.state_from(0.0, theta, &zero, q, qd);
+/// Initial joint rates: zero for `[wing]`, from the joints and bodies of `[system]`.
+pub fn initial_rates(
+    case: &Case,
+    jc: &mut JointCoordinates,
+    theta0: &[f64],
+) -> Result<Vec<f64>, ModelError> {
+    match &case.system {
+        Some(s) => s.initial_rates(jc, theta0, &s.initial_joint_state().1),
+        None => Ok(vec![0.0; theta0.len()]),
+    }
+}
+
+fn start<P: Structural>(
+    mut p: P,
+    theta: &[f64],
+    theta_d: &[f64],
+    q: &[f64],
+    qd: &[f64],
+) -> (P, Vec<f64>) {
+    let y0 = p.state_from(0.0, theta, theta_d, q, qd);
     (p, y0)
 }
 
@@ -90,14 +110,14 @@ fn start<P: Structural>(mut p: P, theta: &[f64], q: &[f64], qd: &[f64]) -> (P, V
 pub fn run_case(case: &Case, sink: &mut dyn Sink) -> Result<Summary, DriverError> {
     let (model, _) = case.model()?;
     let theta0 = initial_theta(case, &model)?;
-    let zero = vec![0.0; theta0.len()];
     let mut jc = JointCoordinates::new(model.clone())?;
-    let k = jc.kinematics(&theta0, &zero, 0.0).clone();
+    let rates = initial_rates(case, &mut jc, &theta0)?;
+    let k = jc.kinematics(&theta0, &rates, 0.0).clone();
     let t_out = case.output_times();
     let b = case.solver.backend;
     let summary = match case.solver.formulation {
         FormulationKind::JointCoordinates => {
-            let (p, y0) = start(jc, &theta0, &k.q, &k.qd);
+            let (p, y0) = start(jc, &theta0, &rates, &k.q, &k.qd);
             with_backend(b, p, &y0, &t_out, sink)
         }
         FormulationKind::Index1 {
@@ -108,17 +128,18 @@ pub fn run_case(case: &Case, sink: &mut dyn Sink) -> Result<Summary, DriverError
             let (p, y0) = start(
                 Index1::new(model, alpha, beta, projection),
                 &theta0,
+                &rates,
                 &k.q,
                 &k.qd,
             );
             with_backend(b, p, &y0, &t_out, sink)
         }
         FormulationKind::Ggl => {
-            let (p, y0) = start(Ggl::new(model), &theta0, &k.q, &k.qd);
+            let (p, y0) = start(Ggl::new(model), &theta0, &rates, &k.q, &k.qd);
             with_backend(b, p, &y0, &t_out, sink)
         }
         FormulationKind::Index3 => {
-            let (p, y0) = start(Index3::new(model), &theta0, &k.q, &k.qd);
+            let (p, y0) = start(Index3::new(model), &theta0, &rates, &k.q, &k.qd);
             with_backend(b, p, &y0, &t_out, sink)
         }
     }?;

@@ -1,6 +1,7 @@
 //! wingdyn: time-domain simulation of flexible aircraft wings.
 //!
 //! * [`model`]: the multibody system in natural coordinates and the wing generator;
+//! * [`system`]: the general multibody input (`[system]` in a case file);
 //! * [`formulation`]: its equations of motion in four formulations;
 //! * [`modes`]: linear modes about the static equilibrium;
 //! * [`sim`]: the run loop that drives a backend and records a trajectory.
@@ -17,6 +18,7 @@ pub mod modes;
 #[cfg(feature = "hdf5")]
 pub mod output;
 pub mod sim;
+pub mod system;
 
 pub use wingdyn_aero as aero;
 pub use wingdyn_diffsol as diffsol;

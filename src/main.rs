@@ -301,6 +301,8 @@ fn cmd_modes(
 ) -> Result<(), String> {
     let (case, _text) = Case::read(case_path).map_err(|e| e.to_string())?;
     let (model, _) = case.model().map_err(|e| e.to_string())?;
+    // At most one mode per joint coordinate (a double pendulum has two).
+    let count = count.min(model.ndof());
     let mut jc = JointCoordinates::new(model).map_err(|e| e.to_string())?;
     let md = modes(&mut jc, count).map_err(|e| e.to_string())?;
     if json {
@@ -454,12 +456,19 @@ fn cmd_check(case_path: &str) -> Result<(), String> {
         case.solver.output_dt
     );
     for j in &model.joints {
-        out!(
-            "  {}: bending k = {:.4e} N m/rad, torsion k = {:.4e} N m/rad",
-            j.name,
-            j.stiffness[0],
-            j.stiffness[1]
-        );
+        match j.stiffness[..] {
+            [kb, kt] if case.wing.is_some() => out!(
+                "  {}: bending k = {kb:.4e} N m/rad, torsion k = {kt:.4e} N m/rad",
+                j.name
+            ),
+            _ => out!(
+                "  {}: {} joint, stiffness {:?}, damping {:?}",
+                j.name,
+                j.kind.name(),
+                j.stiffness,
+                j.damping
+            ),
+        }
     }
     Ok(())
 }

@@ -5,7 +5,7 @@ use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 
 use crate::formulation::{JointCoordinates, Structural};
-use crate::model::{ModelError, Motion};
+use crate::model::{JointKind, ModelError, Motion};
 
 /// Natural frequencies and mass-normalized shapes.
 #[derive(Debug, Clone)]
@@ -14,12 +14,25 @@ pub struct Modes {
     pub frequencies_hz: Vec<f64>,
     /// Mode shapes in joint coordinates, mass-normalized (`phi^T M_bar phi = 1`).
     pub shapes: Vec<Vec<f64>>,
-    /// "bending" or "torsion", from where the mode's strain energy lies.
+    /// "bending" or "torsion" (wing chains), from where the mode's strain energy
+    /// lies; otherwise the kind of coordinate with the largest share of it
+    /// ("rotation" or "translation").
     pub labels: Vec<&'static str>,
-    /// Fraction of each mode's strain energy in the bending springs.
+    /// Fraction of each mode's strain energy in the bending springs (universal
+    /// joints' first axes).
     pub bending_fraction: Vec<f64>,
     /// Joint coordinates of the static equilibrium.
     pub equilibrium: Vec<f64>,
+}
+
+/// Label of each joint coordinate: universal joints' first axis "bending", second
+/// "torsion" (the wing chain), rotations "rotation", slides "translation".
+fn dof_labels(kind: JointKind) -> Vec<&'static str> {
+    match kind {
+        JointKind::Universal => vec!["bending", "torsion"],
+        JointKind::Prismatic => vec!["translation"],
+        k => vec!["rotation"; k.dof()],
+    }
 }
 
 /// Generalized force `R^T Q` at rest at `theta`.
@@ -128,7 +141,18 @@ pub fn modes(jc: &mut JointCoordinates, count: usize) -> Result<Modes, ModelErro
             })?;
         let s = evd.S();
         let u = evd.U();
-        let stiff: Vec<f64> = jc.model().joints.iter().flat_map(|j| j.stiffness).collect();
+        let stiff: Vec<f64> = jc
+            .model()
+            .joints
+            .iter()
+            .flat_map(|j| j.stiffness.clone())
+            .collect();
+        let kinds: Vec<&'static str> = jc
+            .model()
+            .joints
+            .iter()
+            .flat_map(|j| dof_labels(j.kind))
+            .collect();
         let mut modes = Modes {
             frequencies_hz: vec![],
             shapes: vec![],
@@ -153,19 +177,32 @@ pub fn modes(jc: &mut JointCoordinates, count: usize) -> Result<Modes, ModelErro
             if big < 0.0 {
                 shape.iter_mut().for_each(|v| *v = -*v);
             }
+            // Strain energy per coordinate; where the springs carry none (pendulums),
+            // the modal kinetic energy per coordinate instead.
+            let mut share: Vec<f64> = (0..d).map(|i| stiff[i] * shape[i] * shape[i]).collect();
+            if share.iter().all(|v| *v == 0.0) {
+                share = (0..d).map(|i| mbar[(i, i)] * shape[i] * shape[i]).collect();
+            }
+            let total: f64 = share.iter().sum();
             let eb: f64 = (0..d)
-                .step_by(2)
-                .map(|i| stiff[i] * shape[i] * shape[i])
+                .filter(|&i| kinds[i] == "bending")
+                .map(|i| share[i])
                 .sum();
-            let et: f64 = (1..d)
-                .step_by(2)
-                .map(|i| stiff[i] * shape[i] * shape[i])
-                .sum();
-            let frac = eb / (eb + et).max(f64::MIN_POSITIVE);
+            let frac = eb / total.max(f64::MIN_POSITIVE);
             modes.bending_fraction.push(frac);
-            modes
-                .labels
-                .push(if frac >= 0.5 { "bending" } else { "torsion" });
+            let label = if kinds.iter().all(|k| *k == "bending" || *k == "torsion") {
+                if frac >= 0.5 {
+                    "bending"
+                } else {
+                    "torsion"
+                }
+            } else {
+                let top = (0..d)
+                    .max_by(|&a, &b| share[a].total_cmp(&share[b]))
+                    .unwrap_or(0);
+                kinds.get(top).copied().unwrap_or("rotation")
+            };
+            modes.labels.push(label);
             modes.shapes.push(shape);
         }
         Ok(modes)

@@ -2,7 +2,7 @@
 use nalgebra::{Matrix3, Vector3};
 use wingdyn::case::Case;
 use wingdyn::formulation::JointCoordinates;
-use wingdyn::model::{Body, Dir, Joint, JointAngle, SlotKind, ROOT};
+use wingdyn::model::{Body, Dir, Joint, JointAngle, JointCoord, SlotKind, ROOT};
 
 fn paper_text() -> String {
     std::fs::read_to_string(concat!(
@@ -126,17 +126,17 @@ fn closed_loop_is_refused_by_joint_coordinates() {
     let mut extra: Joint = model.joints[2].clone();
     extra.name = "loop".into();
     extra.parent = ROOT;
-    extra.angles = [
-        JointAngle {
+    extra.coords = vec![
+        JointCoord::Angle(JointAngle {
             a: Dir::slot(0),
             b: Dir::slot(1),
             axis: Dir::slot(2),
-        },
-        JointAngle {
+        }),
+        JointCoord::Angle(JointAngle {
             a: Dir::slot(0),
             b: Dir::slot(1),
             axis: Dir::slot(2),
-        },
+        }),
     ];
     model.joints.push(extra);
     let e = JointCoordinates::new(model)

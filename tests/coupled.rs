@@ -50,11 +50,13 @@ fn run(ground: bool, heave: f64) -> Vec<Record> {
     let mut cfg = aero_config(ground);
     // The lattice sits on the elastic axis height of the structure.
     if !ground {
-        cfg.surface.origin[2] = case.wing.height;
+        cfg.surface.origin[2] = case.wing.as_ref().unwrap().height;
     }
     let mesh = build_mesh(&cfg).unwrap();
-    let h = case.wing.semi_span / case.wing.bodies as f64;
-    let stations: Vec<f64> = (0..=case.wing.bodies).map(|i| i as f64 * h).collect();
+    let h = case.wing.as_ref().unwrap().semi_span / case.wing.as_ref().unwrap().bodies as f64;
+    let stations: Vec<f64> = (0..=case.wing.as_ref().unwrap().bodies)
+        .map(|i| i as f64 * h)
+        .collect();
     let map = LatticeMap::new(&model, &stations, &mesh.nodes).unwrap();
     let mut aero = UvlmSolver::from_config(&cfg).unwrap();
     let mut jc = JointCoordinates::new(model).unwrap();

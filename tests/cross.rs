@@ -23,7 +23,7 @@ fn case(name: &str, t_end: f64, dt: f64) -> Case {
 /// A short uniform cantilever (4 bodies) from a released tip load.
 fn cantilever() -> Case {
     let mut c = case("cantilever.toml", 0.3, 0.01);
-    c.wing.bodies = 4;
+    c.wing.as_mut().unwrap().bodies = 4;
     c
 }
 

@@ -351,7 +351,7 @@ fn paper_wing_released_tip_load_joint_vs_index1() {
     };
     let mut b: Vec<Record> = vec![];
     run_case(&case, &mut b).unwrap();
-    let z0 = case.wing.height;
+    let z0 = case.wing.as_ref().unwrap().height;
     let defl = (a[0].q[tip] - z0).abs();
     assert!(defl > 0.01, "tip deflection {defl}");
     let worst = a

@@ -62,7 +62,7 @@ impl Problem for Index3 {
         let (q, rest) = y.split_at(n);
         let (v, lam) = rest.split_at(n);
         f[..n].copy_from_slice(v);
-        self.model.forces(q, v, &mut f[n..2 * n]);
+        self.model.forces(q, v, t, &mut f[n..2 * n]);
         self.model.phi_q(q, &mut self.phi_q);
         let mut r = vec![0.0; n];
         add_matvec_t(&self.phi_q, lam, &mut r);
@@ -138,7 +138,7 @@ impl Problem for Ggl {
         for i in 0..n {
             f[i] -= r[i];
         }
-        self.model.forces(q, v, &mut f[n..2 * n]);
+        self.model.forces(q, v, t, &mut f[n..2 * n]);
         r.fill(0.0);
         add_matvec_t(&self.phi_q, lam, &mut r);
         for i in 0..n {

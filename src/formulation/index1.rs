@@ -89,7 +89,7 @@ impl Index1 {
                 .collect();
         }
         let (top, bottom) = self.buf.split_at_mut(n);
-        self.model.forces(q, qd, top);
+        self.model.forces(q, qd, t, top);
         self.model.gamma(q, qd, t, bottom);
         for (b, s) in bottom.iter_mut().zip(&baumgarte) {
             *b -= s;

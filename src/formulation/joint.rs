@@ -48,7 +48,7 @@ impl JointCoordinates {
         self.tree
             .evaluate(&self.model, theta, theta_d, t, &mut self.kin);
         let k = &self.kin;
-        self.model.forces(&k.q, &k.qd, &mut self.q_force);
+        self.model.forces(&k.q, &k.qd, t, &mut self.q_force);
         self.model.mass_mul(&k.bias, &mut self.tmp);
         for (f, m) in self.q_force.iter_mut().zip(&self.tmp) {
             *f -= m;

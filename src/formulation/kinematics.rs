@@ -1,19 +1,30 @@
 //! Recursive kinematics of an open tree in joint coordinates (the seed's
-//! equations 5-9, for any tree of universal joints): natural coordinates `q`,
-//! velocities `q' = R theta' + s(t)`, the velocity transformation matrix `R`, and
-//! the bias acceleration `R' theta' + s'(t)` (the acceleration when `theta'' = 0`).
+//! equations 5-9, for any tree of weld, revolute, prismatic, universal and spherical
+//! joints): natural coordinates `q`, velocities `q' = R theta' + s(t)`, the velocity
+//! transformation matrix `R`, and the bias acceleration `R' theta' + s'(t)` (the
+//! acceleration when `theta'' = 0`).
+//!
+//! Each body's pose is its rotation `R_b` from the reference configuration and the
+//! position of an anchor (its parent joint's point): a material point at `x_ref` is
+//! at `c + R_b (x_ref - c_ref)`. A joint composes the parent's pose with
+//! `Rot(a1, theta1) Rot(a2, theta2) ...` about its reference axes (rotations) or a
+//! slide along its axis (prismatic). A spherical joint uses Cardan angles about x
+//! (fixed in the parent), y, z (fixed in the child): singular where
+//! `theta2 = +-90 deg` (x and the rotated z align).
 use faer::Mat;
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 
-use crate::model::{Model, SlotKind, ROOT};
+use crate::model::{JointKind, Model, ModelError, SlotKind, ROOT};
 
 /// Precomputed tree data.
 #[derive(Debug, Clone)]
 pub struct Tree {
-    /// Reference axes (unit) of each joint.
-    axes_ref: Vec<[Vector3<f64>; 2]>,
-    /// Slots each joint's child body owns (not its origin).
-    own: Vec<Vec<usize>>,
+    /// Joints in processing order (parents before children).
+    order: Vec<usize>,
+    /// First joint coordinate of each joint.
+    offset: Vec<usize>,
+    /// Slots of each body.
+    body_slots: Vec<Vec<usize>>,
     /// Slots moved by each joint (its child's and all descendants').
     subtree: Vec<Vec<usize>>,
 }
@@ -51,84 +62,121 @@ fn put(q: &mut [f64], s: usize, v: &Vector3<f64>) {
     q[3 * s..3 * s + 3].copy_from_slice(v.as_slice());
 }
 
+#[derive(Clone, Copy)]
+struct Pose {
+    c: Vector3<f64>,
+    c_ref: Vector3<f64>,
+    rot: Matrix3<f64>,
+    v: Vector3<f64>,
+    w: Vector3<f64>,
+    a: Vector3<f64>,
+    alpha: Vector3<f64>,
+}
+
+impl Pose {
+    /// Position, velocity and bias acceleration of the material point at `x_ref`.
+    fn point(&self, x_ref: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let d = self.rot * (x_ref - self.c_ref);
+        (
+            self.c + d,
+            self.v + self.w.cross(&d),
+            self.a + self.alpha.cross(&d) + self.w.cross(&self.w.cross(&d)),
+        )
+    }
+}
+
+fn loop_error(name: &str, what: String) -> ModelError {
+    ModelError::invalid(
+        format!("joints.{name}"),
+        what,
+        "an open tree for the joint-coordinate formulation; closed loops run \
+         with the index-1, ggl or index-3 formulations",
+    )
+}
+
 impl Tree {
     /// Analyse the model's joints as an open tree rooted at the prescribed root.
     /// A body reached twice (a closed loop) is an error naming the formulations
     /// that can run it.
-    pub fn new(model: &Model) -> Result<Self, crate::model::ModelError> {
+    pub fn new(model: &Model) -> Result<Self, ModelError> {
         let nb = model.bodies.len();
+        let is_root = |b: usize| b == ROOT || Some(b) == model.root_body;
         let mut body_joint = vec![None; nb];
         for (j, joint) in model.joints.iter().enumerate() {
-            if body_joint[joint.child].is_some() {
-                return Err(crate::model::ModelError::invalid(
-                    format!("joints.{}", joint.name),
-                    format!(
-                        "body {} has a second parent joint (a closed loop)",
-                        joint.child
-                    ),
-                    "an open tree for the joint-coordinate formulation; closed loops run \
-                     with the index-1, ggl or index-3 formulations",
-                ));
-            }
-            if joint.parent != ROOT && joint.parent >= nb || joint.parent == joint.child {
-                return Err(crate::model::ModelError::invalid(
+            if joint.parent != ROOT && joint.parent >= nb
+                || joint.parent == joint.child
+                || joint.child >= nb
+                || is_root(joint.child)
+            {
+                return Err(ModelError::invalid(
                     format!("joints.{}.parent", joint.name),
                     joint.parent,
-                    "another existing body, or the root",
+                    "another existing body, or the root, as parent of a body",
+                ));
+            }
+            if body_joint[joint.child].is_some() {
+                return Err(loop_error(
+                    &joint.name,
+                    format!(
+                        "body {} has a second parent joint (a closed loop)",
+                        model.bodies[joint.child].name
+                    ),
                 ));
             }
             body_joint[joint.child] = Some(j);
         }
-        // Parents before children.
-        for (j, joint) in model.joints.iter().enumerate() {
-            if joint.parent != ROOT {
-                match body_joint[joint.parent] {
-                    Some(pj) if pj < j => {}
-                    _ => {
-                        return Err(crate::model::ModelError::invalid(
-                            format!("joints.{}.parent", joint.name),
-                            &model.bodies[joint.parent].name,
-                            "a body connected to the root by joints listed earlier (an open tree, parents first)",
-                        ))
-                    }
+        // Parents before children, breadth first from the root.
+        let mut order = Vec::new();
+        let mut reached: Vec<bool> = (0..nb).map(|b| is_root(b)).collect();
+        loop {
+            let before = order.len();
+            for (j, joint) in model.joints.iter().enumerate() {
+                if !reached[joint.child] && (is_root(joint.parent) || reached[joint.parent]) {
+                    reached[joint.child] = true;
+                    order.push(j);
                 }
             }
+            if order.len() == before {
+                break;
+            }
         }
-        let own: Vec<Vec<usize>> = model
+        if let Some(j) = (0..model.joints.len()).find(|j| !order.contains(j)) {
+            return Err(loop_error(
+                &model.joints[j].name,
+                "a chain of joints that does not reach the ground (a closed loop)".into(),
+            ));
+        }
+        if let Some(b) = (0..nb).find(|&b| !reached[b]) {
+            return Err(ModelError::invalid(
+                format!("bodies.{}", model.bodies[b].name),
+                "a body connected to no joint",
+                "every body joined to the ground through joints for the joint-coordinate \
+                 formulation; free bodies run with the index-1, ggl or index-3 formulations",
+            ));
+        }
+        let body_slots: Vec<Vec<usize>> = model.bodies.iter().map(|b| b.all_slots()).collect();
+        let mut subtree: Vec<Vec<usize>> = model
             .joints
             .iter()
-            .map(|jt| {
-                let b = &model.bodies[jt.child];
-                b.generators
-                    .iter()
-                    .copied()
-                    .filter(|&s| s != jt.point)
-                    .collect()
-            })
+            .map(|jt| body_slots[jt.child].clone())
             .collect();
-        let mut subtree = own.clone();
-        for j in (0..model.joints.len()).rev() {
+        for &j in order.iter().rev() {
             let p = model.joints[j].parent;
-            if p != ROOT {
+            if !is_root(p) {
                 if let Some(pj) = body_joint[p] {
                     let add = subtree[j].clone();
                     subtree[pj].extend(add);
                 }
             }
         }
-        let axes_ref = model
-            .joints
-            .iter()
-            .map(|jt| {
-                [
-                    jt.axis1.eval(&model.q_ref).normalize(),
-                    jt.axis2.eval(&model.q_ref).normalize(),
-                ]
-            })
-            .collect();
+        for s in &mut subtree {
+            s.sort_unstable();
+            s.dedup();
+        }
         Ok(Self {
-            axes_ref,
-            own,
+            order,
+            offset: model.dof_offsets(),
+            body_slots,
             subtree,
         })
     }
@@ -143,7 +191,6 @@ impl Tree {
         k: &mut Kinematics,
     ) {
         let nb = model.bodies.len();
-        let nj = model.joints.len();
         for &s in &model.root.slots {
             for c in 0..3 {
                 let (x, xd, xdd) = model.root_coordinate(s, c, t);
@@ -152,66 +199,105 @@ impl Tree {
                 k.bias[3 * s + c] = xdd;
             }
         }
-        let mut rot = vec![Matrix3::identity(); nb];
-        let mut omega = vec![Vector3::zeros(); nb];
-        let mut alpha = vec![Vector3::zeros(); nb];
-        let mut axes = vec![[Vector3::zeros(); 2]; nj];
-        for (j, jt) in model.joints.iter().enumerate() {
-            let (rp, wp, ap) = if jt.parent == ROOT {
-                (Matrix3::identity(), Vector3::zeros(), Vector3::zeros())
+        let (m, md, mdd) = model.root.motion.eval(t);
+        let e = Vector3::ith(model.root.axis.min(2), 1.0);
+        let root = Pose {
+            c: e * m,
+            c_ref: Vector3::zeros(),
+            rot: Matrix3::identity(),
+            v: e * md,
+            w: Vector3::zeros(),
+            a: e * mdd,
+            alpha: Vector3::zeros(),
+        };
+        let mut pose = vec![root; nb];
+        // Current axis (unit) and pivot of every joint coordinate, for R.
+        let mut dof_axes = vec![(Vector3::zeros(), Vector3::zeros(), false); model.ndof()];
+        for &j in &self.order {
+            let jt = &model.joints[j];
+            let pp = if jt.parent == ROOT || Some(jt.parent) == model.root_body {
+                root
             } else {
-                (rot[jt.parent], omega[jt.parent], alpha[jt.parent])
+                pose[jt.parent]
             };
-            let [u_ref, v_ref] = self.axes_ref[j];
-            let r1 = Rotation3::from_axis_angle(&Unit::new_unchecked(u_ref), theta[2 * j]);
-            let r2 = Rotation3::from_axis_angle(&Unit::new_unchecked(v_ref), theta[2 * j + 1]);
-            let rc = rp * r1.matrix() * r2.matrix();
-            let u = rp * u_ref;
-            let v = rc * v_ref;
-            let (d1, d2) = (theta_d[2 * j], theta_d[2 * j + 1]);
-            let wc = wp + u * d1 + v * d2;
-            let ac = ap + wp.cross(&u) * d1 + wc.cross(&v) * d2;
-            let c = jt.child;
-            rot[c] = rc;
-            omega[c] = wc;
-            alpha[c] = ac;
-            axes[j] = [u, v];
-            let p = v3(&k.q, jt.point);
-            let pd = v3(&k.qd, jt.point);
-            let pdd = v3(&k.bias, jt.point);
-            let p_ref = v3(&model.q_ref, jt.point);
-            for &s in &self.own[j] {
+            let (p, pv, pa) = pp.point(&jt.point);
+            let o = self.offset[j];
+            let mut child = Pose {
+                c: p,
+                c_ref: jt.point,
+                rot: pp.rot,
+                v: pv,
+                w: pp.w,
+                a: pa,
+                alpha: pp.alpha,
+            };
+            match jt.kind {
+                JointKind::Weld => {}
+                JointKind::Prismatic => {
+                    let u = pp.rot * jt.axes[0];
+                    let (s, sd) = (theta[o], theta_d[o]);
+                    let wu = pp.w.cross(&u);
+                    child.c = p + u * s;
+                    child.v = pv + wu * s + u * sd;
+                    child.a = pa + (pp.alpha.cross(&u) + pp.w.cross(&wu)) * s + wu * (2.0 * sd);
+                    dof_axes[o] = (u, child.c, true);
+                }
+                _ => {
+                    // Successive rotations about the reference axes.
+                    let mut rot = pp.rot;
+                    let mut w = pp.w;
+                    let mut alpha = pp.alpha;
+                    for (i, a_ref) in jt.axes.iter().enumerate() {
+                        let ei = rot * a_ref;
+                        let d = theta_d[o + i];
+                        alpha += w.cross(&ei) * d;
+                        w += ei * d;
+                        rot *=
+                            Rotation3::from_axis_angle(&Unit::new_unchecked(*a_ref), theta[o + i])
+                                .matrix();
+                        dof_axes[o + i] = (ei, p, false);
+                    }
+                    child.rot = rot;
+                    child.w = w;
+                    child.alpha = alpha;
+                }
+            }
+            pose[jt.child] = child;
+            for &s in &self.body_slots[jt.child] {
                 let x_ref = v3(&model.q_ref, s);
                 match model.slot_kinds[s] {
                     SlotKind::Point => {
-                        let d = rc * (x_ref - p_ref);
-                        put(&mut k.q, s, &(p + d));
-                        put(&mut k.qd, s, &(pd + wc.cross(&d)));
+                        let (x, xd, xdd) = child.point(&x_ref);
+                        put(&mut k.q, s, &x);
+                        put(&mut k.qd, s, &xd);
+                        put(&mut k.bias, s, &xdd);
+                    }
+                    SlotKind::Vector => {
+                        let x = child.rot * x_ref;
+                        let wx = child.w.cross(&x);
+                        put(&mut k.q, s, &x);
+                        put(&mut k.qd, s, &wx);
                         put(
                             &mut k.bias,
                             s,
-                            &(pdd + ac.cross(&d) + wc.cross(&wc.cross(&d))),
+                            &(child.alpha.cross(&x) + child.w.cross(&wx)),
                         );
-                    }
-                    SlotKind::Vector => {
-                        let x = rc * x_ref;
-                        put(&mut k.q, s, &x);
-                        put(&mut k.qd, s, &wc.cross(&x));
-                        put(&mut k.bias, s, &(ac.cross(&x) + wc.cross(&wc.cross(&x))));
                     }
                 }
             }
         }
         k.r.fill(0.0);
         for (j, jt) in model.joints.iter().enumerate() {
-            let p = v3(&k.q, jt.point);
-            for (a, e) in axes[j].iter().enumerate() {
-                let col = 2 * j + a;
+            let o = self.offset[j];
+            for col in o..o + jt.kind.dof() {
+                let (e, p, slide) = dof_axes[col];
                 for &s in &self.subtree[j] {
                     let x = v3(&k.q, s);
-                    let d = match model.slot_kinds[s] {
-                        SlotKind::Point => e.cross(&(x - p)),
-                        SlotKind::Vector => e.cross(&x),
+                    let d = match (model.slot_kinds[s], slide) {
+                        (SlotKind::Point, false) => e.cross(&(x - p)),
+                        (SlotKind::Vector, false) => e.cross(&x),
+                        (SlotKind::Point, true) => e,
+                        (SlotKind::Vector, true) => Vector3::zeros(),
                     };
                     for c in 0..3 {
                         k.r[(3 * s + c, col)] = d[c];

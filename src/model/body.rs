@@ -42,6 +42,9 @@ pub struct Body {
     pub g: Matrix4<f64>,
     /// `integral of g dm`: gravity and uniform loads enter through it.
     pub g_first: Vector4<f64>,
+    /// Further slots of the body beyond its origin and generators, each tied to them
+    /// by a linear constraint (empty for the wing chain).
+    pub extra: Vec<usize>,
 }
 
 impl Body {
@@ -132,6 +135,7 @@ impl Body {
             r0,
             g,
             g_first,
+            extra: Vec::new(),
         })
     }
 
@@ -152,6 +156,39 @@ impl Body {
         } else {
             Dir::slot(self.generators[k])
         }
+    }
+
+    /// The material point at `r_ref` (reference configuration) as a [`Dir`] over the
+    /// body's four slots: `sum_i g_i(c) x_i`.
+    pub fn material_point(&self, r_ref: &Vector3<f64>) -> Dir {
+        let w = self.shape(&self.local_coords(r_ref));
+        let s = self.slots();
+        Dir {
+            terms: (0..4)
+                .filter(|&i| w[i] != 0.0)
+                .map(|i| (w[i], s[i]))
+                .collect(),
+        }
+    }
+
+    /// The material direction equal to `d_ref` in the reference configuration:
+    /// `X c` with `c = X0^-1 d_ref`.
+    pub fn material_dir(&self, d_ref: &Vector3<f64>) -> Dir {
+        let c = self.x0.try_inverse().unwrap_or_else(Matrix3::identity) * d_ref;
+        let mut d = Dir::default();
+        for k in 0..3 {
+            if c[k] != 0.0 {
+                d = d.plus(&self.generator_dir(k).scaled(c[k]));
+            }
+        }
+        d
+    }
+
+    /// Every slot of the body: origin, generators and extra slots.
+    pub fn all_slots(&self) -> Vec<usize> {
+        let mut v = self.slots().to_vec();
+        v.extend(&self.extra);
+        v
     }
 
     /// Local coordinates `c` of a material point given in the reference configuration.

@@ -52,4 +52,23 @@ impl Dir {
             }
         }
     }
+
+    /// `self * s`.
+    pub fn scaled(&self, s: f64) -> Self {
+        Self {
+            terms: self.terms.iter().map(|&(c, k)| (c * s, k)).collect(),
+        }
+    }
+    /// `self + other`, with terms of the same slot merged and zero terms dropped.
+    pub fn plus(&self, other: &Dir) -> Self {
+        let mut terms: Vec<(f64, usize)> = Vec::new();
+        for &(c, s) in self.terms.iter().chain(&other.terms) {
+            match terms.iter_mut().find(|t| t.1 == s) {
+                Some(t) => t.0 += c,
+                None => terms.push((c, s)),
+            }
+        }
+        terms.retain(|t| t.0 != 0.0);
+        Self { terms }
+    }
 }

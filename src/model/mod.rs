@@ -1,20 +1,26 @@
 //! The multibody model in natural coordinates: slots (basic points and unit
-//! vectors), rigid bodies, a prescribed root body, universal joints with bending and
-//! torsion spring-dampers, gravity and external loads.
+//! vectors), rigid bodies, a prescribed root body, joints (weld, spherical,
+//! revolute, universal, prismatic) with spring-dampers on their degrees of freedom,
+//! point-to-point spring-dampers, gravity, constant and time-dependent loads.
 //!
 //! Equations (design.md): `M q'' + Phi_q^T lambda = Q(q, q', t)`, `Phi(q, t) = 0`,
 //! with `M` constant. All constraints here are bilinear in `q` (rigid-body dot
-//! products, universal-joint orthogonality) or linear (the prescribed root), so
+//! products, joint axis conditions) or linear (shared joint points, extra slots of a
+//! body, the prescribed root), so
 //! `Phi_q` is linear in `q` and `(Phi_q q')_q q'` is exact and cheap.
 mod angle;
 mod body;
 mod dir;
+mod force;
+mod joint;
 mod motion;
 pub mod wing;
 
 pub use angle::JointAngle;
 pub use body::{Body, SlotKind};
 pub use dir::Dir;
+pub use force::{Load, LoadTarget, Spring, TimeFn};
+pub use joint::{build_joint, Joint, JointCoord, JointKind, JointSpec};
 pub use motion::Motion;
 
 use faer::Mat;
@@ -75,30 +81,13 @@ pub struct Bilinear {
 /// The parent of a joint: the prescribed root body or another body.
 pub const ROOT: usize = usize::MAX;
 
-/// A universal joint between a parent and a child body at a shared point, with a
-/// rotational spring-damper on each axis: axis 1 fixed in the parent (bending),
-/// axis 2 fixed in the child (torsion). Relative angular velocity
-/// `omega = u1 theta1' + u2 theta2'` (Cardan).
+/// A linear constraint `d(q) = c` (3 rows).
 #[derive(Debug, Clone)]
-pub struct Joint {
-    /// Name for output.
-    pub name: String,
-    /// Parent body index, or [`ROOT`].
-    pub parent: usize,
-    /// Child body index.
-    pub child: usize,
-    /// Shared point slot (the child's origin).
-    pub point: usize,
-    /// Axis 1 (fixed in the parent), unit length.
-    pub axis1: Dir,
-    /// Axis 2 (fixed in the child), unit length.
-    pub axis2: Dir,
-    /// The two joint angles as functions of q.
-    pub angles: [JointAngle; 2],
-    /// Spring stiffness on each axis (N m / rad).
-    pub stiffness: [f64; 2],
-    /// Damping on each axis (N m s / rad).
-    pub damping: [f64; 2],
+pub struct Linear {
+    /// A linear combination of slots.
+    pub d: Dir,
+    /// Constant.
+    pub c: Vector3<f64>,
 }
 
 /// The root body: its slots follow the reference configuration translated by a
@@ -139,10 +128,16 @@ pub struct Model {
     pub root_body: Option<usize>,
     /// The prescribed root.
     pub root: Root,
-    /// Joints, parents before children.
+    /// Joints.
     pub joints: Vec<Joint>,
     /// Rigid-body and joint constraints (bilinear rows).
     pub bilinear: Vec<Bilinear>,
+    /// Joint-point and extra-slot constraints (linear, 3 rows each).
+    pub linear: Vec<Linear>,
+    /// Point-to-point spring-dampers.
+    pub springs: Vec<Spring>,
+    /// Time-dependent loads.
+    pub loads: Vec<Load>,
     /// Gravity (m/s^2).
     pub gravity: Vector3<f64>,
     /// Constant point loads.
@@ -198,20 +193,48 @@ impl Model {
                 }
             }
         }
-        for j in &joints {
-            let c = j.axis1.eval(&q_ref).dot(&j.axis2.eval(&q_ref));
-            if c.abs() > 1e-9 {
-                return Err(ModelError::invalid(
-                    format!("joints.{}", j.name),
-                    format!("axis1 . axis2 = {c:.3e} in the reference configuration"),
-                    "perpendicular universal-joint axes",
-                ));
+        let mut linear = Vec::new();
+        for b in &bodies {
+            // Extra slots are tied to the body's basis: x_s = (material point or
+            // direction at its reference position).
+            for &s in &b.extra {
+                let x = Vector3::new(q_ref[3 * s], q_ref[3 * s + 1], q_ref[3 * s + 2]);
+                let tie = match slot_kinds[s] {
+                    SlotKind::Point => b.material_point(&x),
+                    SlotKind::Vector => b.material_dir(&x),
+                };
+                linear.push(Linear {
+                    d: Dir::slot(s).plus(&tie.scaled(-1.0)),
+                    c: Vector3::zeros(),
+                });
             }
-            bilinear.push(Bilinear {
-                a: j.axis1.clone(),
-                b: j.axis2.clone(),
-                c: 0.0,
-            });
+        }
+        for j in &joints {
+            for r in &j.bilinear {
+                let c = r.a.eval(&q_ref).dot(&r.b.eval(&q_ref)) - r.c;
+                if c.abs() > 1e-9 {
+                    return Err(ModelError::invalid(
+                        format!("joints.{}", j.name),
+                        format!(
+                            "a {} joint row is violated by {c:.3e} in the reference configuration",
+                            j.kind.name()
+                        ),
+                        "a joint whose axes and points fit the reference configuration",
+                    ));
+                }
+            }
+            for r in &j.linear {
+                let c = (r.d.eval(&q_ref) - r.c).norm();
+                if c > 1e-9 {
+                    return Err(ModelError::invalid(
+                        format!("joints.{}", j.name),
+                        format!("the joint point is {c:.3e} m apart on the two bodies"),
+                        "coincident joint points in the reference configuration",
+                    ));
+                }
+            }
+            bilinear.extend(j.bilinear.iter().cloned());
+            linear.extend(j.linear.iter().cloned());
         }
         let ns = n / 3;
         let mut mass_blocks = Vec::new();
@@ -234,6 +257,9 @@ impl Model {
             root,
             joints,
             bilinear,
+            linear,
+            springs: Vec::new(),
+            loads: Vec::new(),
             gravity,
             point_loads: Vec::new(),
             mass,
@@ -248,11 +274,21 @@ impl Model {
     }
     /// Number of constraint equations.
     pub fn nc(&self) -> usize {
-        self.bilinear.len() + 3 * self.root.slots.len()
+        self.bilinear.len() + 3 * self.linear.len() + 3 * self.root.slots.len()
     }
     /// Number of joint coordinates (degrees of freedom of the tree).
     pub fn ndof(&self) -> usize {
-        2 * self.joints.len()
+        self.joints.iter().map(|j| j.kind.dof()).sum()
+    }
+    /// First joint coordinate of each joint.
+    pub fn dof_offsets(&self) -> Vec<usize> {
+        let mut o = Vec::with_capacity(self.joints.len());
+        let mut k = 0;
+        for j in &self.joints {
+            o.push(k);
+            k += j.kind.dof();
+        }
+        o
     }
     /// The constant mass matrix.
     pub fn mass(&self) -> &Mat<f64> {
@@ -297,10 +333,15 @@ impl Model {
 
     /// Constraint residuals `Phi(q, t)`.
     pub fn phi(&self, q: &[f64], t: f64, out: &mut [f64]) {
-        let nb = self.bilinear.len();
+        let mut nb = self.bilinear.len();
         for (r, c) in self.bilinear.iter().enumerate() {
             out[r] = c.a.eval(q).dot(&c.b.eval(q)) - c.c;
         }
+        for (i, l) in self.linear.iter().enumerate() {
+            let v = l.d.eval(q) - l.c;
+            out[nb + 3 * i..nb + 3 * i + 3].copy_from_slice(v.as_slice());
+        }
+        nb += 3 * self.linear.len();
         for (i, &s) in self.root.slots.iter().enumerate() {
             for k in 0..3 {
                 out[nb + 3 * i + k] = q[3 * s + k] - self.root_coordinate(s, k, t).0;
@@ -311,12 +352,20 @@ impl Model {
     /// Constraint Jacobian `Phi_q` (dense, nc x nq), overwritten.
     pub fn phi_q(&self, q: &[f64], out: &mut Mat<f64>) {
         out.fill(0.0);
-        let nb = self.bilinear.len();
+        let mut nb = self.bilinear.len();
         for (r, c) in self.bilinear.iter().enumerate() {
             let (a, b) = (c.a.eval(q), c.b.eval(q));
             c.a.for_grad(&b, |j, v| out[(r, j)] += v);
             c.b.for_grad(&a, |j, v| out[(r, j)] += v);
         }
+        for (i, l) in self.linear.iter().enumerate() {
+            for &(c, s) in &l.d.terms {
+                for k in 0..3 {
+                    out[(nb + 3 * i + k, 3 * s + k)] += c;
+                }
+            }
+        }
+        nb += 3 * self.linear.len();
         for (i, &s) in self.root.slots.iter().enumerate() {
             for k in 0..3 {
                 out[(nb + 3 * i + k, 3 * s + k)] = 1.0;
@@ -326,7 +375,7 @@ impl Model {
 
     /// `Phi_t`, the explicit time derivative of the constraints.
     pub fn phi_t(&self, t: f64, out: &mut [f64]) {
-        let nb = self.bilinear.len();
+        let nb = self.bilinear.len() + 3 * self.linear.len();
         out[..nb].fill(0.0);
         for (i, &s) in self.root.slots.iter().enumerate() {
             for k in 0..3 {
@@ -338,10 +387,11 @@ impl Model {
     /// `gamma = -(Phi_q q')_q q' - 2 Phi_qt q' - Phi_tt`, the right-hand side of the
     /// acceleration constraints `Phi_q q'' = gamma`.
     pub fn gamma(&self, _q: &[f64], qd: &[f64], t: f64, out: &mut [f64]) {
-        let nb = self.bilinear.len();
+        let nb = self.bilinear.len() + 3 * self.linear.len();
         for (r, c) in self.bilinear.iter().enumerate() {
             out[r] = -2.0 * c.a.eval(qd).dot(&c.b.eval(qd));
         }
+        out[self.bilinear.len()..nb].fill(0.0);
         for (i, &s) in self.root.slots.iter().enumerate() {
             for k in 0..3 {
                 out[nb + 3 * i + k] = self.root_coordinate(s, k, t).2;
@@ -350,26 +400,43 @@ impl Model {
     }
 
     /// Generalized forces `Q(q, q', t)` in natural coordinates: gravity, point loads,
-    /// joint spring-dampers `-(k (theta - theta_ref) + c theta') d theta/dq`, and the
-    /// external forces.
-    pub fn forces(&self, q: &[f64], qd: &[f64], out: &mut [f64]) {
+    /// joint spring-dampers `-(k (theta - theta_rest) + c theta') d theta/dq`,
+    /// point-to-point spring-dampers, time-dependent loads and the external forces.
+    pub fn forces(&self, q: &[f64], qd: &[f64], t: f64, out: &mut [f64]) {
         out.copy_from_slice(&self.q_gravity);
         for (o, e) in out.iter_mut().zip(&self.external) {
             *o += e;
         }
         self.add_point_loads(out);
         for j in &self.joints {
-            for (a, ang) in j.angles.iter().enumerate() {
+            for (a, coord) in j.coords.iter().enumerate() {
                 let (k, c) = (j.stiffness[a], j.damping[a]);
                 if k == 0.0 && c == 0.0 {
                     continue;
                 }
-                let rate = if c != 0.0 { ang.rate(q, qd) } else { 0.0 };
+                let rate = if c != 0.0 { coord.rate(q, qd) } else { 0.0 };
                 // Two passes keep the gradient out of a temporary: the torque is
                 // evaluated first, then its gradient scattered with that weight.
-                let theta = ang.value(q);
-                let torque = -(k * theta + c * rate);
-                ang.value_and_grad(q, torque, out);
+                let theta = coord.value(q);
+                let torque = -(k * (theta - j.rest[a]) + c * rate);
+                coord.add_grad(q, torque, out);
+            }
+        }
+        for s in &self.springs {
+            s.add_force(q, qd, out);
+        }
+        for l in &self.loads {
+            let f = l.time.eval(t);
+            if f == 0.0 {
+                continue;
+            }
+            match &l.target {
+                LoadTarget::Force { point, force } => point.add_grad(force, f, out),
+                LoadTarget::JointTorque { joint, dof, torque } => {
+                    if let Some(c) = self.joints.get(*joint).and_then(|j| j.coords.get(*dof)) {
+                        c.add_grad(q, f * torque, out);
+                    }
+                }
             }
         }
     }
@@ -385,11 +452,11 @@ impl Model {
         }
     }
 
-    /// Joint angles (two per joint) at `q`.
+    /// Joint coordinates (one per degree of freedom) at `q`.
     pub fn joint_angles(&self, q: &[f64]) -> Vec<f64> {
         self.joints
             .iter()
-            .flat_map(|j| j.angles.iter().map(|a| a.value(q)))
+            .flat_map(|j| j.coords.iter().map(|a| a.value(q)))
             .collect()
     }
 
@@ -397,13 +464,15 @@ impl Model {
     pub fn joint_rates(&self, q: &[f64], qd: &[f64]) -> Vec<f64> {
         self.joints
             .iter()
-            .flat_map(|j| j.angles.iter().map(|a| a.rate(q, qd)))
+            .flat_map(|j| j.coords.iter().map(|a| a.rate(q, qd)))
             .collect()
     }
 
     /// Energies: kinetic `1/2 q'^T M q'`, gravitational potential `-q . Q_gravity`
-    /// (exact, since Q_gravity is constant), spring potential `1/2 k theta^2`, and the
-    /// potential of the constant point loads.
+    /// (exact, since Q_gravity is constant), spring potential
+    /// `1/2 k (theta - theta_rest)^2` of the joints plus `1/2 k (L - L0)^2` of the
+    /// point-to-point springs, and the potential of the constant point loads (the
+    /// time-dependent loads have none).
     pub fn energy(&self, q: &[f64], qd: &[f64]) -> Energy {
         let n = self.nq();
         let mut mqd = vec![0.0; n];
@@ -419,11 +488,14 @@ impl Model {
         let load: f64 = -q.iter().zip(&loads).map(|(a, b)| a * b).sum::<f64>();
         let mut spring = 0.0;
         for j in &self.joints {
-            for (a, ang) in j.angles.iter().enumerate() {
-                let th = ang.value(q);
-                spring += 0.5 * j.stiffness[a] * th * th;
+            for (a, coord) in j.coords.iter().enumerate() {
+                if j.stiffness[a] != 0.0 {
+                    let th = coord.value(q) - j.rest[a];
+                    spring += 0.5 * j.stiffness[a] * th * th;
+                }
             }
         }
+        spring += self.springs.iter().map(|s| s.energy(q)).sum::<f64>();
         Energy {
             kinetic,
             gravity,
@@ -432,17 +504,21 @@ impl Model {
         }
     }
 
-    /// Power dissipated by the joint dampers, `sum c theta'^2` (W).
+    /// Power dissipated by the joint and point-to-point dampers, `sum c theta'^2 +
+    /// sum c L'^2` (W).
     pub fn damping_power(&self, q: &[f64], qd: &[f64]) -> f64 {
-        self.joints
+        let joints: f64 = self
+            .joints
             .iter()
             .flat_map(|j| {
-                j.angles
+                j.coords
                     .iter()
-                    .zip(j.damping)
+                    .zip(&j.damping)
+                    .filter(|(_, c)| **c != 0.0)
                     .map(|(a, c)| c * a.rate(q, qd).powi(2))
             })
-            .sum()
+            .sum();
+        joints + self.springs.iter().map(|s| s.power(q, qd)).sum::<f64>()
     }
 
     /// Position of a material point of body `b` with shape weights `w`.

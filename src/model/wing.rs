@@ -17,7 +17,10 @@
 //! torsion with `GJ`.
 use nalgebra::{Matrix3, Vector3};
 
-use super::{Body, Dir, Joint, JointAngle, Model, ModelError, Motion, Root, SlotKind, ROOT};
+use super::{
+    Bilinear, Body, Dir, Joint, JointAngle, JointCoord, JointKind, Model, ModelError, Motion, Root,
+    SlotKind, ROOT,
+};
 
 /// How the chain is held at its root.
 #[derive(Debug, Clone, PartialEq)]
@@ -152,7 +155,7 @@ fn spring_over(a: f64, b: f64, s: &dyn Fn(f64) -> f64) -> f64 {
 }
 
 /// Slot indices of the chain, for users of the model (output, aero mapping).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct ChainSlots {
     /// Joint/end points `P_0 .. P_N` along the elastic axis.
     pub points: Vec<usize>,
@@ -293,25 +296,33 @@ pub fn build_chain(spec: &ChainSpec) -> Result<(Model, ChainSlots), ModelError> 
         let axis2 = span_dir(c);
         joints.push(Joint {
             name: format!("J{c}"),
+            kind: JointKind::Universal,
             parent,
             child: c,
-            point: points[c],
-            axis1: axis1.clone(),
-            axis2: axis2.clone(),
-            angles: [
-                JointAngle {
+            point: Vector3::new(0.0, y[c], spec.z0),
+            axes: vec![Vector3::x(), Vector3::y()],
+            coords: vec![
+                JointCoord::Angle(JointAngle {
                     a: parent_span,
                     b: span_dir(c),
-                    axis: axis1,
-                },
-                JointAngle {
+                    axis: axis1.clone(),
+                }),
+                JointCoord::Angle(JointAngle {
                     a: parent_chord,
                     b: Dir::slot(chord[c]),
-                    axis: axis2,
-                },
+                    axis: axis2.clone(),
+                }),
             ],
-            stiffness: [kb, kt],
-            damping: [spec.stiffness_damping * kb, spec.stiffness_damping * kt],
+            // The joint point is a slot of both bodies: only the axis row.
+            bilinear: vec![Bilinear {
+                a: axis1,
+                b: axis2,
+                c: 0.0,
+            }],
+            linear: vec![],
+            stiffness: vec![kb, kt],
+            damping: vec![spec.stiffness_damping * kb, spec.stiffness_damping * kt],
+            rest: vec![0.0, 0.0],
         });
     }
     let root = Root {

@@ -1,0 +1,339 @@
+//! Joints between bodies in natural coordinates: each kind is a set of constraint
+//! rows on material points and directions of the two bodies (all linear or bilinear
+//! in `q`, so `Phi_q` and `gamma` are exact), plus one coordinate function per
+//! degree of freedom for springs, torques and output.
+//!
+//! | kind | rows | dof | coordinates |
+//! | --- | --- | --- | --- |
+//! | weld | `P_B - P_A = 0` (3), `x_A.y_B = x_A.z_B = y_A.z_B = 0` (3) | 0 | |
+//! | spherical | `P_B - P_A = 0` (3) | 3 | Cardan angles about `x` (parent), `y`, `z` (child) |
+//! | revolute | `P_B - P_A = 0` (3), `e_A.w1_B = e_A.w2_B = 0` (2) | 1 | angle about `e` |
+//! | universal | `P_B - P_A = 0` (3), `u_A.v_B = 0` (1) | 2 | angles about `u` (parent), `v` (child) |
+//! | prismatic | `(P_B - P_A).w1_A = (P_B - P_A).w2_A = 0` (2), `e_A.w1_B = e_A.w2_B = 0`, `w1_A.w2_B = 0` (3) | 1 | slide along `e` |
+//!
+//! `w1`, `w2` are material directions normal to the axis `e` in the reference
+//! configuration; `x, y, z` the material directions of the global axes there.
+use nalgebra::{Matrix3, Vector3};
+
+use super::{Bilinear, Body, Dir, JointAngle, Linear, ModelError};
+
+/// The kind of a joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rigid connection (0 dof).
+    Weld,
+    /// Shared point (3 rotations).
+    Spherical,
+    /// Shared point and axis (1 rotation).
+    Revolute,
+    /// Shared point, perpendicular axes (2 rotations).
+    Universal,
+    /// Sliding along an axis without rotation (1 translation).
+    Prismatic,
+}
+
+impl JointKind {
+    /// Degrees of freedom the joint leaves.
+    pub fn dof(self) -> usize {
+        match self {
+            Self::Weld => 0,
+            Self::Revolute | Self::Prismatic => 1,
+            Self::Universal => 2,
+            Self::Spherical => 3,
+        }
+    }
+    /// Name in case files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Weld => "weld",
+            Self::Spherical => "spherical",
+            Self::Revolute => "revolute",
+            Self::Universal => "universal",
+            Self::Prismatic => "prismatic",
+        }
+    }
+}
+
+/// A joint coordinate as a function of `q`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum JointCoord {
+    /// A rotation angle (revolute, universal).
+    Angle(JointAngle),
+    /// A slide `s = (P_B - P_A) . e_A` (prismatic; m).
+    Slide {
+        /// `P_B - P_A`.
+        gap: Dir,
+        /// The axis, fixed in the parent.
+        axis: Dir,
+    },
+    /// Cardan angle `index` (0, 1, 2) of a spherical joint from the relative rotation
+    /// `R_A^T R_B = Rx(theta1) Ry(theta2) Rz(theta3)`; singular at `theta2 = +-90 deg`.
+    /// Value and rate only: springs and torques on spherical joints are refused.
+    Cardan {
+        /// Material directions of the global x, y, z axes in the parent.
+        parent: [Dir; 3],
+        /// The same in the child.
+        child: [Dir; 3],
+        /// Which angle.
+        index: usize,
+    },
+}
+
+fn frame(d: &[Dir; 3], q: &[f64]) -> Matrix3<f64> {
+    Matrix3::from_columns(&[d[0].eval(q), d[1].eval(q), d[2].eval(q)])
+}
+
+impl JointCoord {
+    /// Value at `q` (rad or m).
+    pub fn value(&self, q: &[f64]) -> f64 {
+        match self {
+            Self::Angle(a) => a.value(q),
+            Self::Slide { gap, axis } => gap.eval(q).dot(&axis.eval(q)),
+            Self::Cardan {
+                parent,
+                child,
+                index,
+            } => {
+                let m = frame(parent, q).transpose() * frame(child, q);
+                match index {
+                    0 => (-m[(1, 2)]).atan2(m[(2, 2)]),
+                    1 => m[(0, 2)].clamp(-1.0, 1.0).asin(),
+                    _ => (-m[(0, 1)]).atan2(m[(0, 0)]),
+                }
+            }
+        }
+    }
+    /// Rate `(d value / dq) q'`.
+    pub fn rate(&self, q: &[f64], qd: &[f64]) -> f64 {
+        match self {
+            Self::Angle(a) => a.rate(q, qd),
+            Self::Slide { gap, axis } => {
+                gap.eval(qd).dot(&axis.eval(q)) + gap.eval(q).dot(&axis.eval(qd))
+            }
+            Self::Cardan { .. } => {
+                // Output only: a central difference along q' (error O(h^2)).
+                let h = 1e-7;
+                let qp: Vec<f64> = q.iter().zip(qd).map(|(a, b)| a + h * b).collect();
+                let qm: Vec<f64> = q.iter().zip(qd).map(|(a, b)| a - h * b).collect();
+                (self.value(&qp) - self.value(&qm)) / (2.0 * h)
+            }
+        }
+    }
+    /// Add `w d value / dq` into `out` (no-op for Cardan angles, which carry no
+    /// springs or torques).
+    pub fn add_grad(&self, q: &[f64], w: f64, out: &mut [f64]) {
+        match self {
+            Self::Angle(a) => {
+                a.value_and_grad(q, w, out);
+            }
+            Self::Slide { gap, axis } => {
+                gap.add_grad(&axis.eval(q), w, out);
+                axis.add_grad(&gap.eval(q), w, out);
+            }
+            Self::Cardan { .. } => {}
+        }
+    }
+}
+
+/// A joint between a parent (a body, the root body, or [`super::ROOT`]) and a child
+/// body, with a spring-damper on each degree of freedom:
+/// generalized force `-(k (theta - theta_rest) + c theta') d theta / dq`.
+#[derive(Debug, Clone)]
+pub struct Joint {
+    /// Name for output and messages.
+    pub name: String,
+    /// Kind.
+    pub kind: JointKind,
+    /// Parent body index, or [`super::ROOT`].
+    pub parent: usize,
+    /// Child body index.
+    pub child: usize,
+    /// Joint point in the reference configuration (m).
+    pub point: Vector3<f64>,
+    /// Reference axes (unit): revolute and prismatic `[e]`, universal `[u, v]` (u
+    /// fixed in the parent, v in the child), spherical `[x, y, z]`, weld none.
+    pub axes: Vec<Vector3<f64>>,
+    /// One coordinate per degree of freedom.
+    pub coords: Vec<JointCoord>,
+    /// Constraint rows of the joint (bilinear).
+    pub bilinear: Vec<Bilinear>,
+    /// Constraint rows of the joint (linear, 3 each).
+    pub linear: Vec<Linear>,
+    /// Spring stiffness per dof (N m/rad or N/m).
+    pub stiffness: Vec<f64>,
+    /// Damping per dof (N m s/rad or N s/m).
+    pub damping: Vec<f64>,
+    /// Rest value of each coordinate (rad or m).
+    pub rest: Vec<f64>,
+}
+
+/// Any unit vector normal to `e`.
+fn normal_to(e: &Vector3<f64>) -> Vector3<f64> {
+    let t = if e.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    e.cross(&t).normalize()
+}
+
+fn check_unit(name: &str, field: &str, e: &Vector3<f64>) -> Result<Vector3<f64>, ModelError> {
+    let n = e.norm();
+    if !n.is_finite() || (n - 1.0).abs() > 1e-9 {
+        return Err(ModelError::invalid(
+            format!("joints.{name}.{field}"),
+            format!("{e:?} (length {n})"),
+            "a unit vector (length 1 within 1e-9)",
+        ));
+    }
+    Ok(*e)
+}
+
+/// What a joint builder needs: the two bodies and whether the joint point is a slot
+/// they share (then the point rows are implied).
+pub struct JointSpec<'a> {
+    /// Name.
+    pub name: &'a str,
+    /// Kind.
+    pub kind: JointKind,
+    /// Parent body and its index (or [`super::ROOT`] with its frame body).
+    pub parent: (usize, &'a Body),
+    /// Child body and its index.
+    pub child: (usize, &'a Body),
+    /// Joint point, reference configuration (m).
+    pub point: Vector3<f64>,
+    /// Axes (see [`Joint::axes`]; spherical and weld may leave it empty).
+    pub axes: Vec<Vector3<f64>>,
+    /// The joint point is a slot of both bodies (no point rows).
+    pub shared_point: bool,
+}
+
+/// Build a joint's rows and coordinates (springs zero; set them afterwards).
+pub fn build_joint(s: &JointSpec) -> Result<Joint, ModelError> {
+    let (pa, a) = s.parent;
+    let (pb, b) = s.child;
+    let name = s.name;
+    let mut bilinear = Vec::new();
+    let mut linear = Vec::new();
+    let gap = a
+        .material_point(&s.point)
+        .scaled(-1.0)
+        .plus(&b.material_point(&s.point));
+    let point_rows = |linear: &mut Vec<Linear>| {
+        if !s.shared_point {
+            linear.push(Linear {
+                d: gap.clone(),
+                c: Vector3::zeros(),
+            });
+        }
+    };
+    let zero_row = |x: Dir, y: Dir| Bilinear { a: x, b: y, c: 0.0 };
+    let global = [Vector3::x(), Vector3::y(), Vector3::z()];
+    let need = match s.kind {
+        JointKind::Revolute | JointKind::Prismatic => 1,
+        JointKind::Universal => 2,
+        _ => 0,
+    };
+    if s.axes.len() != need {
+        return Err(ModelError::invalid(
+            format!("joints.{name}.axis"),
+            format!("{} axes", s.axes.len()),
+            format!("{need} for a {} joint", s.kind.name()),
+        ));
+    }
+    let mut axes = Vec::new();
+    let mut coords = Vec::new();
+    match s.kind {
+        JointKind::Weld => {
+            point_rows(&mut linear);
+            let (x, y, z) = (global[0], global[1], global[2]);
+            bilinear.push(zero_row(a.material_dir(&x), b.material_dir(&y)));
+            bilinear.push(zero_row(a.material_dir(&x), b.material_dir(&z)));
+            bilinear.push(zero_row(a.material_dir(&y), b.material_dir(&z)));
+        }
+        JointKind::Spherical => {
+            point_rows(&mut linear);
+            axes = global.to_vec();
+            let pf = global.map(|g| a.material_dir(&g));
+            let cf = global.map(|g| b.material_dir(&g));
+            for index in 0..3 {
+                coords.push(JointCoord::Cardan {
+                    parent: pf.clone(),
+                    child: cf.clone(),
+                    index,
+                });
+            }
+        }
+        JointKind::Revolute => {
+            point_rows(&mut linear);
+            let e = check_unit(name, "axis", &s.axes[0])?;
+            let w1 = normal_to(&e);
+            let w2 = e.cross(&w1);
+            bilinear.push(zero_row(a.material_dir(&e), b.material_dir(&w1)));
+            bilinear.push(zero_row(a.material_dir(&e), b.material_dir(&w2)));
+            coords.push(JointCoord::Angle(JointAngle {
+                a: a.material_dir(&w1),
+                b: b.material_dir(&w1),
+                axis: a.material_dir(&e),
+            }));
+            axes.push(e);
+        }
+        JointKind::Universal => {
+            point_rows(&mut linear);
+            let u = check_unit(name, "parent_axis", &s.axes[0])?;
+            let v = check_unit(name, "axis", &s.axes[1])?;
+            if u.dot(&v).abs() > 1e-9 {
+                return Err(ModelError::invalid(
+                    format!("joints.{name}"),
+                    format!(
+                        "axis1 . axis2 = {:.3e} in the reference configuration",
+                        u.dot(&v)
+                    ),
+                    "perpendicular universal-joint axes",
+                ));
+            }
+            bilinear.push(zero_row(a.material_dir(&u), b.material_dir(&v)));
+            coords.push(JointCoord::Angle(JointAngle {
+                a: a.material_dir(&v),
+                b: b.material_dir(&v),
+                axis: a.material_dir(&u),
+            }));
+            coords.push(JointCoord::Angle(JointAngle {
+                a: a.material_dir(&u),
+                b: b.material_dir(&u),
+                axis: b.material_dir(&v),
+            }));
+            axes = vec![u, v];
+        }
+        JointKind::Prismatic => {
+            let e = check_unit(name, "axis", &s.axes[0])?;
+            let w1 = normal_to(&e);
+            let w2 = e.cross(&w1);
+            bilinear.push(zero_row(gap.clone(), a.material_dir(&w1)));
+            bilinear.push(zero_row(gap.clone(), a.material_dir(&w2)));
+            bilinear.push(zero_row(a.material_dir(&e), b.material_dir(&w1)));
+            bilinear.push(zero_row(a.material_dir(&e), b.material_dir(&w2)));
+            bilinear.push(zero_row(a.material_dir(&w1), b.material_dir(&w2)));
+            coords.push(JointCoord::Slide {
+                gap,
+                axis: a.material_dir(&e),
+            });
+            axes.push(e);
+        }
+    }
+    let d = s.kind.dof();
+    Ok(Joint {
+        name: name.to_string(),
+        kind: s.kind,
+        parent: pa,
+        child: pb,
+        point: s.point,
+        axes,
+        coords,
+        bilinear,
+        linear,
+        stiffness: vec![0.0; d],
+        damping: vec![0.0; d],
+        rest: vec![0.0; d],
+    })
+}
