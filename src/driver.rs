@@ -106,17 +106,67 @@ fn start<P: Structural>(
     (p, y0)
 }
 
+/// The start of a model the joint coordinates cannot describe: at rest in the
+/// reference configuration, if the case asks for nothing else.
+fn closed_loop_start(
+    case: &Case,
+    model: &Model,
+) -> Option<crate::formulation::kinematics::Kinematics> {
+    let sys = case.system.as_ref()?;
+    let (th, thd) = sys.initial_joint_state();
+    let moving = sys
+        .bodies
+        .iter()
+        .any(|b| b.velocity.is_some() || b.angular_velocity.is_some());
+    if !matches!(case.initial, Initial::Rest) || moving || th.iter().chain(&thd).any(|v| *v != 0.0)
+    {
+        return None;
+    }
+    let mut k = crate::formulation::kinematics::Kinematics::new(model);
+    k.q.copy_from_slice(&model.q_ref);
+    for &s in &model.root.slots {
+        for c in 0..3 {
+            let (x, xd, _) = model.root_coordinate(s, c, 0.0);
+            k.q[3 * s + c] = x;
+            k.qd[3 * s + c] = xd;
+        }
+    }
+    Some(k)
+}
+
 /// Run a case, handing records to `sink`.
 pub fn run_case(case: &Case, sink: &mut dyn Sink) -> Result<Summary, DriverError> {
     let (model, _) = case.model()?;
-    let theta0 = initial_theta(case, &model)?;
-    let mut jc = JointCoordinates::new(model.clone())?;
-    let rates = initial_rates(case, &mut jc, &theta0)?;
-    let k = jc.kinematics(&theta0, &rates, 0.0).clone();
+    let (jc, theta0, rates, k) = match JointCoordinates::new(model.clone()) {
+        Ok(mut jc) => {
+            let theta0 = initial_theta(case, &model)?;
+            let rates = initial_rates(case, &mut jc, &theta0)?;
+            let k = jc.kinematics(&theta0, &rates, 0.0).clone();
+            (Some(jc), theta0, rates, k)
+        }
+        // A closed loop or a free body: the natural-coordinate formulations start
+        // at rest in the reference configuration (which satisfies Phi = 0).
+        Err(e) => match closed_loop_start(case, &model) {
+            Some(k) => (None, vec![], vec![], k),
+            None => return Err(e.into()),
+        },
+    };
     let t_out = case.output_times();
     let b = case.solver.backend;
     let summary = match case.solver.formulation {
         FormulationKind::JointCoordinates => {
+            let Some(jc) = jc else {
+                return Err(JointCoordinates::new(model).err().map_or_else(
+                    || {
+                        DriverError::Model(ModelError::invalid(
+                            "solver.formulation",
+                            "joint-coordinates",
+                            "an open tree",
+                        ))
+                    },
+                    DriverError::Model,
+                ));
+            };
             let (p, y0) = start(jc, &theta0, &rates, &k.q, &k.qd);
             with_backend(b, p, &y0, &t_out, sink)
         }

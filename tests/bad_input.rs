@@ -148,3 +148,193 @@ fn closed_loop_is_refused_by_joint_coordinates() {
         &["joints.loop", "closed loop", "index-1", "ggl", "index-3"],
     );
 }
+
+fn pendulum_text() -> String {
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/double-pendulum.toml"
+    ))
+    .unwrap()
+}
+
+/// `[system]` input: every error names the field, the value and what is allowed.
+#[test]
+fn system_unknown_fields_and_wing_or_system() {
+    let t = pendulum_text().replace(
+        "name = \"upper\"\nmass",
+        "name = \"upper\"\nmasss = 1.0\nmass",
+    );
+    assert_mentions(&error_of(&t), &["masss"]);
+    let t = pendulum_text().replace(
+        "kind = \"revolute\"\nparent = \"upper\"",
+        "kind = \"revolute\"\nspring = 1.0\nparent = \"upper\"",
+    );
+    assert_mentions(&error_of(&t), &["spring"]);
+    let t = pendulum_text().replace(
+        "kind = \"revolute\"\nparent = \"upper\"",
+        "kind = \"hinge\"\nparent = \"upper\"",
+    );
+    assert_mentions(&error_of(&t), &["hinge", "revolute"]);
+    let text = pendulum_text();
+    let start = text.find("[[system.bodies]]").unwrap();
+    let end = text.find("[solver]").unwrap();
+    let both = format!("{}\n{}", paper_text(), &text[start..end]);
+    assert_mentions(
+        &error_of(&both),
+        &["wing / system", "both", "exactly one of [wing]"],
+    );
+    let neither = format!("{}{}", &text[..start], &text[end..]);
+    assert_mentions(
+        &error_of(&neither),
+        &["wing / system", "neither", "exactly one of [wing]"],
+    );
+    let t = pendulum_text().replace(
+        "[solver]",
+        "[initial]\nkind = \"released-tip-load\"\nforce = [0.0, 0.0, 1.0]\n\n[solver]",
+    );
+    assert_mentions(
+        &error_of(&t),
+        &["initial.kind", "released-tip-load", "[wing]"],
+    );
+}
+
+#[test]
+fn system_joint_naming_missing_body_point_or_vector() {
+    let t = pendulum_text().replace("parent = \"upper\"", "parent = \"uper\"");
+    assert_mentions(
+        &error_of(&t),
+        &["joints.elbow.parent", "uper", "upper, lower", "ground"],
+    );
+    let t = pendulum_text().replace("parent_point = \"tip\"", "parent_point = \"knee\"");
+    assert_mentions(
+        &error_of(&t),
+        &["joints.elbow.parent_point", "knee", "pivot, tip"],
+    );
+    let t = pendulum_text().replace("parent_point = \"tip\"", "parent_point = \"pivot\"");
+    assert_mentions(
+        &error_of(&t),
+        &["joints.elbow.parent_point", "pivot", "at the joint point"],
+    );
+    let t = pendulum_text().replacen("axis = \"axis\"", "axis = \"spin\"", 2);
+    assert_mentions(
+        &error_of(&t),
+        &["joints.shoulder.axis", "spin", "unit vector", "axis"],
+    );
+    let t = pendulum_text().replace("child = \"lower\"", "child = \"ground\"");
+    assert_mentions(
+        &error_of(&t),
+        &["joints.elbow.child", "ground", "only be a parent"],
+    );
+    let t = pendulum_text().replace("initial = [1.5707963267948966]", "initial = [1.0, 2.0]");
+    assert_mentions(
+        &error_of(&t),
+        &["joints.shoulder.initial", "2 values", "(1)"],
+    );
+    let t = pendulum_text().replace("initial = [1.5707963267948966]", "stiffness = [-3.0]");
+    assert_mentions(&error_of(&t), &["joints.shoulder.stiffness", "-3", ">= 0"]);
+}
+
+#[test]
+fn system_bad_bodies() {
+    let t = pendulum_text().replacen("mass = 1.0", "mass = -1.0", 1);
+    assert_mentions(&error_of(&t), &["bodies.upper.mass", "-1", "> 0"]);
+    let t = pendulum_text().replacen("mass = 1.0", "mass = 0.0", 1);
+    assert_mentions(&error_of(&t), &["bodies.upper.mass", "0", "> 0"]);
+    let t = pendulum_text().replacen(
+        "principal_inertia = [0.08333333333333333, 0.08333333333333333, 0.001]",
+        "principal_inertia = [0.08333333333333333, -0.08333333333333333, 0.001]",
+        1,
+    );
+    assert_mentions(
+        &error_of(&t),
+        &["bodies.upper.inertia", "positive definite"],
+    );
+    let t = pendulum_text().replacen(
+        "principal_inertia = [0.08333333333333333, 0.08333333333333333, 0.001]",
+        "principal_inertia = [0.01, 0.01, 0.05]",
+        1,
+    );
+    assert_mentions(
+        &error_of(&t),
+        &["bodies.upper.inertia", "triangle inequality"],
+    );
+    let t = pendulum_text().replacen(
+        "principal_inertia = [0.08333333333333333, 0.08333333333333333, 0.001]",
+        "inertia = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\nprincipal_inertia = [1.0, 1.0, 1.0]",
+        1,
+    );
+    assert_mentions(
+        &error_of(&t),
+        &["bodies.upper.inertia", "both", "exactly one"],
+    );
+    let t = pendulum_text().replacen("tip = [0.0, 0.0, -1.0]", "tip = [0.0, 0.0, 0.0]", 1);
+    assert_mentions(
+        &error_of(&t),
+        &["bodies.upper.points", "coincident", "pivot", "tip"],
+    );
+    let t = pendulum_text().replacen("axis = [1.0, 0.0, 0.0]", "axis = [2.0, 0.0, 0.0]", 1);
+    assert_mentions(
+        &error_of(&t),
+        &["bodies.upper.vectors.axis", "length 2", "unit vector"],
+    );
+    let t = pendulum_text().replacen(
+        "axis = [1.0, 0.0, 0.0]",
+        "axis = [1.0, 0.0, 0.0], back = [-1.0, 0.0, 0.0]",
+        1,
+    );
+    assert_mentions(
+        &error_of(&t),
+        &["bodies.upper.vectors", "parallel", "axis", "back"],
+    );
+    let t = pendulum_text().replacen("name = \"lower\"", "name = \"upper\"", 1);
+    assert_mentions(&error_of(&t), &["system.bodies[1].name", "upper", "unique"]);
+}
+
+#[test]
+fn system_bad_springs_and_loads() {
+    let spring = "[[system.springs]]\nname = \"s\"\nbody_a = \"ground\"\npoint_a = \"origin\"\nbody_b = \"lower\"\npoint_b = \"tip\"\nstiffness = -5.0\n\n[solver]";
+    let t = pendulum_text().replace("[solver]", spring);
+    assert_mentions(&error_of(&t), &["springs.s.stiffness", "-5", ">= 0"]);
+    let t = pendulum_text().replace(
+        "[solver]",
+        &spring.replace("\"tip\"", "\"toe\"").replace("-5.0", "5.0"),
+    );
+    assert_mentions(&error_of(&t), &["springs.s.point_b", "toe", "pivot, tip"]);
+    let load = "[[system.loads]]\nkind = \"torque\"\nname = \"motor\"\njoint = \"elbow\"\ndof = 1\ntorque = 1.0\n\n[solver]";
+    let t = pendulum_text().replace("[solver]", load);
+    assert_mentions(&error_of(&t), &["loads.motor.dof", "1", "0 ..< 1"]);
+    let t = pendulum_text().replace(
+        "[solver]",
+        &load.replace(
+            "dof = 1",
+            "time = { kind = \"sine\", amplitude = 1.0, frequency = -2.0 }",
+        ),
+    );
+    assert_mentions(
+        &error_of(&t),
+        &["loads.motor.time.frequency", "-2", ">= 0 Hz"],
+    );
+    let t = pendulum_text().replace("[solver]", &load.replace("elbow", "knee"));
+    assert_mentions(
+        &error_of(&t),
+        &["loads.motor.joint", "knee", "shoulder, elbow"],
+    );
+}
+
+/// A closed loop in `[system]` asked of joint coordinates: refused with an error
+/// naming the formulations that can run it.
+#[test]
+fn system_closed_loop_is_refused_by_joint_coordinates() {
+    let extra = "[[system.joints]]\nname = \"pin\"\nkind = \"spherical\"\nparent = \"ground\"\nchild = \"lower\"\npoint = \"tip\"\n\n[solver]";
+    let t = pendulum_text().replace("[solver]", extra);
+    let case = Case::from_toml(&t).unwrap();
+    let (model, _) = case.model().unwrap();
+    let e = JointCoordinates::new(model)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert_mentions(
+        &e,
+        &["joints.pin", "closed loop", "index-1", "ggl", "index-3"],
+    );
+}
