@@ -399,7 +399,8 @@ fn time_function_loads_against_forced_response() {
     let base = slider("")
         .replace("DAMPING", "0.0")
         .replace("initial = [-0.1]", "");
-    let cases: Vec<(&str, String, Box<dyn Fn(f64) -> f64>)> = vec![
+    type Exact = Box<dyn Fn(f64) -> f64>;
+    let cases: Vec<(&str, String, Exact)> = vec![
         (
             "step",
             r#"

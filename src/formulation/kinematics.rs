@@ -127,7 +127,7 @@ impl Tree {
         }
         // Parents before children, breadth first from the root.
         let mut order = Vec::new();
-        let mut reached: Vec<bool> = (0..nb).map(|b| is_root(b)).collect();
+        let mut reached: Vec<bool> = (0..nb).map(&is_root).collect();
         loop {
             let before = order.len();
             for (j, joint) in model.joints.iter().enumerate() {
@@ -289,8 +289,7 @@ impl Tree {
         k.r.fill(0.0);
         for (j, jt) in model.joints.iter().enumerate() {
             let o = self.offset[j];
-            for col in o..o + jt.kind.dof() {
-                let (e, p, slide) = dof_axes[col];
+            for (col, &(e, p, slide)) in dof_axes.iter().enumerate().skip(o).take(jt.kind.dof()) {
                 for &s in &self.subtree[j] {
                     let x = v3(&k.q, s);
                     let d = match (model.slot_kinds[s], slide) {
