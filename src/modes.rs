@@ -184,10 +184,11 @@ pub fn modes(jc: &mut JointCoordinates, count: usize) -> Result<Modes, ModelErro
                 share = (0..d).map(|i| mbar[(i, i)] * shape[i] * shape[i]).collect();
             }
             let total: f64 = share.iter().sum();
+            // (A fold from +0: an empty float sum is -0.)
             let eb: f64 = (0..d)
                 .filter(|&i| kinds[i] == "bending")
                 .map(|i| share[i])
-                .sum();
+                .fold(0.0, |a, b| a + b);
             let frac = eb / total.max(f64::MIN_POSITIVE);
             modes.bending_fraction.push(frac);
             let label = if kinds.iter().all(|k| *k == "bending" || *k == "torsion") {

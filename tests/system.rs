@@ -473,6 +473,9 @@ time = { kind = "table", t = [0.0, 2.0], value = [0.0, 1.0] }
 /// coordinates at rtol 1e-12) to 1e-6 of the motion over 2 s with Dopri5, diffsol BDF
 /// and IDA (index-1) at rtol 1e-9 (measured 2e-10 to 2e-9, IDA 4.3e-8). GGL and index-3
 /// are not run: IDA fails at t = 0 on chains of two or more bodies (docs/backends.md).
+const GGL_BOUND: f64 = 1e-5;
+const INDEX3_BOUND: f64 = 1e-3;
+
 #[test]
 fn double_pendulum_energy_and_formulations_agree() {
     let mut case = Case::from_toml(&case_file("double-pendulum.toml")).unwrap();
@@ -534,6 +537,12 @@ fn double_pendulum_energy_and_formulations_agree() {
             },
         ),
     ];
+    let ida = BackendConfig::Ida {
+        rtol: 1e-9,
+        atol: 1e-11,
+        max_order: 5,
+    };
+    let mut bounds = vec![1e-6; pairs.len()];
     if cfg!(feature = "ida") {
         pairs.push((
             FormulationKind::Index1 {
@@ -541,14 +550,15 @@ fn double_pendulum_energy_and_formulations_agree() {
                 beta: 0.0,
                 projection: true,
             },
-            BackendConfig::Ida {
-                rtol: 1e-9,
-                atol: 1e-11,
-                max_order: 5,
-            },
+            ida,
         ));
+        bounds.push(1e-6);
+        pairs.push((FormulationKind::Ggl, ida));
+        bounds.push(GGL_BOUND);
+        pairs.push((FormulationKind::Index3, ida));
+        bounds.push(INDEX3_BOUND);
     }
-    for (f, b) in pairs {
+    for ((f, b), bound) in pairs.into_iter().zip(bounds) {
         let mut c = case.clone();
         c.solver.formulation = f;
         c.solver.backend = b;
@@ -565,8 +575,18 @@ fn double_pendulum_energy_and_formulations_agree() {
             f.name(),
             b.name()
         );
-        assert!(err < 1e-6, "{} / {}: {err:e}", f.name(), b.name());
-        assert!(phi < 1e-8, "{} / {}: |Phi| {phi:e}", f.name(), b.name());
+        assert!(err < bound, "{} / {}: {err:e}", f.name(), b.name());
+        let phi_bound = if f == FormulationKind::Index3 {
+            1e-6
+        } else {
+            1e-8
+        };
+        assert!(
+            phi < phi_bound,
+            "{} / {}: |Phi| {phi:e}",
+            f.name(),
+            b.name()
+        );
     }
 }
 
