@@ -466,16 +466,19 @@ time = { kind = "table", t = [0.0, 2.0], value = [0.0, 1.0] }
     let _ = m;
 }
 
+/// GGL with IDA: 20 x rtol, the bound of tests/cross.rs (measured 4.7e-9).
+const GGL_BOUND: f64 = 2e-8;
+/// Index-3 with IDA: its velocities are only controlled to about rtol / h
+/// (tests/cross.rs), so 10 x the measured 1.9e-6.
+const INDEX3_BOUND: f64 = 2e-5;
+
 /// The bundled double pendulum (cases/double-pendulum.toml), released from the
 /// horizontal: energy is conserved to 1e-8 (measured 2.4e-10) of the potential-energy scale m g L over
 /// 5 s at rtol 1e-9, and joint coordinates, index-1 with
 /// projection and index-1 with Baumgarte terms agree with a reference (joint
 /// coordinates at rtol 1e-12) to 1e-6 of the motion over 2 s with Dopri5, diffsol BDF
-/// and IDA (index-1) at rtol 1e-9 (measured 2e-10 to 2e-9, IDA 4.3e-8). GGL and index-3
-/// are not run: IDA fails at t = 0 on chains of two or more bodies (docs/backends.md).
-const GGL_BOUND: f64 = 1e-5;
-const INDEX3_BOUND: f64 = 1e-3;
-
+/// and IDA (index-1) at rtol 1e-9 (measured 2e-10 to 2e-9, IDA 4.3e-8); GGL and
+/// index-3 with IDA to the bounds above.
 #[test]
 fn double_pendulum_energy_and_formulations_agree() {
     let mut case = Case::from_toml(&case_file("double-pendulum.toml")).unwrap();
