@@ -828,3 +828,93 @@ fn double_pendulum_modes_against_closed_form() {
         assert!((f / exact - 1.0).abs() < 1e-6, "{f} vs {exact}");
     }
 }
+
+/// A closed loop (a spatial R-S-S-R four-bar: crank and rocker on revolute joints
+/// about y to the ground, the coupler on spherical joints to both) is refused by the
+/// joint coordinates but runs in index-1 from rest in the reference configuration.
+/// Gravity tilted 17 deg from -z swings it by 34 deg (well away from the folded,
+/// singular configuration at 90 deg); 2 s at rtol 1e-10 with projection: energy
+/// conserved to 1e-9 of m g L (one link: 1 kg, 1 m, |g| = 10.26 m/s^2) and |Phi| below
+/// 1e-9 (measured 7e-12 and 1.4e-11).
+#[test]
+fn closed_loop_four_bar_runs_in_index1() {
+    let link = |name: &str, a: [f64; 3], b: [f64; 3]| {
+        let cg = [(a[0] + b[0]) / 2.0, 0.0, (a[2] + b[2]) / 2.0];
+        format!(
+            r#"
+[[system.bodies]]
+name = "{name}"
+mass = 1.0
+cg = {cg:?}
+principal_inertia = [0.1, 0.1, 0.1]
+points = {{ a = {a:?}, b = {b:?} }}
+vectors = {{ hinge = [0.0, 1.0, 0.0] }}
+"#
+        )
+    };
+    let mut text = String::from("name = \"four-bar\"\ngravity = [3.0, 0.0, -9.81]\n");
+    text += &link("crank", [0.0, 0.0, 0.0], [0.0, 0.0, -1.0]);
+    text += &link("coupler", [0.0, 0.0, -1.0], [2.0, 0.0, -1.0]);
+    text += &link("rocker", [2.0, 0.0, 0.0], [2.0, 0.0, -1.0]);
+    text += r#"
+[[system.joints]]
+name = "O"
+kind = "revolute"
+parent = "ground"
+child = "crank"
+point = "a"
+axis = "hinge"
+
+[[system.joints]]
+name = "A"
+kind = "spherical"
+parent = "crank"
+child = "coupler"
+point = "a"
+parent_point = "b"
+
+[[system.joints]]
+name = "D"
+kind = "revolute"
+parent = "ground"
+child = "rocker"
+point = "a"
+axis = "hinge"
+
+[[system.joints]]
+name = "B"
+kind = "spherical"
+parent = "coupler"
+child = "rocker"
+point = "b"
+parent_point = "b"
+"#;
+    text += SOLVER;
+    let mut case = Case::from_toml(&text).unwrap();
+    let mut r = vec![];
+    let e = run_case(&case, &mut r).expect_err("joint coordinates refuse a loop");
+    assert!(e.to_string().contains("index-1"), "{e}");
+    case.solver.formulation = FormulationKind::Index1 {
+        alpha: 0.0,
+        beta: 0.0,
+        projection: true,
+    };
+    case.solver.backend = BackendConfig::Dopri5 {
+        rtol: 1e-10,
+        atol: 1e-12,
+    };
+    case.solver.t_end = 2.0;
+    let recs = run(&case);
+    let e0 = recs[0].energy.total();
+    let drift = recs
+        .iter()
+        .map(|r| (r.energy.total() - e0).abs())
+        .fold(0.0, f64::max)
+        / 10.26;
+    let phi = recs.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
+    let swing = recs.iter().map(|r| r.angles[0].abs()).fold(0.0, f64::max);
+    println!("four-bar index-1: crank swing {swing:.3} rad, energy drift {drift:.2e} of m g L, max |Phi| {phi:.1e}");
+    assert!(swing > 0.5, "the loop did not move: {swing}");
+    assert!(drift < 1e-9, "energy drift {drift:e}");
+    assert!(phi < 1e-9, "|Phi| {phi:e}");
+}
