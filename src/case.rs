@@ -12,6 +12,7 @@ use crate::model::wing::{
     build_chain, BodyMass, BoxSection, ChainSlots, ChainSpec, RootKind, Stiffness,
 };
 use crate::model::{Model, ModelError, Motion, PointLoad};
+use crate::system::SystemConfig;
 
 /// A whole case file.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -23,8 +24,12 @@ pub struct Case {
     /// Free text: sources and assumptions.
     #[serde(default)]
     pub description: String,
-    /// The wing (chain) generator.
-    pub wing: WingConfig,
+    /// The wing (chain) generator; exactly one of `wing` and `system`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wing: Option<WingConfig>,
+    /// General bodies, joints, springs and loads (src/system.rs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub system: Option<SystemConfig>,
     /// Prescribed root (fuselage) motion, vertical.
     #[serde(default)]
     pub motion: Motion,
@@ -360,7 +365,27 @@ impl Case {
                 }
             }
         }
-        let w = &self.wing;
+        let w = match (&self.wing, &self.system) {
+            (Some(w), None) => w,
+            (None, Some(_)) => {
+                self.motion.validate("motion")?;
+                if let Initial::ReleasedTipLoad { .. } = self.initial {
+                    return Err(ModelError::invalid(
+                        "initial.kind",
+                        "released-tip-load",
+                        "rest or static with [system] (the tip load belongs to [wing])",
+                    ));
+                }
+                return Ok(());
+            }
+            (w, _) => {
+                return Err(ModelError::invalid(
+                    "wing / system",
+                    if w.is_some() { "both" } else { "neither" },
+                    "exactly one of [wing] (the chain generator) and [system] (general bodies and joints)",
+                ))
+            }
+        };
         if w.bodies == 0 {
             return Err(ModelError::invalid("wing.bodies", 0, ">= 1"));
         }
@@ -486,17 +511,26 @@ impl Case {
                 "only dt in a coupled case (the run's length is solver.t_end)".into(),
             );
         }
+        let Some(wing) = &self.wing else {
+            return bad(
+                "aero",
+                "an [aero] table with [system]".into(),
+                "[aero] with the [wing] generator only: the lattice is attached to the \
+                 wing's bodies by their span stations"
+                    .into(),
+            );
+        };
         let mut a = a.clone();
         match &a.ground {
-            Some(g) if (g.height - self.wing.height).abs() > 1e-9 => {
+            Some(g) if (g.height - wing.height).abs() > 1e-9 => {
                 return bad(
                     "aero.ground.height",
                     format!("{} m", g.height),
-                    format!("the wing's height wing.height = {} m", self.wing.height),
+                    format!("the wing's height wing.height = {} m", wing.height),
                 );
             }
             Some(_) => {}
-            None => a.surface.origin[2] += self.wing.height,
+            None => a.surface.origin[2] += wing.height,
         }
         let (_, dt) = wingdyn_aero::time_grid(&a);
         aero_steps(self.solver.t_end, dt, "solver.t_end")?;
@@ -511,15 +545,24 @@ impl Case {
         Ok(Some(a))
     }
 
-    /// Span stations of the bodies along y (m): y_0 = 0 .. y_N = semi-span.
+    /// Span stations of the bodies along y (m): y_0 = 0 .. y_N = semi-span (empty for
+    /// a `[system]` case).
     pub fn span_stations(&self) -> Vec<f64> {
-        let h = self.wing.semi_span / self.wing.bodies as f64;
-        (0..=self.wing.bodies).map(|i| i as f64 * h).collect()
+        match &self.wing {
+            Some(w) => {
+                let h = w.semi_span / w.bodies as f64;
+                (0..=w.bodies).map(|i| i as f64 * h).collect()
+            }
+            None => Vec::new(),
+        }
     }
 
     /// The chain specification of the wing.
-    pub fn chain_spec(&self) -> ChainSpec {
-        let w = &self.wing;
+    pub fn chain_spec(&self) -> Result<ChainSpec, ModelError> {
+        let w = self
+            .wing
+            .as_ref()
+            .ok_or_else(|| ModelError::invalid("wing", "missing", "a [wing] table"))?;
         let h = w.semi_span / w.bodies as f64;
         let masses = match &w.mass {
             MassConfig::Table {
@@ -573,7 +616,7 @@ impl Case {
                 shear: *shear,
             }),
         };
-        ChainSpec {
+        Ok(ChainSpec {
             lengths: vec![h; w.bodies],
             masses,
             root: if w.root == "ground" {
@@ -586,12 +629,18 @@ impl Case {
             z0: w.height,
             motion: self.motion.clone(),
             gravity: Vector3::from(self.gravity),
-        }
+        })
     }
 
-    /// Build the model.
+    /// Build the model (the chain's slots are empty for `[system]`).
     pub fn model(&self) -> Result<(Model, ChainSlots), ModelError> {
-        build_chain(&self.chain_spec())
+        match &self.system {
+            Some(s) => Ok((
+                s.build(&self.motion, Vector3::from(self.gravity))?.model,
+                ChainSlots::default(),
+            )),
+            None => build_chain(&self.chain_spec()?),
+        }
     }
 
     /// The tip load of the initial condition, as a point load on the tip body.

@@ -27,7 +27,10 @@ pub enum DriverError {
 /// Initial joint coordinates (at rest) for the case's initial condition.
 pub fn initial_theta(case: &Case, model: &Model) -> Result<Vec<f64>, ModelError> {
     match &case.initial {
-        Initial::Rest => Ok(vec![0.0; model.ndof()]),
+        Initial::Rest => Ok(match &case.system {
+            Some(s) => s.initial_joint_state().0,
+            None => vec![0.0; model.ndof()],
+        }),
         Initial::Static => static_equilibrium(&mut JointCoordinates::new(model.clone())?),
         Initial::ReleasedTipLoad { force } => {
             let mut loaded = model.clone();
@@ -142,9 +145,26 @@ pub fn with_backend<P: Structural, J: Job>(
     }
 }
 
-fn start<P: Structural>(mut p: P, theta: &[f64], q: &[f64], qd: &[f64]) -> (P, Vec<f64>) {
-    let zero = vec![0.0; theta.len()];
-    let y0 = p.state_from(0.0, theta, &zero, q, qd);
+/// Initial joint rates: zero for `[wing]`, from the joints and bodies of `[system]`.
+pub fn initial_rates(
+    case: &Case,
+    jc: &mut JointCoordinates,
+    theta0: &[f64],
+) -> Result<Vec<f64>, ModelError> {
+    match &case.system {
+        Some(s) => s.initial_rates(jc, theta0, &s.initial_joint_state().1),
+        None => Ok(vec![0.0; theta0.len()]),
+    }
+}
+
+fn start<P: Structural>(
+    mut p: P,
+    theta: &[f64],
+    theta_d: &[f64],
+    q: &[f64],
+    qd: &[f64],
+) -> (P, Vec<f64>) {
+    let y0 = p.state_from(0.0, theta, theta_d, q, qd);
     (p, y0)
 }
 
@@ -165,16 +185,66 @@ pub fn coupled_parts(
     Ok(Some((aero, map)))
 }
 
+/// The start of a model the joint coordinates cannot describe: at rest in the
+/// reference configuration, if the case asks for nothing else.
+fn closed_loop_start(
+    case: &Case,
+    model: &Model,
+) -> Option<crate::formulation::kinematics::Kinematics> {
+    let sys = case.system.as_ref()?;
+    let (th, thd) = sys.initial_joint_state();
+    let moving = sys
+        .bodies
+        .iter()
+        .any(|b| b.velocity.is_some() || b.angular_velocity.is_some());
+    if !matches!(case.initial, Initial::Rest) || moving || th.iter().chain(&thd).any(|v| *v != 0.0)
+    {
+        return None;
+    }
+    let mut k = crate::formulation::kinematics::Kinematics::new(model);
+    k.q.copy_from_slice(&model.q_ref);
+    for &s in &model.root.slots {
+        for c in 0..3 {
+            let (x, xd, _) = model.root_coordinate(s, c, 0.0);
+            k.q[3 * s + c] = x;
+            k.qd[3 * s + c] = xd;
+        }
+    }
+    Some(k)
+}
+
 /// Run `job` for the case's formulation and backend from its initial condition.
 pub fn run_job<J: Job>(case: &Case, model: Model, job: &mut J) -> Result<Summary, DriverError> {
-    let theta0 = initial_theta(case, &model)?;
-    let zero = vec![0.0; theta0.len()];
-    let mut jc = JointCoordinates::new(model.clone())?;
-    let k = jc.kinematics(&theta0, &zero, 0.0).clone();
+    let (jc, theta0, rates, k) = match JointCoordinates::new(model.clone()) {
+        Ok(mut jc) => {
+            let theta0 = initial_theta(case, &model)?;
+            let rates = initial_rates(case, &mut jc, &theta0)?;
+            let k = jc.kinematics(&theta0, &rates, 0.0).clone();
+            (Some(jc), theta0, rates, k)
+        }
+        // A closed loop or a free body: the natural-coordinate formulations start
+        // at rest in the reference configuration (which satisfies Phi = 0).
+        Err(e) => match closed_loop_start(case, &model) {
+            Some(k) => (None, vec![], vec![], k),
+            None => return Err(e.into()),
+        },
+    };
     let b = case.solver.backend;
     let summary = match case.solver.formulation {
         FormulationKind::JointCoordinates => {
-            let (p, y0) = start(jc, &theta0, &k.q, &k.qd);
+            let Some(jc) = jc else {
+                return Err(JointCoordinates::new(model).err().map_or_else(
+                    || {
+                        DriverError::Model(ModelError::invalid(
+                            "solver.formulation",
+                            "joint-coordinates",
+                            "an open tree",
+                        ))
+                    },
+                    DriverError::Model,
+                ));
+            };
+            let (p, y0) = start(jc, &theta0, &rates, &k.q, &k.qd);
             with_backend(b, p, &y0, job)
         }
         FormulationKind::Index1 {
@@ -185,17 +255,18 @@ pub fn run_job<J: Job>(case: &Case, model: Model, job: &mut J) -> Result<Summary
             let (p, y0) = start(
                 Index1::new(model, alpha, beta, projection),
                 &theta0,
+                &rates,
                 &k.q,
                 &k.qd,
             );
             with_backend(b, p, &y0, job)
         }
         FormulationKind::Ggl => {
-            let (p, y0) = start(Ggl::new(model), &theta0, &k.q, &k.qd);
+            let (p, y0) = start(Ggl::new(model), &theta0, &rates, &k.q, &k.qd);
             with_backend(b, p, &y0, job)
         }
         FormulationKind::Index3 => {
-            let (p, y0) = start(Index3::new(model), &theta0, &k.q, &k.qd);
+            let (p, y0) = start(Index3::new(model), &theta0, &rates, &k.q, &k.qd);
             with_backend(b, p, &y0, job)
         }
     }?;

@@ -1,6 +1,7 @@
 //! wingdyn: time-domain simulation of flexible aircraft wings.
 //!
 //! * [`model`]: the multibody system in natural coordinates and the wing generator;
+//! * [`system`]: the general multibody input (`[system]` in a case file);
 //! * [`formulation`]: its equations of motion in four formulations;
 //! * [`modes`]: linear modes about the static equilibrium;
 //! * [`sim`]: the run loop that drives a backend and records a trajectory.
@@ -21,6 +22,7 @@ pub mod plot;
 #[cfg(feature = "hdf5")]
 pub mod runfile;
 pub mod sim;
+pub mod system;
 #[cfg(feature = "hdf5")]
 pub mod xdmf;
 

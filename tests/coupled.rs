@@ -96,9 +96,11 @@ fn rigid_wing_reproduces_aero_only_uvlm() {
     c.solver.t_end = 0.5;
     c.gravity = [0.0; 3];
     c.initial = wingdyn::case::Initial::Rest;
-    c.wing.stiffness_damping = 0.0;
+    c.wing.as_mut().expect("wing").stiffness_damping = 0.0;
     c.coupling.spin_up = 0;
-    if let wingdyn::case::StiffnessConfig::Box { young, shear, .. } = &mut c.wing.stiffness {
+    if let wingdyn::case::StiffnessConfig::Box { young, shear, .. } =
+        &mut c.wing.as_mut().expect("wing").stiffness
+    {
         *young *= 1e4;
         *shear *= 1e4;
     }
@@ -274,7 +276,7 @@ fn loose_and_strong_coupling_agree_as_the_step_shrinks() {
 fn energy_balance_of_the_air_loads() {
     let mut c = case("paper-wing-gust");
     c.solver.t_end = 1.5;
-    c.wing.stiffness_damping = 0.0;
+    c.wing.as_mut().expect("wing").stiffness_damping = 0.0;
     let recs = run(&c);
     let e0 = recs[0].energy.total();
     let w_max = recs
@@ -293,7 +295,7 @@ fn energy_balance_of_the_air_loads() {
     );
     assert!(w_max > 1e3, "the gust does work");
     assert!(worst < 1e-6 * w_max, "{worst} vs {w_max}");
-    c.wing.stiffness_damping = 1e-3;
+    c.wing.as_mut().expect("wing").stiffness_damping = 1e-3;
     let recs = run(&c);
     let e0 = recs[0].energy.total();
     let last = recs.last().expect("records");

@@ -449,3 +449,47 @@ pub fn run_coupled<P: Structural, M: Method>(
         records,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Dir;
+
+    /// A non-finite node force is a typed aero error naming the node and the time,
+    /// never a load handed to the structure.
+    #[test]
+    fn non_finite_load_is_a_typed_error() {
+        let map = LatticeMap {
+            nodes: vec![Dir::default(), Dir::default()],
+            owners: vec![vec![], vec![]],
+            body_origins: vec![],
+        };
+        let lp = Loop {
+            map: &map,
+            n: 3,
+            q: vec![0.0; 3],
+            qd: vec![0.0; 3],
+            nodes: vec![[0.0; 3]; 2],
+            vel: vec![[0.0; 3]; 2],
+        };
+        let loads = StepLoads {
+            node_forces: vec![[1.0, 2.0, 3.0], [0.0, f64::NAN, 0.0]],
+            ..StepLoads::default()
+        };
+        match lp.generalized(0.75, &loads) {
+            Err(RunError::Aero(AeroFailure {
+                t,
+                source: AeroError::NonFinite { field, time },
+            })) => {
+                assert_eq!((t, time), (0.75, 0.75));
+                assert_eq!(field, "node_forces[1]");
+            }
+            other => panic!("expected a non-finite error, got {other:?}"),
+        }
+        let fine = StepLoads {
+            node_forces: vec![[1.0, 2.0, 3.0], [0.0, 0.0, 0.0]],
+            ..StepLoads::default()
+        };
+        assert!(lp.generalized(0.75, &fine).is_ok());
+    }
+}
