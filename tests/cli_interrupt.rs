@@ -46,6 +46,6 @@ fn sigint_closes_the_file_and_exits_130() {
         .expect("status");
     assert_eq!(st.as_str(), "interrupted");
     let n = f.dataset("time").expect("time").shape()[0];
-    assert!(n >= 1 && n < 801, "{n} records");
+    assert!((1..801).contains(&n), "{n} records");
     assert_eq!(f.dataset("aero/lift").expect("lift").shape()[0], n);
 }
