@@ -556,6 +556,32 @@ fn cmd_check(case_path: &str) -> Result<(), String> {
             ),
         }
     }
+    if let Some(a) = case.coupled_aero().map_err(|e| e.to_string())? {
+        let (steps, dt) = (
+            (case.solver.t_end / wingdyn_aero::time_grid(&a).1).round(),
+            wingdyn_aero::time_grid(&a).1,
+        );
+        out!(
+            "  coupled: UVLM {} x {} panels{}, {} wake, {} m/s, aero step {dt} s ({steps} steps), {:?} coupling{}, ground {}",
+            a.surface.nc,
+            a.surface.ns,
+            if a.surface.symmetry { " (half, mirrored)" } else { "" },
+            match a.wake {
+                wingdyn_aero::WakeConfig::Free { .. } => "free",
+                wingdyn_aero::WakeConfig::Prescribed { .. } => "prescribed",
+            },
+            a.flow.speed,
+            case.coupling.scheme,
+            if case.coupling.spin_up > 0 {
+                format!(", {} spin-up steps", case.coupling.spin_up)
+            } else {
+                String::new()
+            },
+            a.ground
+                .as_ref()
+                .map_or_else(|| "none".to_string(), |g| format!("{} m below", g.height))
+        );
+    }
     Ok(())
 }
 
