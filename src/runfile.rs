@@ -120,6 +120,23 @@ pub fn run_to_hdf5(
         case.output.flush_every,
     )
     .map_err(out_err)?;
+    {
+        use crate::output::set_num_attr;
+        let g = w.file().group("case").map_err(out_err)?;
+        let b = case.solver.backend;
+        let numbers = [
+            ("rtol", b.rtol()),
+            ("atol", b.atol()),
+            ("t_end", Some(case.solver.t_end)),
+            ("output_dt", Some(case.solver.output_dt)),
+            ("aero_dt", parts.as_ref().map(|(a, _)| a.dt())),
+        ];
+        for (k, v) in numbers {
+            if let Some(v) = v {
+                set_num_attr(&g, k, v).map_err(out_err)?;
+            }
+        }
+    }
     if let Some(tip) = model.bodies.last() {
         w.add_tip(tip.generators[0]).map_err(out_err)?;
     }
