@@ -272,7 +272,9 @@ fn cmd_run(
     let mut case = Case::from_toml(&text).map_err(|e| e.to_string())?;
     if o.free_air {
         if let Some(a) = &mut case.aero {
-            a.ground = None;
+            if a.ground.take().is_some() {
+                case.name.push_str(" (free air)");
+            }
         }
     }
     if let Some(c) = o.coupling {

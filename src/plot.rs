@@ -148,8 +148,14 @@ fn read_file(path: &Path, notes: &mut Vec<String>) -> Result<Histories, PlotErro
         v.iter().skip(j).step_by(m.max(1)).copied().collect()
     };
     let lift = rows("aero/lift", None).map(|(v, _)| v);
-    let tip = rows("structure/tip", Some(3))
-        .map(|(v, _)| [column(&v, 3, 0), column(&v, 3, 1), column(&v, 3, 2)]);
+    // Displacement of the tip from its position at t = 0.
+    let tip = rows("structure/tip", Some(3)).map(|(v, _)| {
+        [0, 1, 2].map(|j| {
+            let c = column(&v, 3, j);
+            let c0 = c.first().copied().unwrap_or(0.0);
+            c.iter().map(|x| x - c0).collect::<Vec<f64>>()
+        })
+    });
     let modal = rows("modal/amplitudes", Some(0)).map(|(v, m)| {
         let freq: Vec<f64> = f
             .dataset("modal/frequencies_hz")
@@ -215,8 +221,20 @@ fn draw_panel<DB: DrawingBackend>(
         .y_label_area_size(80)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(|e| e.to_string())?;
+    // Tick labels with enough digits for the range (plotters' default prints tiny
+    // ranges as "0.0").
+    let span = (y1 - y0).abs().max(f64::MIN_POSITIVE);
+    let y_fmt = move |v: &f64| {
+        if span < 1e-2 || v.abs() >= 1e5 {
+            format!("{v:.2e}")
+        } else {
+            let digits = (2.0 - span.log10().floor()).clamp(0.0, 6.0) as usize;
+            format!("{v:.digits$}")
+        }
+    };
     chart
         .configure_mesh()
+        .y_label_formatter(&y_fmt)
         .x_desc(x_desc)
         .y_desc(y_desc)
         .label_style(("sans-serif", 15))
@@ -272,6 +290,15 @@ pub fn plot_files(paths: &[PathBuf], out_dir: &Path) -> Result<PlotReport, PlotE
     let mut files = Vec::new();
     for p in paths {
         files.push(read_file(p, &mut report.notes)?);
+    }
+    // Two runs of one case (say with and without --free-air) share its name: tell
+    // them apart by their file names.
+    if files.len() > 1 && files.iter().all(|h| h.label == files[0].label) {
+        for (h, p) in files.iter_mut().zip(paths) {
+            if let Some(stem) = p.file_stem() {
+                h.label = format!("{} ({})", h.label, stem.to_string_lossy());
+            }
+        }
     }
     std::fs::create_dir_all(out_dir).map_err(|e| PlotError::Draw {
         path: out_dir.to_path_buf(),
@@ -346,7 +373,7 @@ pub fn plot_files(paths: &[PathBuf], out_dir: &Path) -> Result<PlotReport, PlotE
             .map(|(j, c)| {
                 (
                     format!("Tip displacement {c}, {t}"),
-                    format!("tip {c} (m)"),
+                    format!("tip {c}(t) - {c}(0) (m)"),
                     tip.iter().map(|t| t[j].clone()).collect(),
                 )
             })
