@@ -72,6 +72,28 @@ impl Problem for Index3 {
         self.model.phi(q, t, &mut f[2 * n..]);
         Ok(())
     }
+    /// Analytic `df/dy`: `[[0, I, 0], [Q_q - (Phi_q^T lambda)_q, Q_v, -Phi_q^T],
+    /// [Phi_q, 0, 0]]` (`Model::add_forces_jacobian`; the constraint terms are exact
+    /// since every constraint is at most quadratic in `q`).
+    fn rhs_jacobian(&mut self, t: f64, y: &[f64], jac: &mut Mat<f64>) -> Result<(), ProblemError> {
+        let n = self.model.nq();
+        let (q, rest) = y.split_at(n);
+        let (v, lam) = rest.split_at(n);
+        jac.fill(0.0);
+        for i in 0..n {
+            jac[(i, n + i)] = 1.0;
+        }
+        self.model.add_forces_jacobian(q, v, t, jac, n, 0, n);
+        self.model.add_phi_qq_lambda(lam, -1.0, jac, n, 0);
+        self.model.phi_q(q, &mut self.phi_q);
+        Model::scatter_phi_q(
+            &self.phi_q,
+            jac,
+            Some((2 * n, 0, 1.0)),
+            Some((n, 2 * n, -1.0)),
+        );
+        Ok(())
+    }
 }
 
 impl Structural for Index3 {
@@ -151,6 +173,39 @@ impl Problem for Ggl {
         for i in 0..m {
             f[2 * n + m + i] = rate[i] + self.phit[i];
         }
+        Ok(())
+    }
+    /// Analytic `df/dy`: `[[-(Phi_q^T mu)_q, I, 0, -Phi_q^T],
+    /// [Q_q - (Phi_q^T lambda)_q, Q_v, -Phi_q^T, 0], [Phi_q, 0, 0, 0],
+    /// [(Phi_q v)_q, Phi_q, 0, 0]]` (exact constraint terms, as for [`Index3`]).
+    fn rhs_jacobian(&mut self, t: f64, y: &[f64], jac: &mut Mat<f64>) -> Result<(), ProblemError> {
+        let (n, m) = (self.model.nq(), self.model.nc());
+        let q = &y[..n];
+        let v = &y[n..2 * n];
+        let lam = &y[2 * n..2 * n + m];
+        let mu = &y[2 * n + m..];
+        jac.fill(0.0);
+        for i in 0..n {
+            jac[(i, n + i)] = 1.0;
+        }
+        self.model.add_phi_qq_lambda(mu, -1.0, jac, 0, 0);
+        self.model.add_forces_jacobian(q, v, t, jac, n, 0, n);
+        self.model.add_phi_qq_lambda(lam, -1.0, jac, n, 0);
+        self.model.add_phi_q_v_q(v, 1.0, jac, 2 * n + m, 0);
+        self.model.phi_q(q, &mut self.phi_q);
+        let mu0 = 2 * n + m;
+        Model::scatter_phi_q(
+            &self.phi_q,
+            jac,
+            Some((2 * n, 0, 1.0)),
+            Some((0, mu0, -1.0)),
+        );
+        Model::scatter_phi_q(
+            &self.phi_q,
+            jac,
+            Some((mu0, n, 1.0)),
+            Some((n, 2 * n, -1.0)),
+        );
         Ok(())
     }
 }

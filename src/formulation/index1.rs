@@ -1,6 +1,6 @@
 use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
-use wingdyn_solver::{Form, Problem, ProblemError};
+use wingdyn_solver::{fd_jacobian, Form, Problem, ProblemError};
 
 use super::{add_matvec_t, matvec, Structural};
 use crate::model::{Model, ModelError};
@@ -125,6 +125,55 @@ impl Problem for Index1 {
         self.accelerations(t, q, qd)?;
         f[..n].copy_from_slice(qd);
         f[n..].copy_from_slice(&self.buf[..n]);
+        Ok(())
+    }
+
+    /// Analytic `df/dy`. With `A x = b`, `A = [M Phi_q^T; Phi_q 0]`,
+    /// `x = [q''; lambda]`: `dx = A^-1 (db - dA x)`, where
+    /// `dA x = [(Phi_q^T lambda)_q; (Phi_q q'')_q] dq` (exact: constant constraint
+    /// Hessians), `db = [Q_q dq + Q_v dq'; gamma_q' dq' - 2 alpha ((Phi_q q')_q dq +
+    /// Phi_q dq') - beta^2 Phi_q dq]` with `gamma_q' = -2 (Phi_q q')_q` (gamma has no
+    /// `q` dependence: its bilinear rows are `-2 a(q') . b(q')`).
+    fn rhs_jacobian(&mut self, t: f64, y: &[f64], jac: &mut Mat<f64>) -> Result<(), ProblemError> {
+        let (n, m) = (self.model.nq(), self.model.nc());
+        let (q, qd) = y.split_at(n);
+        // x = [q''; lambda] and the matrix A at (q, q').
+        self.accelerations(t, q, qd)?;
+        let (acc, lam) = self.buf.split_at(n);
+        // b' - A' x as an (n + m) x 2n matrix: columns dq, then dq'.
+        let mut rhs = Mat::zeros(n + m, 2 * n);
+        self.model.add_forces_jacobian(q, qd, t, &mut rhs, 0, 0, n);
+        self.model.add_phi_qq_lambda(lam, -1.0, &mut rhs, 0, 0);
+        self.model.add_phi_q_v_q(acc, -1.0, &mut rhs, n, 0);
+        self.model.add_phi_q_v_q(qd, -2.0, &mut rhs, n, n);
+        if self.alpha != 0.0 || self.beta != 0.0 {
+            self.model
+                .add_phi_q_v_q(qd, -2.0 * self.alpha, &mut rhs, n, 0);
+            for r in 0..m {
+                for j in 0..n {
+                    let v = self.phi_q[(r, j)];
+                    rhs[(n + r, j)] -= self.beta * self.beta * v;
+                    rhs[(n + r, n + j)] -= 2.0 * self.alpha * v;
+                }
+            }
+        }
+        let lu = self.aug.partial_piv_lu();
+        lu.solve_in_place(rhs.as_mut());
+        if (0..2 * n).any(|j| (0..n).any(|i| !rhs[(i, j)].is_finite())) {
+            // Fallback: A singular up to round-off may still give a finite x for the
+            // right-hand side b but not for every column of db - dA x; finite
+            // differences of the right-hand side then do what they did before.
+            return fd_jacobian(self, t, y, jac);
+        }
+        jac.fill(0.0);
+        for i in 0..n {
+            jac[(i, n + i)] = 1.0;
+        }
+        for j in 0..2 * n {
+            for i in 0..n {
+                jac[(n + i, j)] = rhs[(i, j)];
+            }
+        }
         Ok(())
     }
 }

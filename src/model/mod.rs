@@ -12,6 +12,7 @@ mod angle;
 mod body;
 mod dir;
 mod force;
+mod jacobian;
 mod joint;
 mod motion;
 pub mod wing;
