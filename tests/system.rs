@@ -918,3 +918,57 @@ parent_point = "b"
     assert!(drift < 1e-9, "energy drift {drift:e}");
     assert!(phi < 1e-9, "|Phi| {phi:e}");
 }
+
+/// The undamped spring-mass slider (its spring anchored at an extra point of the
+/// ground) in the natural-coordinate formulations: index-1 with projection on
+/// Dopri5, and GGL on IDA. The anchor is prescribed with the ground, so it must carry
+/// no tie row of its own: before that fix the constraint rows were redundant (29 for
+/// 27 coordinates and 1 degree of freedom) and every DAE form failed at t = 0.
+/// Reference: x0 cos(omega t), omega = 10 rad/s; tolerance 1e-7 m at rtol 1e-9
+/// (index-1) and 1e-5 m at rtol 1e-7 (GGL, whose BDF error is one order above rtol
+/// times the 0.1 m amplitude, accumulated over three periods).
+#[test]
+fn spring_mass_slider_in_the_dae_forms() {
+    let (k, m, x0) = (200.0f64, 2.0f64, -0.1f64);
+    let wn = (k / m).sqrt();
+    let base = Case::from_toml(&slider("").replace("DAMPING", "0.0")).unwrap();
+    let (model, _) = base.model().unwrap();
+    assert_eq!(model.nc() + model.ndof(), model.nq(), "no redundant rows");
+    let mut pairs = vec![(
+        FormulationKind::Index1 {
+            alpha: 0.0,
+            beta: 0.0,
+            projection: true,
+        },
+        wingdyn::case::BackendConfig::Dopri5 {
+            rtol: 1e-9,
+            atol: 1e-11,
+        },
+        1e-7,
+    )];
+    if cfg!(feature = "ida") {
+        pairs.push((
+            FormulationKind::Ggl,
+            wingdyn::case::BackendConfig::Ida {
+                rtol: 1e-7,
+                atol: 1e-9,
+                max_order: 5,
+            },
+            1e-5,
+        ));
+    }
+    for (f, b, tol) in pairs {
+        let mut case = base.clone();
+        case.solver.formulation = f;
+        case.solver.backend = b;
+        case.solver.t_end = 3.0 * 2.0 * std::f64::consts::PI / wn;
+        case.solver.output_dt = case.solver.t_end / 150.0;
+        let recs = run(&case);
+        let err = recs
+            .iter()
+            .map(|r| (slide(r) - x0 * (wn * r.t).cos()).abs())
+            .fold(0.0, f64::max);
+        println!("slider, {} / {}: max error {err:.2e} m", f.name(), b.name());
+        assert!(err < tol, "{} / {}: {err:e}", f.name(), b.name());
+    }
+}

@@ -199,6 +199,11 @@ impl Model {
             // Extra slots are tied to the body's basis: x_s = (material point or
             // direction at its reference position).
             for &s in &b.extra {
+                // A prescribed slot (the ground's extra points) follows the root
+                // motion already: a tie row would repeat its prescribed rows.
+                if root.slots.contains(&s) {
+                    continue;
+                }
                 let x = Vector3::new(q_ref[3 * s], q_ref[3 * s + 1], q_ref[3 * s + 2]);
                 let tie = match slot_kinds[s] {
                     SlotKind::Point => b.material_point(&x),
