@@ -559,10 +559,8 @@ fn cmd_check(case_path: &str) -> Result<(), String> {
         }
     }
     if let Some(a) = case.coupled_aero().map_err(|e| e.to_string())? {
-        let (steps, dt) = (
-            (case.solver.t_end / wingdyn_aero::time_grid(&a).1).round(),
-            wingdyn_aero::time_grid(&a).1,
-        );
+        let dt = wingdyn_aero::time_grid(&a).1;
+        let steps = (case.solver.t_end / dt).round();
         out!(
             "  coupled: UVLM {} x {} panels{}, {} wake, {} m/s, aero step {dt} s ({steps} steps), {:?} coupling{}, ground {}",
             a.surface.nc,

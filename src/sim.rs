@@ -172,6 +172,51 @@ pub(crate) fn constraint_norms(model: &Model, t: f64, q: &[f64], qd: &[f64]) -> 
     (max(&phi), max(&rate))
 }
 
+/// Damper dissipation since the start, by the trapezoidal rule over the times it is
+/// sampled at.
+#[derive(Debug, Default)]
+pub(crate) struct Dissipation {
+    last: Option<(f64, f64)>,
+    total: f64,
+}
+
+impl Dissipation {
+    /// Sample the damping power at `t`; returns the energy dissipated so far (J).
+    pub(crate) fn sample(&mut self, model: &Model, t: f64, q: &[f64], qd: &[f64]) -> f64 {
+        let power = model.damping_power(q, qd);
+        if let Some((tp, pp)) = self.last {
+            self.total += 0.5 * (power + pp) * (t - tp);
+        }
+        self.last = Some((t, power));
+        self.total
+    }
+}
+
+/// The structural part of a record at `(t, q, q')` (no air loads).
+pub(crate) fn structural_record(
+    model: &Model,
+    t: f64,
+    q: &[f64],
+    qd: &[f64],
+    dissipated: f64,
+    wall: f64,
+) -> Record {
+    let (phi_norm, phid_norm) = constraint_norms(model, t, q, qd);
+    Record {
+        t,
+        angles: model.joint_angles(q),
+        rates: model.joint_rates(q, qd),
+        energy: model.energy(q, qd),
+        q: q.to_vec(),
+        qd: qd.to_vec(),
+        phi_norm,
+        phid_norm,
+        dissipated,
+        wall,
+        aero: None,
+    }
+}
+
 /// Integrate `problem` with `method` from `(t0, y0)`, stopping exactly on each of
 /// `t_out` and handing a record to `sink` at `t0` and every output time.
 pub fn run<P: Structural, M: Method>(
@@ -187,8 +232,7 @@ pub fn run<P: Structural, M: Method>(
     let n = stepper.problem().model().nq();
     let mut q = vec![0.0; n];
     let mut qd = vec![0.0; n];
-    let mut dissipated = 0.0;
-    let mut last_power: Option<(f64, f64)> = None;
+    let mut dissipation = Dissipation::default();
     let mut records = 0;
     let mut emit = |stepper: &mut M::Stepper<P>, records: &mut usize| -> Result<(), RunError> {
         let t = stepper.t();
@@ -196,25 +240,8 @@ pub fn run<P: Structural, M: Method>(
         let p = stepper.problem_mut();
         p.natural(t, &y, &mut q, &mut qd);
         let model = p.model();
-        let power = model.damping_power(&q, &qd);
-        if let Some((tp, pp)) = last_power {
-            dissipated += 0.5 * (power + pp) * (t - tp);
-        }
-        last_power = Some((t, power));
-        let (phi_norm, phid_norm) = constraint_norms(model, t, &q, &qd);
-        let r = Record {
-            t,
-            angles: model.joint_angles(&q),
-            rates: model.joint_rates(&q, &qd),
-            energy: model.energy(&q, &qd),
-            q: q.clone(),
-            qd: qd.clone(),
-            phi_norm,
-            phid_norm,
-            dissipated,
-            wall: start.elapsed().as_secs_f64(),
-            aero: None,
-        };
+        let dissipated = dissipation.sample(model, t, &q, &qd);
+        let r = structural_record(model, t, &q, &qd, dissipated, start.elapsed().as_secs_f64());
         *records += 1;
         sink.record(&r)
             .map_err(|message| RunError::Output { t, message })?;

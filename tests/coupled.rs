@@ -311,8 +311,9 @@ fn energy_balance_of_the_air_loads() {
 
 /// Every backend on the coupled gust case (loose coupling: the same discrete coupled
 /// system for all) against Dopri5 at rtol 1e-10: the tip histories agree within
-/// 200 x the backend's tolerance of the tip deflection scale (0.1 m) — a factor that
-/// covers the error growth over 40 restarts and the BDF's looser error control.
+/// 10 x the backend's tolerance of the tip deflection scale (0.1 m), 1e-7 m. Measured
+/// 2e-10 to 5.6e-9 m; the factor 10 covers the error growth over 40 restarts and the
+/// BDF's error control, about one order looser than rtol.
 #[test]
 fn backends_agree_on_the_coupled_case() {
     let mut c = case("paper-wing-gust");
@@ -359,7 +360,7 @@ fn backends_agree_on_the_coupled_case() {
         c.solver.backend = b;
         let d = max_abs_diff(&tip_history(&c), &reference);
         println!("{} / {}: max tip difference {d:.3e} m", f.name(), b.name());
-        assert!(d < 200.0 * rtol * 0.1, "{} / {}: {d}", f.name(), b.name());
+        assert!(d < 10.0 * rtol * 0.1, "{} / {}: {d}", f.name(), b.name());
     }
 }
 

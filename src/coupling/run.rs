@@ -26,7 +26,7 @@ use wingdyn_solver::{Method, Stepper};
 use super::LatticeMap;
 use crate::formulation::Structural;
 use crate::model::ModelError;
-use crate::sim::{constraint_norms, AeroRecord, AeroSample, Record, RunError, Sink, Summary};
+use crate::sim::{structural_record, AeroRecord, AeroSample, Dissipation, RunError, Sink, Summary};
 
 /// A coupled run failed in the aerodynamics.
 #[derive(Debug, thiserror::Error)]
@@ -260,8 +260,7 @@ pub fn run_coupled<P: Structural, M: Method>(
     };
     let aero_err = |t: f64, source: AeroError| RunError::Aero(AeroFailure { t, source });
     let mut work = 0.0;
-    let mut dissipated = 0.0;
-    let mut last_power: Option<(f64, f64)> = None;
+    let mut dissipation = Dissipation::default();
     let mut records = 0;
     let mut outputs = 0;
     let mut f_prev: Option<Vec<f64>> = None;
@@ -283,13 +282,8 @@ pub fn run_coupled<P: Structural, M: Method>(
             .map_err(|e| aero_err(t, e))?;
         let f_now = lp.generalized(t, &loads)?;
         let model = stepper.problem().model();
-        let power = model.damping_power(&lp.q, &lp.qd);
-        if let Some((tp, pp)) = last_power {
-            dissipated += 0.5 * (power + pp) * (t - tp);
-        }
-        last_power = Some((t, power));
+        let dissipated = dissipation.sample(model, t, &lp.q, &lp.qd);
         if k % output_every == 0 || k == steps {
-            let (phi_norm, phid_norm) = constraint_norms(model, t, &lp.q, &lp.qd);
             let (body_forces, body_moments) =
                 c.map.body_loads(&lp.q, &lp.nodes, &loads.node_forces);
             let wake = if cfg.wake_every > 0 && outputs % cfg.wake_every == 0 {
@@ -300,40 +294,36 @@ pub fn run_coupled<P: Structural, M: Method>(
                 Vec::new()
             };
             outputs += 1;
-            let r = Record {
+            let mut r = structural_record(
+                model,
                 t,
-                angles: model.joint_angles(&lp.q),
-                rates: model.joint_rates(&lp.q, &lp.qd),
-                energy: model.energy(&lp.q, &lp.qd),
-                q: lp.q.clone(),
-                qd: lp.qd.clone(),
-                phi_norm,
-                phid_norm,
+                &lp.q,
+                &lp.qd,
                 dissipated,
-                wall: start.elapsed().as_secs_f64(),
-                aero: Some(Box::new(AeroRecord {
-                    sample: AeroSample {
-                        lift: loads.lift,
-                        induced_drag: loads.induced_drag,
-                        pitching_moment: loads.pitching_moment,
-                        cl: loads.cl,
-                        cdi: loads.cdi,
-                        cm: loads.cm,
-                        work,
-                        wake_rings: (0..aero.dims().len())
-                            .map(|s| aero.wake_rows(s) * aero.dims()[s].ns)
-                            .sum(),
-                        iterations,
-                        residual,
-                    },
-                    gamma: loads.gamma.clone(),
-                    delta_p: loads.delta_p.clone(),
-                    nodes: lp.nodes.clone(),
-                    body_forces,
-                    body_moments,
-                    wake,
-                })),
-            };
+                start.elapsed().as_secs_f64(),
+            );
+            r.aero = Some(Box::new(AeroRecord {
+                sample: AeroSample {
+                    lift: loads.lift,
+                    induced_drag: loads.induced_drag,
+                    pitching_moment: loads.pitching_moment,
+                    cl: loads.cl,
+                    cdi: loads.cdi,
+                    cm: loads.cm,
+                    work,
+                    wake_rings: (0..aero.dims().len())
+                        .map(|s| aero.wake_rows(s) * aero.dims()[s].ns)
+                        .sum(),
+                    iterations,
+                    residual,
+                },
+                gamma: loads.gamma.clone(),
+                delta_p: loads.delta_p.clone(),
+                nodes: lp.nodes.clone(),
+                body_forces,
+                body_moments,
+                wake,
+            }));
             records += 1;
             sink.record(&r)
                 .map_err(|message| RunError::Output { t, message })?;
