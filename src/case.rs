@@ -30,7 +30,7 @@ pub struct Case {
     /// General bodies, joints, springs and loads (src/system.rs).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub system: Option<SystemConfig>,
-    /// Prescribed root (fuselage) motion, vertical.
+    /// Prescribed root (fuselage) motion: vertical heave or a general rigid motion.
     #[serde(default)]
     pub motion: Motion,
     /// Gravity vector (m/s^2).

@@ -201,14 +201,14 @@ fn closed_loop_start(
     {
         return None;
     }
+    // At rest relative to the root: every slot moves rigidly with the root's pose
+    // at t = 0, which keeps Phi = 0 and Phi_q q' + Phi_t = 0.
     let mut k = crate::formulation::kinematics::Kinematics::new(model);
-    k.q.copy_from_slice(&model.q_ref);
-    for &s in &model.root.slots {
-        for c in 0..3 {
-            let (x, xd, _) = model.root_coordinate(s, c, 0.0);
-            k.q[3 * s + c] = x;
-            k.qd[3 * s + c] = xd;
-        }
+    let pose = model.root_pose(0.0);
+    for s in 0..model.slot_kinds.len() {
+        let (x, xd, _) = model.root_slot(&pose, s);
+        k.q[3 * s..3 * s + 3].copy_from_slice(x.as_slice());
+        k.qd[3 * s..3 * s + 3].copy_from_slice(xd.as_slice());
     }
     Some(k)
 }

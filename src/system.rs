@@ -8,7 +8,7 @@
 //! completed with auxiliary unit vectors `<body>.aux1`, `<body>.aux2`. Further
 //! points and vectors are tied to the body by linear constraints. The ground is a
 //! prescribed massless body with the point `origin` and the vectors `x`, `y`, `z`,
-//! plus the points of `[system.ground]`; it follows the case's `[motion]` (vertical).
+//! plus the points of `[system.ground]`; it follows the case's `[motion]`.
 use std::collections::BTreeMap;
 
 use faer::linalg::solvers::Solve;
@@ -266,7 +266,7 @@ pub struct SystemModel {
 }
 
 impl SystemConfig {
-    /// Check ranges and build the model; `motion` moves the ground vertically.
+    /// Check ranges and build the model; `motion` moves the ground.
     pub fn build(&self, motion: &Motion, gravity: Vector3<f64>) -> Result<SystemModel, ModelError> {
         let mut kinds = Vec::new();
         let mut names = Vec::new();

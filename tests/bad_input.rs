@@ -109,6 +109,25 @@ fn bad_motion_and_ranges() {
         "[motion]\nkind = \"heave\"\namplitude = 0.1\nomega = -2.0\n\n[initial]",
     );
     assert_mentions(&error_of(&t), &["motion.omega", "-2", ">= 0"]);
+    // A rigid motion: each component is checked under its own name.
+    let t = paper_text().replace(
+        "[initial]",
+        "[motion]\nkind = \"rigid\"\npitch = { kind = \"table\", t = [0.0, 1.0, 0.5], s = [0.0, 0.1, 0.0] }\n\n[initial]",
+    );
+    assert_mentions(
+        &error_of(&t),
+        &["motion.pitch.t", "[0.0, 1.0, 0.5]", "strictly increasing"],
+    );
+    let t = paper_text().replace(
+        "[initial]",
+        "[motion]\nkind = \"rigid\"\nroll = { kind = \"sine\", amplitude = 0.1, omega = -1.0 }\n\n[initial]",
+    );
+    assert_mentions(&error_of(&t), &["motion.roll.omega", "-1", ">= 0"]);
+    let t = paper_text().replace(
+        "[initial]",
+        "[motion]\nkind = \"rigid\"\nsurge = { kind = \"ramp\", rate = 1.0 }\n\n[initial]",
+    );
+    assert_mentions(&error_of(&t), &["surge"]);
     let t = paper_text().replace("box_width_fraction = 0.5", "box_width_fraction = 1.5");
     assert_mentions(&error_of(&t), &["wing.stiffness.box_width_fraction", "1.5"]);
     let t = paper_text().replace("height = 2.7", "height = -1.0");

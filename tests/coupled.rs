@@ -84,19 +84,18 @@ fn aero_off_reproduces_structure_only() {
     assert!(coupled.iter().all(|r| lift(r) > 1e5));
 }
 
-/// A rigid wing (E and G x 1e4: first bending 430 Hz) on the prescribed fuselage heave
-/// meets the same air as the aero-only UVLM with the same heave: the lift histories
-/// agree. Reference: `wingdyn_aero::run_prescribed` with a harmonic heave of the same
-/// amplitude and frequency; tolerance 1e-3 of the mean lift, above the residual elastic
-/// deflection (about 1e-5 m of tip deflection under 200 kN, against 0.1 m of heave)
-/// and the integration error of the node velocities (rtol 1e-8).
-#[test]
-fn rigid_wing_reproduces_aero_only_uvlm() {
+/// A rigid wing (E and G x 1e4: first bending 430 Hz) on a prescribed fuselage motion
+/// meets the same air as the aero-only UVLM with the same motion: the lift histories
+/// agree. Returns the largest lift difference over the mean lift.
+fn rigid_wing_against_aero_only(motion: Motion, aero_motion: MotionConfig) -> f64 {
     let mut c = case("paper-wing-heave-ground");
     c.solver.t_end = 0.5;
     c.gravity = [0.0; 3];
     c.initial = wingdyn::case::Initial::Rest;
-    c.wing.as_mut().expect("wing").stiffness_damping = 0.0;
+    // Stiffness-proportional damping 1e-4 s (zeta = 14 % at the first mode, 430 Hz)
+    // removes the rigid wing's own vibration under the impulsive start, which
+    // otherwise shows as lift differences of up to 9e-4 of the mean.
+    c.wing.as_mut().expect("wing").stiffness_damping = 1e-4;
     c.coupling.spin_up = 0;
     if let wingdyn::case::StiffnessConfig::Box { young, shear, .. } =
         &mut c.wing.as_mut().expect("wing").stiffness
@@ -106,28 +105,10 @@ fn rigid_wing_reproduces_aero_only_uvlm() {
     }
     let aero = c.aero.as_mut().expect("aero");
     aero.wake = prescribed_wake();
-    let (a0, w0) = match c.motion {
-        Motion::Heave {
-            amplitude, omega, ..
-        } => (amplitude, omega),
-        _ => panic!("the heave case heaves"),
-    };
-    // The aero-only heave is a sine: start the fuselage the same way.
-    c.motion = Motion::Heave {
-        amplitude: a0,
-        omega: w0,
-        phase: 0.0,
-    };
+    c.motion = motion;
     let recs = run(&c);
     let mut cfg = c.coupled_aero().expect("valid").expect("coupled");
-    cfg.motion = MotionConfig::Harmonic {
-        heave_amplitude: a0,
-        pitch_amplitude_deg: 0.0,
-        pitch_phase_deg: 0.0,
-        omega: Some(w0),
-        reduced_frequency: None,
-        pivot: None,
-    };
+    cfg.motion = aero_motion;
     cfg.time.t_end = Some(c.solver.t_end);
     let h = wingdyn_aero::run_prescribed(&cfg).expect("aero-only run");
     let mean = h.lift.iter().sum::<f64>() / h.lift.len() as f64;
@@ -144,8 +125,89 @@ fn rigid_wing_reproduces_aero_only_uvlm() {
         "{compared} of {} times matched",
         recs.len()
     );
-    println!("rigid wing vs aero-only UVLM: max lift difference {worst:.3e} of the mean lift {mean:.1} N");
-    assert!(worst < 1e-3, "{worst}");
+    let swing = h.lift.iter().fold(0.0f64, |m, l| m.max((l - mean).abs())) / mean;
+    println!(
+        "rigid wing vs aero-only UVLM: max lift difference {worst:.3e} of the mean lift \
+         {mean:.1} N (lift swings {swing:.3} of the mean)"
+    );
+    assert!(swing > 0.02, "the motion hardly changes the lift: {swing}");
+    worst
+}
+
+/// The heave of the bundled case. Reference: `wingdyn_aero::run_prescribed` with a
+/// harmonic heave of the same amplitude and frequency; tolerance 2e-6 of the mean
+/// lift: measured 3.3e-7, the residual quasi-static elastic deflection of the rigid
+/// wing (about 1e-5 m of tip deflection under 200 kN) and the integration error of
+/// the node velocities (rtol 1e-8).
+#[test]
+fn rigid_wing_reproduces_aero_only_uvlm() {
+    let (a0, w0) = match case("paper-wing-heave-ground").motion {
+        Motion::Heave {
+            amplitude, omega, ..
+        } => (amplitude, omega),
+        _ => panic!("the heave case heaves"),
+    };
+    // The aero-only heave is a sine: start the fuselage the same way.
+    let worst = rigid_wing_against_aero_only(
+        Motion::Heave {
+            amplitude: a0,
+            omega: w0,
+            phase: 0.0,
+        },
+        MotionConfig::Harmonic {
+            heave_amplitude: a0,
+            pitch_amplitude_deg: 0.0,
+            pitch_phase_deg: 0.0,
+            omega: Some(w0),
+            reduced_frequency: None,
+            pivot: None,
+        },
+    );
+    assert!(worst < 2e-6, "{worst}");
+}
+
+/// Pitch and heave of the fuselage as a general rigid motion (`[motion] kind =
+/// "rigid"`: pitch 1 deg about a pivot 2 m ahead of the root leading edge, 90 deg
+/// ahead of a 5 cm heave, at the case's 1 Hz) against the aero-only UVLM's harmonic
+/// pitch-heave about the same pivot: the rotation channel of the prescribed motion
+/// moves the lattice exactly as the UVLM's own kinematics. Tolerance as for the heave
+/// (measured 1.9e-7).
+#[test]
+fn rigid_wing_pitching_reproduces_aero_only_uvlm() {
+    use wingdyn::model::Signal;
+    let w0 = 2.0 * std::f64::consts::PI;
+    let pivot = [-2.0, 0.0, 2.7];
+    let th0 = 1.0f64;
+    let worst = rigid_wing_against_aero_only(
+        Motion::Rigid {
+            center: pivot,
+            x: Signal::Zero,
+            y: Signal::Zero,
+            z: Signal::Sine {
+                amplitude: 0.05,
+                omega: w0,
+                phase: 0.0,
+                offset: 0.0,
+            },
+            roll: Signal::Zero,
+            pitch: Signal::Sine {
+                amplitude: th0.to_radians(),
+                omega: w0,
+                phase: std::f64::consts::FRAC_PI_2,
+                offset: 0.0,
+            },
+            yaw: Signal::Zero,
+        },
+        MotionConfig::Harmonic {
+            heave_amplitude: 0.05,
+            pitch_amplitude_deg: th0,
+            pitch_phase_deg: 90.0,
+            omega: Some(w0),
+            reduced_frequency: None,
+            pivot: Some(pivot),
+        },
+    );
+    assert!(worst < 2e-6, "{worst}");
 }
 
 struct Response {

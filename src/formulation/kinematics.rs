@@ -191,24 +191,21 @@ impl Tree {
         k: &mut Kinematics,
     ) {
         let nb = model.bodies.len();
+        let rp = model.root_pose(t);
         for &s in &model.root.slots {
-            for c in 0..3 {
-                let (x, xd, xdd) = model.root_coordinate(s, c, t);
-                k.q[3 * s + c] = x;
-                k.qd[3 * s + c] = xd;
-                k.bias[3 * s + c] = xdd;
-            }
+            let (x, xd, xdd) = model.root_slot(&rp, s);
+            put(&mut k.q, s, &x);
+            put(&mut k.qd, s, &xd);
+            put(&mut k.bias, s, &xdd);
         }
-        let (m, md, mdd) = model.root.motion.eval(t);
-        let e = Vector3::ith(model.root.axis.min(2), 1.0);
         let root = Pose {
-            c: e * m,
-            c_ref: Vector3::zeros(),
-            rot: Matrix3::identity(),
-            v: e * md,
-            w: Vector3::zeros(),
-            a: e * mdd,
-            alpha: Vector3::zeros(),
+            c: rp.c,
+            c_ref: rp.center,
+            rot: rp.rot,
+            v: rp.v,
+            w: rp.w,
+            a: rp.a,
+            alpha: rp.alpha,
         };
         let mut pose = vec![root; nb];
         // Current axis (unit) and pivot of every joint coordinate, for R.

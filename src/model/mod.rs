@@ -22,7 +22,7 @@ pub use body::{Body, SlotKind};
 pub use dir::Dir;
 pub use force::{Load, LoadTarget, Spring, TimeFn};
 pub use joint::{build_joint, Joint, JointCoord, JointKind, JointSpec};
-pub use motion::Motion;
+pub use motion::{Motion, RootPose, Signal};
 
 use faer::Mat;
 use nalgebra::Vector3;
@@ -91,13 +91,13 @@ pub struct Linear {
     pub c: Vector3<f64>,
 }
 
-/// The root body: its slots follow the reference configuration translated by a
-/// prescribed motion along global axis `axis` (0 x, 1 y, 2 z).
+/// The root body: its slots follow the reference configuration moved rigidly by a
+/// prescribed motion (the one-axis kinds along global axis `axis`: 0 x, 1 y, 2 z).
 #[derive(Debug, Clone)]
 pub struct Root {
     /// Slots of the root (all prescribed).
     pub slots: Vec<usize>,
-    /// Translation along the axis.
+    /// The prescribed motion.
     pub motion: Motion,
     /// Global axis of the motion.
     pub axis: usize,
@@ -325,15 +325,25 @@ impl Model {
         }
     }
 
-    /// Prescribed position, velocity and acceleration of coordinate `3 slot + k` of
-    /// the root at `t`.
-    pub fn root_coordinate(&self, slot: usize, k: usize, t: f64) -> (f64, f64, f64) {
-        let r = self.q_ref[3 * slot + k];
-        if k == self.root.axis && self.slot_kinds[slot] == SlotKind::Point {
-            let (s, sd, sdd) = self.root.motion.eval(t);
-            (r + s, sd, sdd)
-        } else {
-            (r, 0.0, 0.0)
+    /// The root's pose at `t`.
+    pub fn root_pose(&self, t: f64) -> RootPose {
+        self.root.motion.pose(self.root.axis, t)
+    }
+
+    /// Prescribed position, velocity and acceleration of root slot `slot` at `pose`.
+    pub fn root_slot(
+        &self,
+        pose: &RootPose,
+        slot: usize,
+    ) -> (Vector3<f64>, Vector3<f64>, Vector3<f64>) {
+        let x = Vector3::new(
+            self.q_ref[3 * slot],
+            self.q_ref[3 * slot + 1],
+            self.q_ref[3 * slot + 2],
+        );
+        match self.slot_kinds[slot] {
+            SlotKind::Point => pose.point(&x),
+            SlotKind::Vector => pose.dir(&x),
         }
     }
 
@@ -348,9 +358,11 @@ impl Model {
             out[nb + 3 * i..nb + 3 * i + 3].copy_from_slice(v.as_slice());
         }
         nb += 3 * self.linear.len();
+        let pose = self.root_pose(t);
         for (i, &s) in self.root.slots.iter().enumerate() {
+            let x = self.root_slot(&pose, s).0;
             for k in 0..3 {
-                out[nb + 3 * i + k] = q[3 * s + k] - self.root_coordinate(s, k, t).0;
+                out[nb + 3 * i + k] = q[3 * s + k] - x[k];
             }
         }
     }
@@ -383,9 +395,11 @@ impl Model {
     pub fn phi_t(&self, t: f64, out: &mut [f64]) {
         let nb = self.bilinear.len() + 3 * self.linear.len();
         out[..nb].fill(0.0);
+        let pose = self.root_pose(t);
         for (i, &s) in self.root.slots.iter().enumerate() {
+            let v = self.root_slot(&pose, s).1;
             for k in 0..3 {
-                out[nb + 3 * i + k] = -self.root_coordinate(s, k, t).1;
+                out[nb + 3 * i + k] = -v[k];
             }
         }
     }
@@ -398,9 +412,11 @@ impl Model {
             out[r] = -2.0 * c.a.eval(qd).dot(&c.b.eval(qd));
         }
         out[self.bilinear.len()..nb].fill(0.0);
+        let pose = self.root_pose(t);
         for (i, &s) in self.root.slots.iter().enumerate() {
+            let a = self.root_slot(&pose, s).2;
             for k in 0..3 {
-                out[nb + 3 * i + k] = self.root_coordinate(s, k, t).2;
+                out[nb + 3 * i + k] = a[k];
             }
         }
     }

@@ -62,7 +62,7 @@ pub struct ChainSpec {
     pub stiffness_damping: f64,
     /// Height of the elastic axis (m).
     pub z0: f64,
-    /// Root motion (vertical).
+    /// Root motion.
     pub motion: Motion,
     /// Gravity (m/s^2).
     pub gravity: Vector3<f64>,

@@ -1,0 +1,338 @@
+//! Prescribed rigid motion of the root (`[motion] kind = "rigid"`): a pendulum on a
+//! shaken support and one on a pitching support against their one-degree-of-freedom
+//! Lagrange equations, and every formulation on a spatial chain driven in all six
+//! components.
+use wingdyn::case::{BackendConfig, Case};
+use wingdyn::driver::run_case;
+use wingdyn::formulation::FormulationKind;
+use wingdyn::sim::Record;
+
+fn case_file(name: &str) -> String {
+    std::fs::read_to_string(format!("{}/cases/{name}", env!("CARGO_MANIFEST_DIR")))
+        .expect("bundled case")
+}
+
+fn run(c: &Case) -> Vec<Record> {
+    let mut r = vec![];
+    run_case(c, &mut r).unwrap_or_else(|e| panic!("{}: {e}", c.name));
+    r
+}
+
+/// Classic RK4 of a scalar second-order ODE `theta'' = f(t, theta, theta')` with a
+/// fixed step `h`, sampled every `every` steps: the reference, independent of the
+/// project's integrators. With h = 1e-4 s and periods above 1 s its global error is
+/// about (omega h)^4 ~ 1e-14 relative.
+fn rk4_reference(
+    f: impl Fn(f64, f64, f64) -> f64,
+    y0: [f64; 2],
+    h: f64,
+    every: usize,
+    samples: usize,
+) -> Vec<f64> {
+    let g = |t: f64, y: [f64; 2]| [y[1], f(t, y[0], y[1])];
+    let (mut t, mut y) = (0.0, y0);
+    let mut out = vec![];
+    for i in 0..(samples - 1) * every + 1 {
+        if i % every == 0 {
+            out.push(y[0]);
+        }
+        let k1 = g(t, y);
+        let k2 = g(
+            t + h / 2.0,
+            [y[0] + h / 2.0 * k1[0], y[1] + h / 2.0 * k1[1]],
+        );
+        let k3 = g(
+            t + h / 2.0,
+            [y[0] + h / 2.0 * k2[0], y[1] + h / 2.0 * k2[1]],
+        );
+        let k4 = g(t + h, [y[0] + h * k3[0], y[1] + h * k3[1]]);
+        for k in 0..2 {
+            y[k] += h / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k]);
+        }
+        t += h;
+    }
+    out
+}
+
+/// The formulations and backends each check runs, with its bound on the swing angle
+/// (rad), about 10 x what was measured (5e-11, 2e-10 and 2e-8 rad over 5 s): the
+/// integration error at rtol 1e-10 (Dopri5) and 1e-9 (GGL with IDA's BDF), which
+/// grows with the swings; the RK4 reference is 1e-13 or better.
+fn runs() -> Vec<(FormulationKind, BackendConfig, f64)> {
+    let mut v = vec![
+        (
+            FormulationKind::JointCoordinates,
+            BackendConfig::Dopri5 {
+                rtol: 1e-10,
+                atol: 1e-12,
+            },
+            1e-9,
+        ),
+        (
+            FormulationKind::Index1 {
+                alpha: 0.0,
+                beta: 0.0,
+                projection: true,
+            },
+            BackendConfig::Dopri5 {
+                rtol: 1e-10,
+                atol: 1e-12,
+            },
+            2e-9,
+        ),
+    ];
+    if cfg!(feature = "ida") {
+        v.push((
+            FormulationKind::Ggl,
+            BackendConfig::Ida {
+                rtol: 1e-9,
+                atol: 1e-11,
+                max_order: 5,
+            },
+            2e-7,
+        ));
+    }
+    v
+}
+
+const M: f64 = 1.0;
+const L: f64 = 1.0;
+const G: f64 = 9.81;
+/// Inertia about the pivot: 0.01 about the centre of mass plus m l^2.
+const J: f64 = 0.01 + M * L * L;
+
+fn compare(case: &Case, reference: &[f64], what: &str) {
+    let scale = reference.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(scale > 0.1, "{what}: the reference hardly moves ({scale})");
+    for (f, b, bound) in runs() {
+        let mut c = case.clone();
+        c.solver.formulation = f;
+        c.solver.backend = b;
+        let rec = run(&c);
+        assert_eq!(rec.len(), reference.len(), "{what} {}", f.name());
+        let err = rec
+            .iter()
+            .zip(reference)
+            .map(|(r, th)| (r.angles[0] - th).abs())
+            .fold(0.0, f64::max);
+        let phi = rec.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
+        println!(
+            "{what}, {} / {}: max |theta - Lagrange| = {err:.2e} rad of {scale:.3} rad, \
+             max |Phi| = {phi:.1e}",
+            f.name(),
+            b.name()
+        );
+        assert!(err < bound, "{what} {}: {err:e} >= {bound:e}", f.name());
+    }
+}
+
+/// cases/shaken-pendulum.toml: the support moves along x by X(t) = A sin(W t); the
+/// swing angle (rotation about +y) obeys J theta'' + m g l sin(theta) =
+/// m l X''(t) cos(theta) (Lagrange with T = m/2 |X' e_x + d/dt (l R_y(theta) (-e_z))|^2
+/// + I/2 theta'^2), from theta = theta' = 0 (at rest relative to the support).
+#[test]
+fn shaken_pendulum_matches_its_lagrange_equation() {
+    let case = Case::from_toml(&case_file("shaken-pendulum.toml")).expect("case");
+    let (a, w) = (0.2, 2.0 * std::f64::consts::PI);
+    let reference = rk4_reference(
+        |t, th, _| (M * L * (-a * w * w * (w * t).sin()) * th.cos() - M * G * L * th.sin()) / J,
+        [0.0, 0.0],
+        1e-4,
+        100,
+        501,
+    );
+    compare(&case, &reference, "shaken support");
+}
+
+/// The same pendulum on a support that pitches about the pivot by
+/// beta(t) = B sin(W t), with a torsion spring k on the hinge: the absolute swing
+/// angle phi = beta + theta obeys J phi'' + m g l sin(phi) = -k (phi - beta), from
+/// phi = 0 and phi' = beta'(0) = B W (at rest relative to the support). The centre of
+/// rotation is the pivot, offset from the global origin to test `center`.
+#[test]
+fn pitching_support_matches_its_lagrange_equation() {
+    let text = case_file("shaken-pendulum.toml")
+        .replace(
+            "x = { kind = \"sine\", amplitude = 0.2, omega = 6.283185307179586 }",
+            "center = [0.5, 0.0, 2.0]\n\
+             pitch = { kind = \"sine\", amplitude = 0.3, omega = 4.39822971502571 }",
+        )
+        .replace(
+            "[0.0, 0.0, 0.0], tip = [0.0, 0.0, -1.0]",
+            "[0.5, 0.0, 2.0], tip = [0.5, 0.0, 1.0]",
+        )
+        .replace("cg = [0.0, 0.0, -1.0]", "cg = [0.5, 0.0, 1.0]")
+        .replace("axis = \"axis\"", "axis = \"axis\"\nstiffness = [20.0]")
+        .replace(
+            "[solver]",
+            "[system.ground]\npoints = { hub = [0.5, 0.0, 2.0] }\n\n[solver]",
+        )
+        .replace("parent_point = \"origin\"", "parent_point = \"hub\"");
+    let case = Case::from_toml(&text).expect("pitching case");
+    let (b, w, k) = (0.3, 4.39822971502571, 20.0);
+    let beta = |t: f64| b * (w * t).sin();
+    // The reference integrates phi; the joint angle is phi - beta.
+    let phi = rk4_reference(
+        |t, ph, _| (-M * G * L * ph.sin() - k * (ph - beta(t))) / J,
+        [0.0, b * w],
+        1e-4,
+        100,
+        501,
+    );
+    let theta: Vec<f64> = phi
+        .iter()
+        .enumerate()
+        .map(|(i, ph)| ph - beta(i as f64 * 0.01))
+        .collect();
+    compare(&case, &theta, "pitching support");
+}
+
+/// A spatial chain (universal joint with springs, then a revolute with a spring)
+/// hanging from a support driven in all six components at once: every formulation
+/// and backend gives the same motion. Reference: joint coordinates at rtol 1e-12; the
+/// bounds (m) are about 10 x the integration error measured at rtol 1e-9 (4e-10 m
+/// joint coordinates, 1e-9 index-1 / Dopri5, 8e-9 index-1 / IDA, 2e-9 GGL / IDA).
+#[test]
+fn six_component_support_motion_agrees_across_formulations() {
+    let text = r#"
+name = "driven-chain"
+gravity = [0.0, 0.0, -9.81]
+
+[motion]
+kind = "rigid"
+center = [0.1, -0.2, 0.3]
+x = { kind = "sine", amplitude = 0.05, omega = 5.0 }
+y = { kind = "sine", amplitude = 0.04, omega = 3.0, phase = 0.5 }
+z = { kind = "table", t = [0.0, 0.3, 0.6, 1.0], s = [0.0, 0.02, -0.01, 0.0] }
+roll = { kind = "sine", amplitude = 0.1, omega = 4.0 }
+pitch = { kind = "sine", amplitude = 0.15, omega = 2.0, offset = 0.05 }
+yaw = { kind = "ramp", rate = 0.5 }
+
+[[system.bodies]]
+name = "upper"
+mass = 2.0
+cg = [0.05, 0.0, -0.5]
+inertia = [[0.2, 0.01, 0.0], [0.01, 0.18, 0.02], [0.0, 0.02, 0.03]]
+points = { top = [0.0, 0.0, 0.0], bottom = [0.0, 0.0, -1.0] }
+vectors = { ex = [1.0, 0.0, 0.0], ey = [0.0, 1.0, 0.0] }
+
+[[system.bodies]]
+name = "lower"
+mass = 1.0
+cg = [0.0, 0.05, -1.4]
+inertia = [[0.06, 0.0, 0.01], [0.0, 0.07, 0.0], [0.01, 0.0, 0.02]]
+points = { top = [0.0, 0.0, -1.0] }
+vectors = { ex = [1.0, 0.0, 0.0], ey = [0.0, 1.0, 0.0] }
+
+[[system.joints]]
+name = "shoulder"
+kind = "universal"
+parent = "ground"
+child = "upper"
+point = "top"
+parent_point = "origin"
+parent_axis = "x"
+axis = "ey"
+stiffness = [40.0, 30.0]
+damping = [0.2, 0.1]
+
+[[system.joints]]
+name = "elbow"
+kind = "revolute"
+parent = "upper"
+child = "lower"
+point = "top"
+parent_point = "bottom"
+axis = "ex"
+stiffness = [15.0]
+
+[solver]
+formulation = { kind = "joint-coordinates" }
+backend = { kind = "dopri5", rtol = 1e-12, atol = 1e-14 }
+t_end = 1.0
+output_dt = 0.01
+"#;
+    let case = Case::from_toml(text).expect("driven chain");
+    let reference = run(&case);
+    let scale = reference
+        .iter()
+        .flat_map(|r| r.q.iter().zip(&reference[0].q).map(|(a, b)| (a - b).abs()))
+        .fold(0.0, f64::max);
+    assert!(scale > 0.05, "the chain hardly moves: {scale}");
+    // The ground's own slots follow the prescribed pose exactly in joint coordinates.
+    let model = case.model().expect("model").0;
+    for r in &reference {
+        let pose = model.root_pose(r.t);
+        for &s in &model.root.slots {
+            let (x, v, _) = model.root_slot(&pose, s);
+            for k in 0..3 {
+                assert!((r.q[3 * s + k] - x[k]).abs() < 1e-14);
+                assert!((r.qd[3 * s + k] - v[k]).abs() < 1e-14);
+            }
+        }
+    }
+    let mut runs: Vec<(FormulationKind, BackendConfig, f64)> = vec![
+        (
+            FormulationKind::JointCoordinates,
+            BackendConfig::Dopri5 {
+                rtol: 1e-9,
+                atol: 1e-11,
+            },
+            5e-9,
+        ),
+        (
+            FormulationKind::Index1 {
+                alpha: 0.0,
+                beta: 0.0,
+                projection: true,
+            },
+            BackendConfig::Dopri5 {
+                rtol: 1e-9,
+                atol: 1e-11,
+            },
+            1e-8,
+        ),
+    ];
+    if cfg!(feature = "ida") {
+        for f in [
+            FormulationKind::Index1 {
+                alpha: 0.0,
+                beta: 0.0,
+                projection: true,
+            },
+            FormulationKind::Ggl,
+        ] {
+            runs.push((
+                f,
+                BackendConfig::Ida {
+                    rtol: 1e-9,
+                    atol: 1e-11,
+                    max_order: 5,
+                },
+                1e-7,
+            ));
+        }
+    }
+    for (f, b, bound) in runs {
+        let mut c = case.clone();
+        c.solver.formulation = f;
+        c.solver.backend = b;
+        let rec = run(&c);
+        assert_eq!(rec.len(), reference.len());
+        let err = rec
+            .iter()
+            .zip(&reference)
+            .flat_map(|(a, b)| a.q.iter().zip(&b.q).map(|(x, y)| (x - y).abs()))
+            .fold(0.0, f64::max);
+        let phi = rec.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
+        let phid = rec.iter().map(|r| r.phid_norm).fold(0.0, f64::max);
+        println!(
+            "driven chain, {} / {}: max |q - q_ref| = {err:.2e} m of {scale:.3}, \
+             max |Phi| = {phi:.1e}, max |Phi'| = {phid:.1e}",
+            f.name(),
+            b.name()
+        );
+        assert!(err < bound, "{}: {err:e}", f.name());
+        assert!(phid < 1e-5, "{}: velocity constraints {phid:e}", f.name());
+    }
+}
