@@ -543,6 +543,9 @@ fn cmd_check(case_path: &str) -> Result<(), String> {
         case.solver.t_end,
         case.solver.output_dt
     );
+    if !case.motion.is_fixed() {
+        out!("  root motion: {}", case.motion.describe());
+    }
     for j in &model.joints {
         match j.stiffness[..] {
             [kb, kt] if case.wing.is_some() => out!(

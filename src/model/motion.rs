@@ -275,6 +275,52 @@ impl Motion {
         }
     }
 
+    /// One line for `wingdyn check`.
+    pub fn describe(&self) -> String {
+        match self {
+            Motion::Fixed => "fixed".into(),
+            Motion::Heave {
+                amplitude, omega, ..
+            } => format!(
+                "vertical heave {amplitude} m at {:.4} Hz",
+                omega / (2.0 * std::f64::consts::PI)
+            ),
+            Motion::Table { t, .. } => format!("vertical table of {} points", t.len()),
+            Motion::Rigid {
+                center,
+                x,
+                y,
+                z,
+                roll,
+                pitch,
+                yaw,
+            } => {
+                let parts: Vec<String> = [
+                    ("x", x),
+                    ("y", y),
+                    ("z", z),
+                    ("roll", roll),
+                    ("pitch", pitch),
+                    ("yaw", yaw),
+                ]
+                .iter()
+                .filter_map(|(name, s)| match s {
+                    Signal::Zero => None,
+                    Signal::Sine {
+                        amplitude, omega, ..
+                    } => Some(format!(
+                        "{name} sine {amplitude} at {:.4} Hz",
+                        omega / (2.0 * std::f64::consts::PI)
+                    )),
+                    Signal::Ramp { rate } => Some(format!("{name} ramp {rate}/s")),
+                    Signal::Table { t, .. } => Some(format!("{name} table of {} points", t.len())),
+                })
+                .collect();
+                format!("rigid about {center:?}: {}", parts.join(", "))
+            }
+        }
+    }
+
     /// Whether the root stays clamped.
     pub fn is_fixed(&self) -> bool {
         matches!(self, Motion::Fixed)

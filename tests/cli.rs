@@ -1,0 +1,45 @@
+//! The `check` command: a valid case is summarized (its prescribed motion included),
+//! an invalid one exits non-zero with the error naming the field.
+use std::process::Command;
+
+fn wingdyn(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_wingdyn"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run wingdyn")
+}
+
+#[test]
+fn check_summarizes_the_prescribed_motion() {
+    let o = wingdyn(&["check", "cases/shaken-pendulum.toml"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}");
+    assert!(out.contains("degrees of freedom 1"), "{out}");
+    assert!(
+        out.contains("root motion: rigid about [0.0, 0.0, 0.0]: x sine 0.2 at 1.0000 Hz"),
+        "{out}"
+    );
+}
+
+#[test]
+fn check_names_the_bad_field() {
+    let dir = std::env::temp_dir().join(format!("wingdyn-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/shaken-pendulum.toml"
+    ))
+    .expect("case")
+    .replace("omega = 6.283185307179586", "omega = -1.0");
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, text).expect("write");
+    let o = wingdyn(&["check", path.to_str().expect("utf-8 path")]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("motion.x.omega") && err.contains(">= 0"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
