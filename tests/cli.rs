@@ -43,3 +43,31 @@ fn check_names_the_bad_field() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--formulation` takes the names the case files and the output use.
+#[test]
+fn formulation_flag_uses_the_case_file_names() {
+    let out = std::env::temp_dir().join(format!("wingdyn-cli-f-{}.h5", std::process::id()));
+    let o = wingdyn(&[
+        "run",
+        "cases/shaken-pendulum.toml",
+        "--formulation",
+        "index-1",
+        "--t-end",
+        "0.1",
+        "--quiet",
+        "-o",
+        out.to_str().expect("utf-8 path"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = wingdyn(&[
+        "run",
+        "cases/shaken-pendulum.toml",
+        "--formulation",
+        "index-2",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("index-1") && err.contains("index-3"), "{err}");
+    std::fs::remove_file(&out).ok();
+}
