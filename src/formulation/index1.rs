@@ -1,5 +1,8 @@
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::solvers::Solve;
-use faer::{Mat, Side};
+use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
+use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, Mat, MatMut, Par, Side};
 use wingdyn_solver::{fd_jacobian, Form, Problem, ProblemError};
 
 use super::{add_matvec_t, matvec, Structural};
@@ -9,6 +12,13 @@ use crate::model::{Model, ModelError};
 /// `[M Phi_q^T; Phi_q 0] [q''; lambda] = [Q; gamma - 2 alpha Phi' - beta^2 Phi]`
 /// (Baumgarte terms optional). Drift is monitored and, with `projection`, removed
 /// after every output step by projecting `q` and `q'` back onto the constraints.
+///
+/// The augmented matrix is sparse with a pattern that does not depend on `q`
+/// ([`Model::for_phi_q`]): its compressed columns and a symbolic LU (faer, COLAMD
+/// column order) are built once, and every evaluation refills the values in place and
+/// refactors numerically, with partial pivoting on rows (the matrix is symmetric
+/// indefinite, and `M` is singular on massless prescribed slots). If faer's symbolic
+/// analysis cannot be set up (out of memory), a dense LU does the same.
 pub struct Index1 {
     model: Model,
     /// Baumgarte velocity gain (1/s).
@@ -17,23 +27,177 @@ pub struct Index1 {
     pub beta: f64,
     /// Project after every output step.
     pub projection: bool,
+    solver: Solver,
+    /// `Phi_q` for the projection (dense normal equations, once per output step).
     phi_q: Mat<f64>,
-    aug: Mat<f64>,
     buf: Vec<f64>,
     phi: Vec<f64>,
     phit: Vec<f64>,
+    /// `Phi_q q' + Phi_t` for the Baumgarte terms.
+    rate: Vec<f64>,
+    /// Right-hand sides of the analytic Jacobian, `(nq + nc) x 2 nq`.
+    jac_rhs: Mat<f64>,
+}
+
+/// How the augmented system is factored.
+enum Solver {
+    Sparse(Box<Sparse>),
+    Dense(Mat<f64>),
+}
+
+/// The augmented matrix `[M Phi_q^T; Phi_q 0]` in compressed columns, its symbolic
+/// LU, and the numeric LU and workspace reused by every evaluation.
+struct Sparse {
+    pattern: SymbolicSparseColMat<usize>,
+    symbolic: SymbolicLu<usize>,
+    numeric: NumericLu<usize, f64>,
+    /// The constant part (`M`) in the pattern's order.
+    base: Vec<f64>,
+    values: Vec<f64>,
+    /// For the `k`-th entry of [`Model::for_phi_q`], its positions in `values` in the
+    /// lower (`Phi_q`) and upper (`Phi_q^T`) blocks.
+    phi_pos: Vec<(usize, usize)>,
+    mem: MemBuffer,
+}
+
+impl Sparse {
+    /// The pattern and symbolic factorization, or `None` if faer cannot allocate them.
+    fn new(model: &Model, max_rhs: usize) -> Option<Self> {
+        let (n, m) = (model.nq(), model.nc());
+        let dim = n + m;
+        let mut idx = Vec::new();
+        for &(si, sj, _) in model.mass_blocks() {
+            for k in 0..3 {
+                idx.push(Pair::new(3 * si + k, 3 * sj + k));
+            }
+        }
+        let n_mass = idx.len();
+        model.for_phi_q(&model.q_ref, |r, j, _| {
+            idx.push(Pair::new(n + r, j));
+            idx.push(Pair::new(j, n + r));
+        });
+        let (pattern, _) = SymbolicSparseColMat::try_new_from_indices(dim, dim, &idx).ok()?;
+        let symbolic = factorize_symbolic_lu(pattern.as_ref(), Default::default()).ok()?;
+        // Columns of the pattern have sorted, unique rows.
+        let pos = |p: &Pair<usize, usize>| -> Option<usize> {
+            let range = pattern.col_range(p.col);
+            let rows = &pattern.row_idx()[range.clone()];
+            rows.binary_search(&p.row).ok().map(|k| range.start + k)
+        };
+        let mut base = vec![0.0; pattern.row_idx().len()];
+        let mut at = 0;
+        for &(_, _, v) in model.mass_blocks() {
+            for _ in 0..3 {
+                base[pos(&idx[at])?] += v;
+                at += 1;
+            }
+        }
+        let phi_pos = idx[n_mass..]
+            .chunks_exact(2)
+            .map(|p| Some((pos(&p[0])?, pos(&p[1])?)))
+            .collect::<Option<Vec<_>>>()?;
+        let par = Par::Seq;
+        let req = StackReq::any_of(&[
+            symbolic.factorize_numeric_lu_scratch::<f64>(par, Default::default()),
+            symbolic.solve_in_place_scratch::<f64>(1, par),
+            symbolic.solve_in_place_scratch::<f64>(max_rhs, par),
+        ]);
+        let mem = MemBuffer::try_new(req).ok()?;
+        Some(Self {
+            values: base.clone(),
+            base,
+            pattern,
+            symbolic,
+            numeric: NumericLu::new(),
+            phi_pos,
+            mem,
+        })
+    }
+
+    /// Refill the values at `q` (and `rate += Phi_q q'` if `qd` is given) and factor.
+    fn factor(&mut self, model: &Model, q: &[f64], qd: Option<(&[f64], &mut [f64])>) -> bool {
+        self.values.copy_from_slice(&self.base);
+        let (values, pos) = (&mut self.values, &self.phi_pos);
+        let mut k = 0;
+        match qd {
+            Some((qd, rate)) => model.for_phi_q(q, |r, j, v| {
+                let (lo, up) = pos[k];
+                values[lo] += v;
+                values[up] += v;
+                rate[r] += v * qd[j];
+                k += 1;
+            }),
+            None => model.for_phi_q(q, |_, _, v| {
+                let (lo, up) = pos[k];
+                values[lo] += v;
+                values[up] += v;
+                k += 1;
+            }),
+        }
+        let a = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
+        self.symbolic
+            .factorize_numeric_lu(
+                &mut self.numeric,
+                a,
+                Par::Seq,
+                MemStack::new(&mut self.mem),
+                Default::default(),
+            )
+            .is_ok()
+    }
+
+    /// Solve in place with the last factorization.
+    fn solve(&mut self, rhs: MatMut<'_, f64>) {
+        LuRef::new_unchecked(&self.symbolic, &self.numeric).solve_in_place_with_conj(
+            Conj::No,
+            rhs,
+            Par::Seq,
+            MemStack::new(&mut self.mem),
+        );
+    }
+}
+
+/// The error of a singular augmented matrix at `t`.
+fn singular(t: f64) -> ModelError {
+    ModelError::Singular {
+        what: "augmented matrix [M Phi_q^T; Phi_q 0]",
+        t,
+        hint: "redundant constraints or a massless degree of freedom",
+    }
+}
+
+/// Fill the dense augmented matrix `[M Phi_q^T; Phi_q 0]` at `q`.
+fn fill_dense(model: &Model, q: &[f64], aug: &mut Mat<f64>) {
+    let n = model.nq();
+    aug.fill(0.0);
+    let mass = model.mass();
+    for j in 0..n {
+        for i in 0..n {
+            aug[(i, j)] = mass[(i, j)];
+        }
+    }
+    model.for_phi_q(q, |r, j, v| {
+        aug[(n + r, j)] += v;
+        aug[(j, n + r)] += v;
+    });
 }
 
 impl Index1 {
     /// The formulation with Baumgarte gains `alpha`, `beta` (0 for none).
     pub fn new(model: Model, alpha: f64, beta: f64, projection: bool) -> Self {
         let (n, m) = (model.nq(), model.nc());
+        let solver = match Sparse::new(&model, 2 * n) {
+            Some(s) => Solver::Sparse(Box::new(s)),
+            None => Solver::Dense(Mat::zeros(n + m, n + m)),
+        };
         Self {
+            solver,
             phi_q: Mat::zeros(m, n),
-            aug: Mat::zeros(n + m, n + m),
             buf: vec![0.0; n + m],
             phi: vec![0.0; m],
             phit: vec![0.0; m],
+            rate: vec![0.0; m],
+            jac_rhs: Mat::zeros(0, 0),
             model,
             alpha,
             beta,
@@ -45,68 +209,70 @@ impl Index1 {
     /// terms): consistent initial values for the DAE forms.
     pub fn multipliers(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<Vec<f64>, ModelError> {
         let n = self.model.nq();
-        self.accelerations(t, q, qd)
-            .map_err(|_| ModelError::Singular {
-                what: "augmented matrix [M Phi_q^T; Phi_q 0]",
-                t,
-                hint: "redundant constraints or a massless degree of freedom",
-            })?;
+        self.accelerations(t, q, qd).map_err(|_| singular(t))?;
         Ok(self.buf[n..].to_vec())
     }
 
-    /// Accelerations and multipliers at `(q, q', t)`, into `self.buf`.
-    fn accelerations(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), ProblemError> {
-        let (n, m) = (self.model.nq(), self.model.nc());
-        self.model.phi_q(q, &mut self.phi_q);
-        let mass = self.model.mass();
-        for j in 0..n {
-            for i in 0..n {
-                self.aug[(i, j)] = mass[(i, j)];
+    fn baumgarte(&self) -> bool {
+        self.alpha != 0.0 || self.beta != 0.0
+    }
+
+    /// Factor the augmented matrix at `q` and set up its right-hand side in
+    /// `self.buf`; with Baumgarte terms, `self.rate = Phi_q q'` on the way.
+    fn factor_and_rhs(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), ProblemError> {
+        let n = self.model.nq();
+        let baumgarte = self.baumgarte();
+        self.rate.fill(0.0);
+        let ok = match &mut self.solver {
+            Solver::Sparse(s) => s.factor(
+                &self.model,
+                q,
+                baumgarte.then_some((qd, &mut self.rate[..])),
+            ),
+            Solver::Dense(aug) => {
+                fill_dense(&self.model, q, aug);
+                if baumgarte {
+                    let rate = &mut self.rate;
+                    self.model.for_phi_q(q, |r, j, v| rate[r] += v * qd[j]);
+                }
+                true
             }
-        }
-        for r in 0..m {
-            for j in 0..n {
-                let v = self.phi_q[(r, j)];
-                self.aug[(n + r, j)] = v;
-                self.aug[(j, n + r)] = v;
-            }
-            for c in 0..m {
-                self.aug[(n + r, n + c)] = 0.0;
-            }
-        }
-        let mut baumgarte = Vec::new();
-        if self.alpha != 0.0 || self.beta != 0.0 {
-            // Phi' = Phi_q q' + Phi_t; the acceleration rows get -2 alpha Phi' - beta^2 Phi.
-            self.model.phi(q, t, &mut self.phi);
-            self.model.phi_t(t, &mut self.phit);
-            let mut rate = vec![0.0; m];
-            matvec(&self.phi_q, qd, &mut rate);
-            baumgarte = (0..m)
-                .map(|r| {
-                    2.0 * self.alpha * (rate[r] + self.phit[r])
-                        + self.beta * self.beta * self.phi[r]
-                })
-                .collect();
+        };
+        if !ok {
+            return Err(ProblemError::new(singular(t)));
         }
         let (top, bottom) = self.buf.split_at_mut(n);
         self.model.forces(q, qd, t, top);
         self.model.gamma(q, qd, t, bottom);
-        for (b, s) in bottom.iter_mut().zip(&baumgarte) {
-            *b -= s;
-        }
-        let lu = self.aug.partial_piv_lu();
-        let mut x = Mat::from_fn(n + m, 1, |i, _| self.buf[i]);
-        lu.solve_in_place(x.as_mut());
-        for i in 0..n + m {
-            let v = x[(i, 0)];
-            if !v.is_finite() {
-                return Err(ProblemError::new(ModelError::Singular {
-                    what: "augmented matrix [M Phi_q^T; Phi_q 0]",
-                    t,
-                    hint: "redundant constraints or a massless degree of freedom",
-                }));
+        if baumgarte {
+            // Phi' = Phi_q q' + Phi_t; the acceleration rows get -2 alpha Phi' - beta^2 Phi.
+            self.model.phi(q, t, &mut self.phi);
+            self.model.phi_t(t, &mut self.phit);
+            for (r, b) in bottom.iter_mut().enumerate() {
+                *b -= 2.0 * self.alpha * (self.rate[r] + self.phit[r])
+                    + self.beta * self.beta * self.phi[r];
             }
-            self.buf[i] = v;
+        }
+        Ok(())
+    }
+
+    /// Solve with the last factorization, in place.
+    fn solve(&mut self, rhs: MatMut<'_, f64>) {
+        match &mut self.solver {
+            Solver::Sparse(s) => s.solve(rhs),
+            Solver::Dense(aug) => aug.partial_piv_lu().solve_in_place(rhs),
+        }
+    }
+
+    /// Accelerations and multipliers at `(q, q', t)`, into `self.buf`.
+    fn accelerations(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), ProblemError> {
+        self.factor_and_rhs(t, q, qd)?;
+        let mut buf = std::mem::take(&mut self.buf);
+        let dim = buf.len();
+        self.solve(MatMut::from_column_major_slice_mut(&mut buf, dim, 1));
+        self.buf = buf;
+        if self.buf.iter().any(|v| !v.is_finite()) {
+            return Err(ProblemError::new(singular(t)));
         }
         Ok(())
     }
@@ -133,46 +299,50 @@ impl Problem for Index1 {
     /// `dA x = [(Phi_q^T lambda)_q; (Phi_q q'')_q] dq` (exact: constant constraint
     /// Hessians), `db = [Q_q dq + Q_v dq'; gamma_q' dq' - 2 alpha ((Phi_q q')_q dq +
     /// Phi_q dq') - beta^2 Phi_q dq]` with `gamma_q' = -2 (Phi_q q')_q` (gamma has no
-    /// `q` dependence: its bilinear rows are `-2 a(q') . b(q')`).
+    /// `q` dependence: its bilinear rows are `-2 a(q') . b(q')`). The `2 nq` columns
+    /// are solved with the factorization of `A` that gave `x`.
     fn rhs_jacobian(&mut self, t: f64, y: &[f64], jac: &mut Mat<f64>) -> Result<(), ProblemError> {
         let (n, m) = (self.model.nq(), self.model.nc());
         let (q, qd) = y.split_at(n);
-        // x = [q''; lambda] and the matrix A at (q, q').
+        // x = [q''; lambda] and the factorization of A at (q, q').
         self.accelerations(t, q, qd)?;
         let (acc, lam) = self.buf.split_at(n);
         // b' - A' x as an (n + m) x 2n matrix: columns dq, then dq'.
-        let mut rhs = Mat::zeros(n + m, 2 * n);
+        let mut rhs = std::mem::replace(&mut self.jac_rhs, Mat::zeros(0, 0));
+        rhs.resize_with(n + m, 2 * n, |_, _| 0.0);
+        rhs.fill(0.0);
         self.model.add_forces_jacobian(q, qd, t, &mut rhs, 0, 0, n);
         self.model.add_phi_qq_lambda(lam, -1.0, &mut rhs, 0, 0);
         self.model.add_phi_q_v_q(acc, -1.0, &mut rhs, n, 0);
         self.model.add_phi_q_v_q(qd, -2.0, &mut rhs, n, n);
-        if self.alpha != 0.0 || self.beta != 0.0 {
+        if self.baumgarte() {
             self.model
                 .add_phi_q_v_q(qd, -2.0 * self.alpha, &mut rhs, n, 0);
-            for r in 0..m {
-                for j in 0..n {
-                    let v = self.phi_q[(r, j)];
-                    rhs[(n + r, j)] -= self.beta * self.beta * v;
-                    rhs[(n + r, n + j)] -= 2.0 * self.alpha * v;
+            let (a, b) = (self.alpha, self.beta);
+            self.model.for_phi_q(q, |r, j, v| {
+                rhs[(n + r, j)] -= b * b * v;
+                rhs[(n + r, n + j)] -= 2.0 * a * v;
+            });
+        }
+        self.solve(rhs.as_mut());
+        let finite = (0..2 * n).all(|j| (0..n).all(|i| rhs[(i, j)].is_finite()));
+        if finite {
+            jac.fill(0.0);
+            for i in 0..n {
+                jac[(i, n + i)] = 1.0;
+            }
+            for j in 0..2 * n {
+                for i in 0..n {
+                    jac[(n + i, j)] = rhs[(i, j)];
                 }
             }
         }
-        let lu = self.aug.partial_piv_lu();
-        lu.solve_in_place(rhs.as_mut());
-        if (0..2 * n).any(|j| (0..n).any(|i| !rhs[(i, j)].is_finite())) {
+        self.jac_rhs = rhs;
+        if !finite {
             // Fallback: A singular up to round-off may still give a finite x for the
             // right-hand side b but not for every column of db - dA x; finite
             // differences of the right-hand side then do what they did before.
             return fd_jacobian(self, t, y, jac);
-        }
-        jac.fill(0.0);
-        for i in 0..n {
-            jac[(i, n + i)] = 1.0;
-        }
-        for j in 0..2 * n {
-            for i in 0..n {
-                jac[(n + i, j)] = rhs[(i, j)];
-            }
         }
         Ok(())
     }
@@ -286,4 +456,128 @@ pub(crate) fn project(
         }
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    //! The sparse augmented solve against the dense LU it replaced (faer's
+    //! `partial_piv_lu` of the dense `[M Phi_q^T; Phi_q 0]`, the code before the
+    //! sparse path, kept as [`Solver::Dense`]), at consistent states: `q` the
+    //! reference configuration deflected by a few percent and `q'` random, both
+    //! projected onto `Phi = 0`, `Phi_q q' + Phi_t = 0` ([`project`]), for every
+    //! bundled structural case kind (the wing chain; revolute, spherical and
+    //! prismatic joints; a massless ground with a prescribed motion), and at one state
+    //! off the constraints by a few percent, with and without Baumgarte gains.
+    //!
+    //! Tolerance: both are LU factorizations with row pivoting (in different column
+    //! orders), so each computed `x` solves `(A + E) x = b` with
+    //! `|E| <= 3 N eps |L| |U|` (Higham, Accuracy and Stability of Numerical
+    //! Algorithms, 2nd ed., Thm. 9.3), `N = nq + nc`, and its relative error in a block
+    //! is at most `3 N eps cond_B(A, x)` times the pivot growth `|L| |U| / |A|`, with
+    //! the componentwise (Skeel) condition
+    //! `cond_B(A, x) = max_B (|A^-1| |A| |x|) / max_B |x|` over the block `B` (`q''` or
+    //! `lambda`). It is computed here: 1-30 (the 2-norm condition number of the wing's
+    //! matrix is 9e9, but that is mostly the scaling of masses against constraint
+    //! rows, to which row pivoting is blind). The test asserts the difference of the
+    //! two solutions below `1e-10` relative and that twice the bound is at least 10 x
+    //! smaller (room for pivot growth), so that the tolerance stays meaningful if the
+    //! cases change. Measured: 4.4e-13 or less (the wing), 5e-14 or less elsewhere.
+    use super::*;
+    use crate::case::Case;
+
+    fn model(name: &str) -> Model {
+        let path = format!("{}/cases/{name}", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(path).expect("case file");
+        Case::from_toml(&text)
+            .expect("case")
+            .model()
+            .expect("model")
+            .0
+    }
+
+    /// A deterministic pseudo-random sequence in (-1, 1).
+    fn noise(seed: u64, n: usize) -> Vec<f64> {
+        let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        (0..n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+            })
+            .collect()
+    }
+
+    /// Largest absolute entry.
+    fn norm(x: &[f64]) -> f64 {
+        x.iter().fold(0.0f64, |a, b| a.max(b.abs()))
+    }
+
+    #[test]
+    fn sparse_matches_dense() {
+        let cases = [
+            "paper-wing.toml",
+            "double-pendulum.toml",
+            "spherical-pendulum.toml",
+            "slider-spring.toml",
+            "shaken-pendulum.toml",
+        ];
+        let mut worst = 0.0f64;
+        for name in cases {
+            let model = model(name);
+            let (n, m) = (model.nq(), model.nc());
+            let dim = n + m;
+            // The third state stays off the constraints, so that the Baumgarte terms
+            // are not negligible.
+            for (seed, t, on) in [(1, 0.0, true), (2, 0.37, true), (3, 0.81, false)] {
+                let mut y: Vec<f64> = model
+                    .q_ref
+                    .iter()
+                    .zip(noise(seed, n))
+                    .map(|(x, d)| x + 0.03 * d)
+                    .chain(noise(seed + 100, n))
+                    .collect();
+                let (mut pq, mut p, mut pt) = (Mat::zeros(m, n), vec![0.0; m], vec![0.0; m]);
+                if on {
+                    project(&model, t, &mut y, &mut pq, &mut p, &mut pt);
+                }
+                let (q, qd) = y.split_at(n);
+                // |A^-1| |A| for the componentwise condition.
+                let mut aug = Mat::zeros(dim, dim);
+                fill_dense(&model, q, &mut aug);
+                let mut inv = Mat::<f64>::identity(dim, dim);
+                aug.partial_piv_lu().solve_in_place(inv.as_mut());
+                let abs_inv = Mat::from_fn(dim, dim, |i, j| inv[(i, j)].abs());
+                let abs_a = Mat::from_fn(dim, dim, |i, j| aug[(i, j)].abs());
+                let skeel = &abs_inv * &abs_a;
+                for (alpha, beta) in [(0.0, 0.0), (5.0, 10.0)] {
+                    let mut sparse = Index1::new(model.clone(), alpha, beta, false);
+                    assert!(matches!(sparse.solver, Solver::Sparse(_)), "{name}");
+                    let mut dense = Index1::new(model.clone(), alpha, beta, false);
+                    dense.solver = Solver::Dense(Mat::zeros(dim, dim));
+                    sparse.accelerations(t, q, qd).expect("sparse");
+                    dense.accelerations(t, q, qd).expect("dense");
+                    let x_abs: Vec<f64> = dense.buf.iter().map(|v| v.abs()).collect();
+                    let mut w = vec![0.0; dim];
+                    matvec(&skeel, &x_abs, &mut w);
+                    for (what, range) in [("q''", 0..n), ("lambda", n..dim)] {
+                        let (a, b) = (&sparse.buf[range.clone()], &dense.buf[range.clone()]);
+                        let scale = norm(b).max(f64::MIN_POSITIVE);
+                        let diff: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+                        let rel = norm(&diff) / scale;
+                        let cond = norm(&w[range]) / scale;
+                        let bound = 2.0 * 3.0 * dim as f64 * f64::EPSILON * cond;
+                        eprintln!(
+                            "{name} t = {t} alpha = {alpha} {what}: difference {rel:.2e}, \
+                             cond(A, x) {cond:.2e}, twice the bound {bound:.2e}"
+                        );
+                        assert!(bound < 1e-11, "{name} {what}: bound {bound:.2e}");
+                        assert!(rel < 1e-10, "{name} {what}: {rel:.2e}");
+                        worst = worst.max(rel);
+                    }
+                }
+            }
+        }
+        eprintln!("largest relative difference {worst:.2e}");
+    }
 }

@@ -370,25 +370,40 @@ impl Model {
     /// Constraint Jacobian `Phi_q` (dense, nc x nq), overwritten.
     pub fn phi_q(&self, q: &[f64], out: &mut Mat<f64>) {
         out.fill(0.0);
+        self.for_phi_q(q, |r, j, v| out[(r, j)] += v);
+    }
+
+    /// Call `f(row, column, value)` for the entries of `Phi_q` at `q`; entries of the
+    /// same position add up. The sequence of positions is the same for every `q` (a
+    /// bilinear row's gradient has a nonzero slot for each term of its two
+    /// directions, whatever their values; linear and prescribed rows are constant),
+    /// so a sparse pattern built from one call holds for all.
+    pub fn for_phi_q(&self, q: &[f64], mut f: impl FnMut(usize, usize, f64)) {
         let mut nb = self.bilinear.len();
         for (r, c) in self.bilinear.iter().enumerate() {
             let (a, b) = (c.a.eval(q), c.b.eval(q));
-            c.a.for_grad(&b, |j, v| out[(r, j)] += v);
-            c.b.for_grad(&a, |j, v| out[(r, j)] += v);
+            c.a.for_grad(&b, |j, v| f(r, j, v));
+            c.b.for_grad(&a, |j, v| f(r, j, v));
         }
         for (i, l) in self.linear.iter().enumerate() {
             for &(c, s) in &l.d.terms {
                 for k in 0..3 {
-                    out[(nb + 3 * i + k, 3 * s + k)] += c;
+                    f(nb + 3 * i + k, 3 * s + k, c);
                 }
             }
         }
         nb += 3 * self.linear.len();
         for (i, &s) in self.root.slots.iter().enumerate() {
             for k in 0..3 {
-                out[(nb + 3 * i + k, 3 * s + k)] = 1.0;
+                f(nb + 3 * i + k, 3 * s + k, 1.0);
             }
         }
+    }
+
+    /// The mass matrix as slot blocks `(row slot, column slot, value)`, each block
+    /// `value * I3`.
+    pub fn mass_blocks(&self) -> &[(usize, usize, f64)] {
+        &self.mass_blocks
     }
 
     /// `Phi_t`, the explicit time derivative of the constraints.
