@@ -1,6 +1,7 @@
 //! The seed's wing, 10 s of free vibration after a released tip load (structure
 //! only), with Dopri5 at rtol 1e-8: joint coordinates over the full 10 s, index-1 over
-//! 1 s (its dense 104 x 104 augmented solve per evaluation makes 10 s take minutes).
+//! 1 s (its 104 x 104 augmented solve per evaluation, a sparse LU refactored each
+//! time, makes it several times dearer per simulated second).
 //! The real-time factor is simulated time / wall time.
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
