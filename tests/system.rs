@@ -9,6 +9,8 @@ use wingdyn::model::Model;
 use wingdyn::modes::modes;
 use wingdyn::sim::Record;
 
+mod common;
+
 fn case_file(name: &str) -> String {
     std::fs::read_to_string(format!("{}/cases/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
 }
@@ -28,76 +30,10 @@ output_dt = 0.01
 "#;
 
 /// A tree with one joint of every kind, plus a spring and a loop-free chain:
-/// ground -revolute- a -universal- b -spherical- c -prismatic- d -weld- e.
+/// ground -revolute- a -universal- b -spherical- c -prismatic- d -weld- e
+/// (`tests/common`).
 fn every_joint() -> String {
-    let body = |name: &str, x: f64| {
-        format!(
-            r#"
-[[system.bodies]]
-name = "{name}"
-mass = {m}
-cg = [{cx}, 0.1, -0.2]
-inertia = [[0.3, 0.01, 0.02], [0.01, 0.25, -0.03], [0.02, -0.03, 0.2]]
-points = {{ p = [{x}, 0.0, 0.0], q = [{x1}, 0.05, -0.1] }}
-vectors = {{ ex = [1.0, 0.0, 0.0], ey = [0.0, 1.0, 0.0] }}
-"#,
-            m = 1.0 + x,
-            cx = x + 0.4,
-            x1 = x + 1.0
-        )
-    };
-    let joint = |name: &str, kind: &str, parent: &str, child: &str, extra: &str| {
-        format!(
-            r#"
-[[system.joints]]
-name = "{name}"
-kind = "{kind}"
-parent = "{parent}"
-child = "{child}"
-point = "p"
-{extra}
-"#
-        )
-    };
-    let mut s = String::from("name = \"every-joint\"\ngravity = [0.0, 0.0, -9.81]\n");
-    for (i, n) in ["a", "b", "c", "d", "e"].iter().enumerate() {
-        s += &body(n, i as f64);
-    }
-    s += &joint(
-        "J1",
-        "revolute",
-        "ground",
-        "a",
-        "axis = \"ey\"\nstiffness = [30.0]\ndamping = [0.5]\nrest = [0.1]",
-    );
-    s += &joint(
-        "J2",
-        "universal",
-        "a",
-        "b",
-        "parent_axis = \"ex\"\naxis = \"ey\"\nstiffness = [20.0, 10.0]\ndamping = [0.1, 0.2]",
-    );
-    s += &joint("J3", "spherical", "b", "c", "");
-    s += &joint(
-        "J4",
-        "prismatic",
-        "c",
-        "d",
-        "axis = \"ex\"\nstiffness = [50.0]\ndamping = [0.3]",
-    );
-    s += &joint("J5", "weld", "d", "e", "");
-    s += r#"
-[[system.springs]]
-name = "s"
-body_a = "ground"
-point_a = "origin"
-body_b = "e"
-point_b = "q"
-stiffness = 40.0
-damping = 0.2
-rest_length = 3.0
-"#;
-    s + SOLVER
+    common::every_joint(SOLVER)
 }
 
 fn perturbed(model: &Model, scale: f64) -> (Vec<f64>, Vec<f64>) {

@@ -2,6 +2,7 @@ use faer::linalg::solvers::Solve;
 use faer::{Mat, Side};
 use wingdyn_solver::{Form, Problem, ProblemError};
 
+use super::bodywise::Bodywise;
 use super::kinematics::{Kinematics, Tree};
 use super::Structural;
 use crate::model::{Model, ModelError};
@@ -10,13 +11,32 @@ use crate::model::{Model, ModelError};
 /// `R^T M R theta'' = R^T (Q - M (R' theta' + s'))` (design.md; the seed's
 /// equations 5-9). Positions follow from recursive kinematics, so there is no
 /// constraint drift.
+///
+/// The right-hand side assembles `R^T M R` and the generalized forces body by body
+/// from the body poses, without forming `R` (`src/formulation/bodywise.rs`), and
+/// solves with a Cholesky factorization in preallocated memory: no allocation per
+/// evaluation. [`JointCoordinates::reduced`] and
+/// [`JointCoordinates::rhs_reference`] keep the dense `R^T M R` path as the
+/// reference it is tested against.
 pub struct JointCoordinates {
     model: Model,
     tree: Tree,
+    /// Kinematics with `R` (the reference path and [`JointCoordinates::kinematics`]).
     kin: Kinematics,
+    /// Kinematics without `R` (the fast path).
+    poses: Kinematics,
+    bodywise: Option<Bodywise>,
     q_force: Vec<f64>,
     tmp: Vec<f64>,
     mr: Mat<f64>,
+}
+
+fn singular(t: f64) -> ProblemError {
+    ProblemError::new(ModelError::Singular {
+        what: "reduced mass matrix R^T M R",
+        t,
+        hint: "a joint axis carries no inertia (massless bodies?)",
+    })
 }
 
 impl JointCoordinates {
@@ -24,12 +44,16 @@ impl JointCoordinates {
     pub fn new(model: Model) -> Result<Self, ModelError> {
         let tree = Tree::new(&model)?;
         let kin = Kinematics::new(&model);
+        let poses = Kinematics::poses_only(&model);
+        let bodywise = Bodywise::new(&model, &tree);
         let n = model.nq();
         let model_ndof = model.ndof();
         Ok(Self {
             model,
             tree,
             kin,
+            poses,
+            bodywise,
             q_force: vec![0.0; n],
             tmp: vec![0.0; n],
             mr: Mat::zeros(n, model_ndof),
@@ -43,7 +67,9 @@ impl JointCoordinates {
         &self.kin
     }
 
-    /// Reduced mass matrix `R^T M R` and generalized forces `R^T (Q - M bias)` at a state.
+    /// Reduced mass matrix `R^T M R` and generalized forces `R^T (Q - M bias)` at a
+    /// state, from the dense `R` and `M`: the reference for the body-by-body path of
+    /// the right-hand side.
     pub fn reduced(&mut self, theta: &[f64], theta_d: &[f64], t: f64) -> (Mat<f64>, Vec<f64>) {
         self.tree
             .evaluate(&self.model, theta, theta_d, t, &mut self.kin);
@@ -66,6 +92,61 @@ impl JointCoordinates {
         (mbar, g)
     }
 
+    /// The same as [`JointCoordinates::reduced`] assembled body by body, as the
+    /// right-hand side does (`R^T M R` symmetric, full); `None` for a model without
+    /// that path (a slot shared by bodies that are not on one path from the root).
+    pub fn reduced_bodywise(
+        &mut self,
+        theta: &[f64],
+        theta_d: &[f64],
+        t: f64,
+    ) -> Option<(Mat<f64>, Vec<f64>)> {
+        let bw = self.bodywise.as_mut()?;
+        self.tree
+            .evaluate(&self.model, theta, theta_d, t, &mut self.poses);
+        self.model.forces_except(
+            &self.poses.q,
+            &self.poses.qd,
+            t,
+            &bw.skip,
+            &mut self.q_force,
+        );
+        bw.assemble(theta, theta_d, &self.poses, &self.q_force);
+        let d = bw.g.len();
+        let m = Mat::from_fn(d, d, |i, j| bw.mbar[(i.max(j), i.min(j))]);
+        Some((m, bw.g.clone()))
+    }
+
+    /// Whether the right-hand side uses the body-by-body assembly (otherwise the
+    /// dense reference).
+    pub fn is_bodywise(&self) -> bool {
+        self.bodywise.is_some()
+    }
+
+    /// How many joint spring-dampers the right-hand side applies directly in joint
+    /// coordinates (the others, and every other force, go through `Model::forces`).
+    pub fn joint_space_springs(&self) -> usize {
+        self.bodywise
+            .as_ref()
+            .map_or(0, |b| b.joint_space_springs())
+    }
+
+    /// The right-hand side from the dense reference [`JointCoordinates::reduced`]
+    /// (allocates; for tests and comparisons).
+    pub fn rhs_reference(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        let d = self.model.ndof();
+        let (theta, theta_d) = y.split_at(d);
+        let (mbar, g) = self.reduced(theta, theta_d, t);
+        let llt = mbar.llt(Side::Lower).map_err(|_| singular(t))?;
+        let mut rhs = Mat::from_fn(d, 1, |i, _| g[i]);
+        llt.solve_in_place(rhs.as_mut());
+        f[..d].copy_from_slice(theta_d);
+        for i in 0..d {
+            f[d + i] = rhs[(i, 0)];
+        }
+        Ok(())
+    }
+
     /// The tree structure.
     pub fn tree(&self) -> &Tree {
         &self.tree
@@ -80,23 +161,27 @@ impl Problem for JointCoordinates {
         Form::Explicit
     }
     fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        let Some(bw) = self.bodywise.as_mut() else {
+            return self.rhs_reference(t, y, f);
+        };
         let d = self.model.ndof();
         let (theta, theta_d) = y.split_at(d);
-        let (mbar, g) = self.reduced(theta, theta_d, t);
-        let llt = mbar.llt(Side::Lower).map_err(|_| {
-            ProblemError::new(ModelError::Singular {
-                what: "reduced mass matrix R^T M R",
-                t,
-                hint: "a joint axis carries no inertia (massless bodies?)",
-            })
-        })?;
-        let mut rhs = Mat::from_fn(d, 1, |i, _| g[i]);
-        llt.solve_in_place(rhs.as_mut());
+        self.tree
+            .evaluate(&self.model, theta, theta_d, t, &mut self.poses);
+        self.model.forces_except(
+            &self.poses.q,
+            &self.poses.qd,
+            t,
+            &bw.skip,
+            &mut self.q_force,
+        );
+        bw.assemble(theta, theta_d, &self.poses, &self.q_force);
         f[..d].copy_from_slice(theta_d);
-        for i in 0..d {
-            f[d + i] = rhs[(i, 0)];
+        if bw.solve(&mut f[d..]) {
+            Ok(())
+        } else {
+            Err(singular(t))
         }
-        Ok(())
     }
 }
 
@@ -110,9 +195,9 @@ impl Structural for JointCoordinates {
     fn natural(&mut self, t: f64, y: &[f64], q: &mut [f64], qd: &mut [f64]) {
         let d = self.model.ndof();
         self.tree
-            .evaluate(&self.model, &y[..d], &y[d..], t, &mut self.kin);
-        q.copy_from_slice(&self.kin.q);
-        qd.copy_from_slice(&self.kin.qd);
+            .evaluate(&self.model, &y[..d], &y[d..], t, &mut self.poses);
+        q.copy_from_slice(&self.poses.q);
+        qd.copy_from_slice(&self.poses.qd);
     }
     fn state_from(
         &mut self,

@@ -20,13 +20,18 @@ use crate::model::{JointKind, Model, ModelError, SlotKind, ROOT};
 #[derive(Debug, Clone)]
 pub struct Tree {
     /// Joints in processing order (parents before children).
-    order: Vec<usize>,
+    pub(super) order: Vec<usize>,
     /// First joint coordinate of each joint.
-    offset: Vec<usize>,
+    pub(super) offset: Vec<usize>,
     /// Slots of each body.
-    body_slots: Vec<Vec<usize>>,
+    pub(super) body_slots: Vec<Vec<usize>>,
+    /// Slots each body places: its slots that no body later in `order` holds (a
+    /// slot shared by several bodies, such as a joint point, moves with the last).
+    pub(super) placed: Vec<Vec<usize>>,
     /// Slots moved by each joint (its child's and all descendants').
     subtree: Vec<Vec<usize>>,
+    /// The parent joint of each body (`None` for the root body).
+    pub(super) body_joint: Vec<Option<usize>>,
 }
 
 /// Output of [`Tree::evaluate`].
@@ -38,19 +43,57 @@ pub struct Kinematics {
     pub qd: Vec<f64>,
     /// Bias acceleration `R' theta' + s'` (natural coordinates).
     pub bias: Vec<f64>,
-    /// Velocity transformation `R` (nq x ndof).
+    /// Velocity transformation `R` (nq x ndof); 0 x 0 for buffers made by
+    /// [`Kinematics::poses_only`].
     pub r: Mat<f64>,
+    /// Whether [`Tree::evaluate`] fills `r` and `bias` (beyond the root's slots).
+    full: bool,
+    /// Pose of every body (the root's for the root body).
+    pub(super) poses: Vec<Pose>,
+    /// Current axis (unit), pivot and whether it is a slide, for every joint
+    /// coordinate: the column of `R` for a slot at `x` is `e x (x - p)` for a point
+    /// and `e x x` for a vector (rotation), `e` and 0 (slide).
+    pub(super) dof_axes: Vec<DofAxis>,
+}
+
+/// Axis, pivot and kind of a joint coordinate (see `Kinematics::dof_axes`).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct DofAxis {
+    pub(super) e: Vector3<f64>,
+    pub(super) p: Vector3<f64>,
+    pub(super) slide: bool,
 }
 
 impl Kinematics {
     /// Zeroed buffers for a model.
     pub fn new(model: &Model) -> Self {
+        let mut k = Self::poses_only(model);
+        k.r = Mat::zeros(model.nq(), model.ndof());
+        k.full = true;
+        k
+    }
+
+    /// Buffers for positions, velocities and body poses (with their bias
+    /// accelerations) only: [`Tree::evaluate`] fills neither `r` (0 x 0) nor `bias`
+    /// beyond the root's slots.
+    pub fn poses_only(model: &Model) -> Self {
         let n = model.nq();
+        let zero = Vector3::zeros();
         Self {
             q: vec![0.0; n],
             qd: vec![0.0; n],
             bias: vec![0.0; n],
-            r: Mat::zeros(n, model.ndof()),
+            r: Mat::zeros(0, 0),
+            full: false,
+            poses: Vec::with_capacity(model.bodies.len()),
+            dof_axes: vec![
+                DofAxis {
+                    e: zero,
+                    p: zero,
+                    slide: false
+                };
+                model.ndof()
+            ],
         }
     }
 }
@@ -62,15 +105,18 @@ fn put(q: &mut [f64], s: usize, v: &Vector3<f64>) {
     q[3 * s..3 * s + 3].copy_from_slice(v.as_slice());
 }
 
-#[derive(Clone, Copy)]
-struct Pose {
-    c: Vector3<f64>,
-    c_ref: Vector3<f64>,
-    rot: Matrix3<f64>,
-    v: Vector3<f64>,
-    w: Vector3<f64>,
-    a: Vector3<f64>,
-    alpha: Vector3<f64>,
+/// A body's pose: a material point at `x_ref` is at `c + rot (x_ref - c_ref)`;
+/// `v`, `w` the velocity of the anchor `c` and the angular velocity, `a`, `alpha`
+/// their bias accelerations (at `theta'' = 0`).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Pose {
+    pub(super) c: Vector3<f64>,
+    pub(super) c_ref: Vector3<f64>,
+    pub(super) rot: Matrix3<f64>,
+    pub(super) v: Vector3<f64>,
+    pub(super) w: Vector3<f64>,
+    pub(super) a: Vector3<f64>,
+    pub(super) alpha: Vector3<f64>,
 }
 
 impl Pose {
@@ -173,11 +219,26 @@ impl Tree {
             s.sort_unstable();
             s.dedup();
         }
+        let mut last = vec![None; model.nq() / 3];
+        for &j in &order {
+            let b = model.joints[j].child;
+            for &s in &body_slots[b] {
+                last[s] = Some(b);
+            }
+        }
+        let placed = (0..nb)
+            .map(|b| {
+                let mine = body_slots[b].iter().filter(|&&s| last[s] == Some(b));
+                mine.copied().collect()
+            })
+            .collect();
         Ok(Self {
             order,
             offset: model.dof_offsets(),
             body_slots,
+            placed,
             subtree,
+            body_joint,
         })
     }
 
@@ -210,9 +271,10 @@ impl Tree {
             a: e * mdd,
             alpha: Vector3::zeros(),
         };
-        let mut pose = vec![root; nb];
-        // Current axis (unit) and pivot of every joint coordinate, for R.
-        let mut dof_axes = vec![(Vector3::zeros(), Vector3::zeros(), false); model.ndof()];
+        k.poses.clear();
+        k.poses.resize(nb, root);
+        let pose = &mut k.poses;
+        let dof_axes = &mut k.dof_axes;
         for &j in &self.order {
             let jt = &model.joints[j];
             let pp = if jt.parent == ROOT || Some(jt.parent) == model.root_body {
@@ -240,7 +302,11 @@ impl Tree {
                     child.c = p + u * s;
                     child.v = pv + wu * s + u * sd;
                     child.a = pa + (pp.alpha.cross(&u) + pp.w.cross(&wu)) * s + wu * (2.0 * sd);
-                    dof_axes[o] = (u, child.c, true);
+                    dof_axes[o] = DofAxis {
+                        e: u,
+                        p: child.c,
+                        slide: true,
+                    };
                 }
                 _ => {
                     // Successive rotations about the reference axes.
@@ -255,7 +321,11 @@ impl Tree {
                         rot *=
                             Rotation3::from_axis_angle(&Unit::new_unchecked(*a_ref), theta[o + i])
                                 .matrix();
-                        dof_axes[o + i] = (ei, p, false);
+                        dof_axes[o + i] = DofAxis {
+                            e: ei,
+                            p,
+                            slide: false,
+                        };
                     }
                     child.rot = rot;
                     child.w = w;
@@ -263,33 +333,41 @@ impl Tree {
                 }
             }
             pose[jt.child] = child;
-            for &s in &self.body_slots[jt.child] {
+            for &s in &self.placed[jt.child] {
                 let x_ref = v3(&model.q_ref, s);
                 match model.slot_kinds[s] {
                     SlotKind::Point => {
-                        let (x, xd, xdd) = child.point(&x_ref);
-                        put(&mut k.q, s, &x);
-                        put(&mut k.qd, s, &xd);
-                        put(&mut k.bias, s, &xdd);
+                        let d = child.rot * (x_ref - child.c_ref);
+                        let wd = child.w.cross(&d);
+                        put(&mut k.q, s, &(child.c + d));
+                        put(&mut k.qd, s, &(child.v + wd));
+                        if k.full {
+                            let xdd = child.a + child.alpha.cross(&d) + child.w.cross(&wd);
+                            put(&mut k.bias, s, &xdd);
+                        }
                     }
                     SlotKind::Vector => {
                         let x = child.rot * x_ref;
                         let wx = child.w.cross(&x);
                         put(&mut k.q, s, &x);
                         put(&mut k.qd, s, &wx);
-                        put(
-                            &mut k.bias,
-                            s,
-                            &(child.alpha.cross(&x) + child.w.cross(&wx)),
-                        );
+                        if k.full {
+                            let xdd = child.alpha.cross(&x) + child.w.cross(&wx);
+                            put(&mut k.bias, s, &xdd);
+                        }
                     }
                 }
             }
         }
+        if !k.full {
+            return;
+        }
         k.r.fill(0.0);
         for (j, jt) in model.joints.iter().enumerate() {
             let o = self.offset[j];
-            for (col, &(e, p, slide)) in dof_axes.iter().enumerate().skip(o).take(jt.kind.dof()) {
+            for (col, &DofAxis { e, p, slide }) in
+                k.dof_axes.iter().enumerate().skip(o).take(jt.kind.dof())
+            {
                 for &s in &self.subtree[j] {
                     let x = v3(&k.q, s);
                     let d = match (model.slot_kinds[s], slide) {

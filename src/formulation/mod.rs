@@ -7,6 +7,7 @@
 //! | [`Index1`] | `q, q'` | explicit ODE, accelerations from `[M Phi_q^T; Phi_q 0]` with optional Baumgarte terms |
 //! | [`Ggl`] | `q, v, lambda, mu` | stabilized index-2 DAE, constant mass `diag(I, M, 0, 0)` |
 //! | [`Index3`] | `q, v, lambda` | index-3 DAE, constant mass `diag(I, M, 0)` |
+mod bodywise;
 mod dae;
 mod index1;
 mod joint;

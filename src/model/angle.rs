@@ -26,8 +26,21 @@ impl JointAngle {
 
     /// The angle and its gradient `d theta / d q` (added into `grad` scaled by `w`).
     pub fn value_and_grad(&self, q: &[f64], w: f64, grad: &mut [f64]) -> f64 {
+        self.value_and_add_grad(q, |_| w, grad)
+    }
+
+    /// The angle `theta` and its gradient added into `grad` scaled by `weight(theta)`
+    /// (a spring torque, say), in one evaluation of the directions.
+    pub fn value_and_add_grad(
+        &self,
+        q: &[f64],
+        weight: impl FnOnce(f64) -> f64,
+        grad: &mut [f64],
+    ) -> f64 {
         let (a, b, e) = (self.a.eval(q), self.b.eval(q), self.axis.eval(q));
         let (y, x) = (a.cross(&b).dot(&e), a.dot(&b));
+        let theta = y.atan2(x);
+        let w = weight(theta);
         let r2 = x * x + y * y;
         // d theta = (x dy - y dx) / r2; dy = (b x e).da + (e x a).db + (a x b).de;
         // dx = b.da + a.db.
@@ -37,7 +50,7 @@ impl JointAngle {
         self.a.add_grad(&ga, w, grad);
         self.b.add_grad(&gb, w, grad);
         self.axis.add_grad(&ge, w, grad);
-        y.atan2(x)
+        theta
     }
 
     /// The angle's rate `theta' = (d theta / d q) q'`.

@@ -133,6 +133,27 @@ impl JointCoord {
             Self::Cardan { .. } => {}
         }
     }
+    /// The value, and `weight(value) d value / dq` added into `out` (nothing for
+    /// Cardan angles), evaluating the coordinate's directions once.
+    pub fn value_and_add_grad(
+        &self,
+        q: &[f64],
+        weight: impl FnOnce(f64) -> f64,
+        out: &mut [f64],
+    ) -> f64 {
+        match self {
+            Self::Angle(a) => a.value_and_add_grad(q, weight, out),
+            Self::Slide { gap, axis } => {
+                let (g, e) = (gap.eval(q), axis.eval(q));
+                let s = g.dot(&e);
+                let w = weight(s);
+                gap.add_grad(&e, w, out);
+                axis.add_grad(&g, w, out);
+                s
+            }
+            Self::Cardan { .. } => self.value(q),
+        }
+    }
 }
 
 /// A joint between a parent (a body, the root body, or [`super::ROOT`]) and a child

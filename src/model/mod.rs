@@ -409,23 +409,31 @@ impl Model {
     /// joint spring-dampers `-(k (theta - theta_rest) + c theta') d theta/dq`,
     /// point-to-point spring-dampers, time-dependent loads and the external forces.
     pub fn forces(&self, q: &[f64], qd: &[f64], t: f64, out: &mut [f64]) {
+        self.forces_except(q, qd, t, &[], out);
+    }
+
+    /// [`Model::forces`] without the spring-dampers of the joint coordinates `i`
+    /// with `skip[i]` (a caller that applies them in joint coordinates; `skip`
+    /// shorter than the number of joint coordinates skips none beyond it).
+    pub fn forces_except(&self, q: &[f64], qd: &[f64], t: f64, skip: &[bool], out: &mut [f64]) {
         out.copy_from_slice(&self.q_gravity);
         for (o, e) in out.iter_mut().zip(&self.external) {
             *o += e;
         }
         self.add_point_loads(out);
+        let mut offset = 0;
         for j in &self.joints {
+            let first = offset;
+            offset += j.kind.dof();
             for (a, coord) in j.coords.iter().enumerate() {
                 let (k, c) = (j.stiffness[a], j.damping[a]);
-                if k == 0.0 && c == 0.0 {
+                if k == 0.0 && c == 0.0 || skip.get(first + a).copied().unwrap_or(false) {
                     continue;
                 }
                 let rate = if c != 0.0 { coord.rate(q, qd) } else { 0.0 };
-                // Two passes keep the gradient out of a temporary: the torque is
-                // evaluated first, then its gradient scattered with that weight.
-                let theta = coord.value(q);
-                let torque = -(k * (theta - j.rest[a]) + c * rate);
-                coord.add_grad(q, torque, out);
+                // The torque from the value, then the gradient scattered with it.
+                let rest = j.rest[a];
+                coord.value_and_add_grad(q, |theta| -(k * (theta - rest) + c * rate), out);
             }
         }
         for s in &self.springs {
