@@ -180,8 +180,18 @@ pub(super) struct Bodywise {
     /// Wrench on each body's subtree about its anchor: force and moment.
     force: Vec<Vector3<f64>>,
     moment: Vec<Vector3<f64>>,
-    /// Composite inertia of each body's subtree about its anchor.
+    /// Composite inertia of each body's subtree about its anchor (zero between
+    /// calls).
     composite: Vec<Spatial>,
+    /// The composite inertia outboard of each joint coordinate's joint.
+    column: Vec<Spatial>,
+    /// Entries `(i, i')`, `i > i'`, of `R^T M R` that are zero by the tree's
+    /// structure (neither joint inboard of the other): zeroed one by one, since the
+    /// factorization fills them. A `fill(0.0)` would call `memset`, which in
+    /// glibc's AVX-512 version leaves the upper halves of the vector registers
+    /// dirty and made every following `sincos` call of the recursion (SSE code
+    /// calling VEX code) stall, 1.7 x the run time of the whole benchmark.
+    off_path: Vec<(usize, usize)>,
     /// Joint spring-dampers applied in joint coordinates.
     springs: Vec<JointSpring>,
     /// Which joint coordinates' spring-dampers those are (for `Model::forces_except`).
@@ -251,7 +261,7 @@ impl Bodywise {
             .filter_map(|(s, o)| o.map(|b| (s, b, model.slot_kinds[s] == SlotKind::Point)))
             .collect();
         let mut link_of = vec![None; nb];
-        let links = tree
+        let links: Vec<Link> = tree
             .order
             .iter()
             .enumerate()
@@ -280,6 +290,25 @@ impl Bodywise {
                 inertia: body.inertia,
             })
             .collect();
+        // Coordinates of each joint and of the joints inboard of it.
+        let mut inboard = vec![vec![false; d]; d];
+        for link in &links {
+            let mut at = Some(link.child);
+            while let Some(b) = at {
+                let Some(l) = link_of[b] else { break };
+                let up = &links[l];
+                for i in link.dofs.clone() {
+                    for i2 in up.dofs.clone() {
+                        inboard[i][i2] = true;
+                    }
+                }
+                at = up.parent;
+            }
+        }
+        let off_path = (0..d)
+            .flat_map(|i| (0..i).map(move |i2| (i, i2)))
+            .filter(|&(i, i2)| !inboard[i][i2] && !inboard[i2][i])
+            .collect();
         let springs = joint_space_springs(model, tree);
         let mut skip = vec![false; d];
         for sp in &springs {
@@ -295,6 +324,8 @@ impl Bodywise {
             force: vec![Vector3::zeros(); nb],
             moment: vec![Vector3::zeros(); nb],
             composite: vec![Spatial::ZERO; nb],
+            column: vec![Spatial::ZERO; d],
+            off_path,
             unit: vec![(Vector3::zeros(), Vector3::zeros()); d],
             mbar: DMatrix::zeros(d, d),
             g: vec![0.0; d],
@@ -317,9 +348,9 @@ impl Bodywise {
         k: &Kinematics,
         q_force: &[f64],
     ) {
-        self.force.fill(Vector3::zeros());
-        self.moment.fill(Vector3::zeros());
-        self.composite.fill(Spatial::ZERO);
+        // `force`, `moment` and `composite` are zero here: the pass from the leaves
+        // resets each body's entries once it has used them (no memset: see
+        // `Bodywise::off_path`).
         for &(s, b, point) in &self.owned {
             let (x, f) = (v3(&k.q, s), v3(q_force, s));
             if point {
@@ -353,13 +384,17 @@ impl Bodywise {
                 self.unit[c] = (v, w);
                 self.g[c] = v.dot(&f) + w.dot(&m);
             }
+            let cb = self.composite[b];
             if let Some(pb) = link.parent {
                 let r = o - k.poses[pb].c;
                 self.force[pb] += f;
                 self.moment[pb] += m + r.cross(&f);
-                let cb = self.composite[b];
                 self.composite[pb].add_shifted(&cb, &r);
             }
+            self.force[b] = Vector3::zeros();
+            self.moment[b] = Vector3::zeros();
+            self.column[link.dofs.start..link.dofs.end].fill(cb);
+            self.composite[b] = Spatial::ZERO;
         }
         for sp in &self.springs {
             let v = theta[sp.dof] + sp.offset;
@@ -370,13 +405,14 @@ impl Bodywise {
         // (joint j, child b) is that of b's subtree; entry (i, i') for a coordinate
         // i' of j or of a joint inboard of it is i''s unit motion dotted with it,
         // carried inboard body by body.
-        self.mbar.as_mut_slice().fill(0.0);
+        for &(i, i2) in &self.off_path {
+            self.mbar[(i, i2)] = 0.0;
+        }
         for link in &self.links {
-            let b = link.child;
-            let ob = k.poses[b].c;
+            let ob = k.poses[link.child].c;
             for i in link.dofs.clone() {
                 let (v, w) = self.unit[i];
-                let (fl, mut fa) = self.composite[b].momentum(&v, &w);
+                let (fl, mut fa) = self.column[i].momentum(&v, &w);
                 for i2 in link.dofs.start..=i {
                     let (v2, w2) = self.unit[i2];
                     self.mbar[(i, i2)] = v2.dot(&fl) + w2.dot(&fa);

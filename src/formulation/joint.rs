@@ -31,6 +31,28 @@ pub struct JointCoordinates {
     mr: Mat<f64>,
 }
 
+/// Clear the upper halves of the vector registers (`vzeroupper`) where AVX exists.
+/// glibc's AVX-512 `memset` / `memcpy` (used by the run loop between evaluations)
+/// leave them dirty, and then every switch between this SSE code and the VEX code of
+/// libm's `sincos` in the recursion stalls: measured 1.6 x the whole joint-coordinate
+/// benchmark (340 ms against 216 ms with those glibc variants disabled). The dense
+/// reference path escaped it because faer's kernels clear the state on return.
+fn clear_upper_vector_state() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        // `vzeroupper` only zeroes bits 128 and up of the vector registers, which
+        // no live value of the (SSE) caller uses.
+        #[target_feature(enable = "avx")]
+        fn zeroupper() {
+            std::arch::x86_64::_mm256_zeroupper();
+        }
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: AVX is available (checked above).
+            unsafe { zeroupper() }
+        }
+    }
+}
+
 fn singular(t: f64) -> ProblemError {
     ProblemError::new(ModelError::Singular {
         what: "reduced mass matrix R^T M R",
@@ -164,6 +186,7 @@ impl Problem for JointCoordinates {
         let Some(bw) = self.bodywise.as_mut() else {
             return self.rhs_reference(t, y, f);
         };
+        clear_upper_vector_state();
         let d = self.model.ndof();
         let (theta, theta_d) = y.split_at(d);
         self.tree
