@@ -684,19 +684,6 @@ impl SystemConfig {
                 &jc.initial_rate,
                 f64::NEG_INFINITY,
             )?);
-            if kind == JointKind::Spherical
-                && joint
-                    .stiffness
-                    .iter()
-                    .chain(&joint.damping)
-                    .any(|v| *v != 0.0)
-            {
-                return Err(ModelError::invalid(
-                    format!("{field}.stiffness"),
-                    format!("{:?} / damping {:?}", joint.stiffness, joint.damping),
-                    "no springs or dampers on a spherical joint (its Cardan angles are singular at 90 deg); use three joints or point-to-point springs",
-                ));
-            }
             joints.push(joint);
         }
 
@@ -810,11 +797,15 @@ impl SystemConfig {
                         )
                     })?;
                     let k = joints[j].kind;
-                    if k == JointKind::Spherical || *dof >= k.dof() {
+                    if *dof >= k.dof() {
                         return Err(ModelError::invalid(
                             format!("{field}.dof"),
                             dof,
-                            format!("0 ..< {} (the degrees of freedom of the {} joint; none on spherical joints)", if k == JointKind::Spherical { 0 } else { k.dof() }, k.name()),
+                            format!(
+                                "0 ..< {} (the degrees of freedom of the {} joint)",
+                                k.dof(),
+                                k.name()
+                            ),
                         ));
                     }
                     if !torque.is_finite() {

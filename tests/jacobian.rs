@@ -197,3 +197,26 @@ fn slider_spring() {
     // After the step force has switched on.
     check("slider", &m, 1.0, false);
 }
+
+/// Springs, dampers and a joint torque on the three Cardan angles of a spherical
+/// joint (the conical pendulum, tilted): the Hessians of `atan2(-(a . b), c . d)` and
+/// `asin(a . b)`.
+#[test]
+fn spherical_joint_springs() {
+    let mut m = model("spherical-pendulum.toml");
+    for j in m.joints.iter_mut() {
+        j.stiffness.copy_from_slice(&[30.0, 20.0, 10.0]);
+        j.damping.copy_from_slice(&[0.3, 0.2, 0.1]);
+        j.rest.copy_from_slice(&[0.05, -0.1, 0.2]);
+    }
+    m.loads.push(Load {
+        name: "twist".into(),
+        target: LoadTarget::JointTorque {
+            joint: 0,
+            dof: 1,
+            torque: 1.5,
+        },
+        time: TimeFn::Constant { value: 1.0 },
+    });
+    check("spherical springs", &m, 0.2, true);
+}

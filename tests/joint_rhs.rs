@@ -201,8 +201,8 @@ fn slider_spring() {
 
 /// A tree with one joint of every kind (revolute, universal, spherical, prismatic,
 /// weld; `tests/common`), full inertia tensors, damped joint springs with a rest
-/// angle on the revolute, universal and prismatic joints, a point-to-point
-/// spring-damper to the ground.
+/// angle on the revolute, universal, spherical (its three Cardan angles) and
+/// prismatic joints, a point-to-point spring-damper to the ground.
 #[test]
 fn every_joint_kind() {
     let text = common::every_joint(
@@ -216,5 +216,5 @@ output_dt = 0.01
     );
     let case = Case::from_toml(&text).expect("every-joint case");
     let model = case.model().expect("every-joint model").0;
-    check("every-joint", model, 4, 0.5, 2.0, &[0.0]);
+    check("every-joint", model, 7, 0.5, 2.0, &[0.0]);
 }

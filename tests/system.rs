@@ -908,3 +908,114 @@ fn spring_mass_slider_in_the_dae_forms() {
         assert!(err < tol, "{} / {}: {err:e}", f.name(), b.name());
     }
 }
+
+/// A body on a spherical joint at its centre of mass with a spring on each Cardan
+/// angle (no gravity). Small oscillations: the Cardan angles are the rotations about
+/// the principal axes x, y, z to first order, so the modes are
+/// omega_i = sqrt(k_i / I_i) (reference: closed form; tolerance 1e-9 relative, the
+/// symmetric eigensolver's accuracy on a 3 x 3 problem). Large motion (0.5 rad,
+/// coupled through the Cardan kinematics): joint coordinates at rtol 1e-12 against
+/// index-1 (the springs through d theta / dq of the natural coordinates) and GGL, and
+/// energy conservation (the spring forces derive from the spring energy only if the
+/// gradient is exact). Bounds about 10 x the measured 1.1e-10 m / 2.1e-10 (index-1,
+/// Dopri5 at rtol 1e-10) and 6.8e-9 m / 6.5e-9 (GGL, IDA at rtol 1e-9).
+#[test]
+fn spherical_joint_springs() {
+    let (ki, ii): ([f64; 3], [f64; 3]) = ([50.0, 120.0, 300.0], [2.0, 3.0, 4.0]);
+    let text = format!(
+        r#"
+name = "sprung-ball"
+gravity = [0.0, 0.0, 0.0]
+
+[[system.bodies]]
+name = "block"
+mass = 5.0
+cg = [0.0, 0.0, 0.0]
+principal_inertia = [{}, {}, {}]
+points = {{ pivot = [0.0, 0.0, 0.0], corner = [0.3, 0.2, 0.1] }}
+
+[[system.joints]]
+name = "ball"
+kind = "spherical"
+parent = "ground"
+child = "block"
+point = "pivot"
+stiffness = [{}, {}, {}]
+rest = [0.0, 0.0, 0.0]
+initial = [0.5, -0.4, 0.3]
+initial_rate = [0.5, 1.0, -0.7]
+
+[solver]
+formulation = {{ kind = "joint-coordinates" }}
+backend = {{ kind = "dopri5", rtol = 1e-12, atol = 1e-14 }}
+t_end = 2.0
+output_dt = 0.01
+"#,
+        ii[0], ii[1], ii[2], ki[0], ki[1], ki[2]
+    );
+    let case = Case::from_toml(&text).expect("sprung ball");
+    let (model, _) = case.model().expect("model");
+    let mut jc = JointCoordinates::new(model).expect("tree");
+    let md = modes(&mut jc, 3).expect("modes");
+    let mut expect: Vec<f64> = (0..3)
+        .map(|i| (ki[i] / ii[i]).sqrt() / (2.0 * std::f64::consts::PI))
+        .collect();
+    expect.sort_by(f64::total_cmp);
+    for (f, e) in md.frequencies_hz.iter().zip(&expect) {
+        println!("sprung ball mode: {f:.9} Hz, closed form {e:.9} Hz");
+        assert!((f - e).abs() < 1e-9 * e, "{f} vs {e}");
+    }
+    let reference = run(&case);
+    let spread = reference
+        .iter()
+        .map(|r| r.angles.iter().map(|a| a.abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    assert!(spread > 0.4, "the ball hardly turns: {spread}");
+    let mut pairs = vec![(
+        FormulationKind::Index1 {
+            alpha: 0.0,
+            beta: 0.0,
+            projection: true,
+        },
+        BackendConfig::Dopri5 {
+            rtol: 1e-10,
+            atol: 1e-12,
+        },
+        1e-9,
+    )];
+    if cfg!(feature = "ida") {
+        pairs.push((
+            FormulationKind::Ggl,
+            BackendConfig::Ida {
+                rtol: 1e-9,
+                atol: 1e-11,
+                max_order: 5,
+            },
+            1e-7,
+        ));
+    }
+    for (f, b, bound) in pairs {
+        let mut c = case.clone();
+        c.solver.formulation = f;
+        c.solver.backend = b;
+        let rec = run(&c);
+        let err = rec
+            .iter()
+            .zip(&reference)
+            .flat_map(|(a, b)| a.q.iter().zip(&b.q).map(|(x, y)| (x - y).abs()))
+            .fold(0.0, f64::max);
+        let e0 = rec[0].energy.total();
+        let drift = rec
+            .iter()
+            .map(|r| (r.energy.total() - e0).abs())
+            .fold(0.0, f64::max)
+            / e0;
+        println!(
+            "sprung ball, {} / {}: max |q - q_jc| = {err:.2e} m, energy drift {drift:.2e} of {e0:.3} J",
+            f.name(),
+            b.name()
+        );
+        assert!(err < bound, "{}: {err:e}", f.name());
+        assert!(drift < bound, "{}: energy drift {drift:e}", f.name());
+    }
+}

@@ -137,7 +137,7 @@ fn joint_space_springs(model: &Model, tree: &Tree) -> Vec<JointSpring> {
             let angle = match coord {
                 JointCoord::Angle(_) => true,
                 JointCoord::Slide { .. } => false,
-                JointCoord::Cardan { .. } => continue,
+                JointCoord::Cardan { .. } => true,
             };
             if k == 0.0 && c == 0.0 || a >= j.kind.dof() {
                 continue;

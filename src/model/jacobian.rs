@@ -18,6 +18,7 @@
 use faer::Mat;
 use nalgebra::{Matrix3, Vector3};
 
+use super::joint::{cardan, CardanForm};
 use super::{Dir, JointCoord, LoadTarget, Model};
 
 /// `[w]_x`, the matrix of `w x .`.
@@ -25,7 +26,7 @@ fn skew(w: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -w[2], w[1], w[2], 0.0, -w[0], -w[1], w[0], 0.0)
 }
 
-/// A scalar `s(u)` of up to three slot combinations `u = (d_1, d_2, d_3)(q)`: its
+/// A scalar `s(u)` of a few slot combinations `u = (d_1, d_2, d_3)(q)`: its
 /// value, gradient and Hessian with respect to `u`.
 struct Local<'a> {
     dirs: Vec<&'a Dir>,
@@ -75,8 +76,6 @@ impl<'a> Local<'a> {
         let mut l = Self::new(vec![ad, bd, ed]);
         let (a, b, e) = (ad.eval(q), bd.eval(q), ed.eval(q));
         let (y, x) = (a.cross(&b).dot(&e), a.dot(&b));
-        let r2 = x * x + y * y;
-        l.value = y.atan2(x);
         let mut gx = [0.0; 9];
         let mut gy = [0.0; 9];
         gx[..3].copy_from_slice(b.as_slice());
@@ -84,9 +83,6 @@ impl<'a> Local<'a> {
         gy[..3].copy_from_slice(b.cross(&e).as_slice());
         gy[3..6].copy_from_slice(e.cross(&a).as_slice());
         gy[6..].copy_from_slice(a.cross(&b).as_slice());
-        for i in 0..9 {
-            l.g[i] = (x * gy[i] - y * gx[i]) / r2;
-        }
         // Hessians of x = a . b and of the triple product y = a . (b x e).
         let i3 = Matrix3::identity();
         let mut hx = Local::new(vec![ad, bd, ed]);
@@ -99,15 +95,74 @@ impl<'a> Local<'a> {
         hy.set_block(2, 0, &-skew(&b));
         hy.set_block(1, 2, &-skew(&a));
         hy.set_block(2, 1, &skew(&a));
-        // H = (gy gx^T - gx gy^T + x Hy - y Hx) / r2 - g (2 x gx + 2 y gy)^T / r2.
-        for i in 0..9 {
-            for j in 0..9 {
-                let k = i * 9 + j;
-                l.h[k] = (gy[i] * gx[j] - gx[i] * gy[j] + x * hy.h[k] - y * hx.h[k]) / r2
-                    - l.g[i] * (2.0 * x * gx[j] + 2.0 * y * gy[j]) / r2;
+        l.set_atan2(y, x, &gy, &gx, &hy.h, &hx.h);
+        l
+    }
+
+    /// Value, gradient and Hessian of `theta = atan2(y, x)` from those of `y` and `x`
+    /// (all in this local's `u`): `g = (x gy - y gx) / r2`,
+    /// `H = (gy gx^T - gx gy^T + x Hy - y Hx) / r2 - g (2 x gx + 2 y gy)^T / r2`.
+    fn set_atan2(&mut self, y: f64, x: f64, gy: &[f64], gx: &[f64], hy: &[f64], hx: &[f64]) {
+        let nu = self.nu();
+        let r2 = x * x + y * y;
+        self.value = y.atan2(x);
+        for i in 0..nu {
+            self.g[i] = (x * gy[i] - y * gx[i]) / r2;
+        }
+        for i in 0..nu {
+            for j in 0..nu {
+                let k = i * nu + j;
+                self.h[k] = (gy[i] * gx[j] - gx[i] * gy[j] + x * hy[k] - y * hx[k]) / r2
+                    - self.g[i] * (2.0 * x * gx[j] + 2.0 * y * gy[j]) / r2;
             }
         }
-        l
+    }
+
+    /// A Cardan angle of a spherical joint ([`super::JointCoord::Cardan`]):
+    /// `atan2(-(a . b), c . d)` or `asin(a . b)`.
+    fn cardan(form: &CardanForm<'a>, q: &[f64]) -> Self {
+        let i3 = Matrix3::identity();
+        match form {
+            CardanForm::Atan2([a, b, c, d]) => {
+                let mut l = Self::new(vec![*a, *b, *c, *d]);
+                let (av, bv, cv, dv) = (a.eval(q), b.eval(q), c.eval(q), d.eval(q));
+                let (y, x) = (-av.dot(&bv), cv.dot(&dv));
+                let mut gy = [0.0; 12];
+                let mut gx = [0.0; 12];
+                gy[..3].copy_from_slice((-bv).as_slice());
+                gy[3..6].copy_from_slice((-av).as_slice());
+                gx[6..9].copy_from_slice(dv.as_slice());
+                gx[9..].copy_from_slice(cv.as_slice());
+                let mut hy = Self::new(vec![*a, *b, *c, *d]);
+                hy.set_block(0, 1, &-i3);
+                hy.set_block(1, 0, &-i3);
+                let mut hx = Self::new(vec![*a, *b, *c, *d]);
+                hx.set_block(2, 3, &i3);
+                hx.set_block(3, 2, &i3);
+                l.set_atan2(y, x, &gy, &gx, &hy.h, &hx.h);
+                l
+            }
+            CardanForm::Asin([a, b]) => {
+                let mut l = Self::new(vec![*a, *b]);
+                let (av, bv) = (a.eval(q), b.eval(q));
+                let z = av.dot(&bv).clamp(-1.0, 1.0);
+                let sq = (1.0 - z * z).max(f64::MIN_POSITIVE).sqrt();
+                l.value = z.asin();
+                let mut gz = [0.0; 6];
+                gz[..3].copy_from_slice(bv.as_slice());
+                gz[3..].copy_from_slice(av.as_slice());
+                // H = Hz / s + z gz gz^T / s^3, Hz = [0 I; I 0].
+                l.set_block(0, 1, &(i3 / sq));
+                l.set_block(1, 0, &(i3 / sq));
+                for i in 0..6 {
+                    l.g[i] = gz[i] / sq;
+                    for j in 0..6 {
+                        l.h[i * 6 + j] += z * gz[i] * gz[j] / (sq * sq * sq);
+                    }
+                }
+                l
+            }
+        }
     }
 
     /// The length `L = |d|` of `d = gap(q)` (zero length: `None`, no force).
@@ -204,8 +259,11 @@ impl JointCoord {
         match self {
             Self::Angle(a) => Some(Local::angle(&a.a, &a.b, &a.axis, q)),
             Self::Slide { gap, axis } => Some(Local::slide(gap, axis, q)),
-            // Cardan angles carry no springs or torques (no force, no derivative).
-            Self::Cardan { .. } => None,
+            Self::Cardan {
+                parent,
+                child,
+                index,
+            } => Some(Local::cardan(&cardan(parent, child, *index), q)),
         }
     }
 }

@@ -13,7 +13,7 @@
 //!
 //! `w1`, `w2` are material directions normal to the axis `e` in the reference
 //! configuration; `x, y, z` the material directions of the global axes there.
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 
 use super::{Bilinear, Body, Dir, JointAngle, Linear, ModelError};
 
@@ -67,8 +67,11 @@ pub enum JointCoord {
         axis: Dir,
     },
     /// Cardan angle `index` (0, 1, 2) of a spherical joint from the relative rotation
-    /// `R_A^T R_B = Rx(theta1) Ry(theta2) Rz(theta3)`; singular at `theta2 = +-90 deg`.
-    /// Value and rate only: springs and torques on spherical joints are refused.
+    /// `m = R_A^T R_B = Rx(theta1) Ry(theta2) Rz(theta3)`, `m_ij = p_i . c_j` with
+    /// `p_i`, `c_j` the parent's and child's material directions of the global axes:
+    /// `theta1 = atan2(-m_12, m_22)`, `theta2 = asin(m_02)`, `theta3 = atan2(-m_01, m_00)`
+    /// (0-based). Singular at `theta2 = +-90 deg`, where `theta1` and `theta3` turn
+    /// about the same axis.
     Cardan {
         /// Material directions of the global x, y, z axes in the parent.
         parent: [Dir; 3],
@@ -79,8 +82,80 @@ pub enum JointCoord {
     },
 }
 
-fn frame(d: &[Dir; 3], q: &[f64]) -> Matrix3<f64> {
-    Matrix3::from_columns(&[d[0].eval(q), d[1].eval(q), d[2].eval(q)])
+/// A Cardan angle as a function of dot products of material directions: `atan2(-(a .
+/// b), c . d)` for the first and third angles, `asin(a . b)` for the second.
+pub(crate) enum CardanForm<'a> {
+    /// `atan2(-(a . b), c . d)`.
+    Atan2([&'a Dir; 4]),
+    /// `asin(a . b)`.
+    Asin([&'a Dir; 2]),
+}
+
+/// Angle `index` of `m = P^T C` (see [`JointCoord::Cardan`]).
+pub(crate) fn cardan<'a>(p: &'a [Dir; 3], c: &'a [Dir; 3], index: usize) -> CardanForm<'a> {
+    match index {
+        0 => CardanForm::Atan2([&p[1], &c[2], &p[2], &c[2]]),
+        1 => CardanForm::Asin([&p[0], &c[2]]),
+        _ => CardanForm::Atan2([&p[0], &c[1], &p[0], &c[0]]),
+    }
+}
+
+impl CardanForm<'_> {
+    fn value(&self, q: &[f64]) -> f64 {
+        match self {
+            Self::Atan2([a, b, c, d]) => {
+                (-a.eval(q).dot(&b.eval(q))).atan2(c.eval(q).dot(&d.eval(q)))
+            }
+            Self::Asin([a, b]) => a.eval(q).dot(&b.eval(q)).clamp(-1.0, 1.0).asin(),
+        }
+    }
+
+    /// `(d value / dq) q'`: `(x y' - y x') / (x^2 + y^2)` or `z' / sqrt(1 - z^2)`.
+    fn rate(&self, q: &[f64], qd: &[f64]) -> f64 {
+        let dot_rate = |a: &Dir, b: &Dir| a.eval(qd).dot(&b.eval(q)) + a.eval(q).dot(&b.eval(qd));
+        match self {
+            Self::Atan2([a, b, c, d]) => {
+                let (y, x) = (-a.eval(q).dot(&b.eval(q)), c.eval(q).dot(&d.eval(q)));
+                let (yd, xd) = (-dot_rate(a, b), dot_rate(c, d));
+                (x * yd - y * xd) / (x * x + y * y)
+            }
+            Self::Asin([a, b]) => {
+                let z = a.eval(q).dot(&b.eval(q));
+                dot_rate(a, b) / (1.0 - z * z).max(f64::MIN_POSITIVE).sqrt()
+            }
+        }
+    }
+
+    fn value_and_add_grad(
+        &self,
+        q: &[f64],
+        weight: impl FnOnce(f64) -> f64,
+        out: &mut [f64],
+    ) -> f64 {
+        match self {
+            Self::Atan2([a, b, c, d]) => {
+                let (av, bv, cv, dv) = (a.eval(q), b.eval(q), c.eval(q), d.eval(q));
+                let (y, x) = (-av.dot(&bv), cv.dot(&dv));
+                let theta = y.atan2(x);
+                let w = weight(theta) / (x * x + y * y);
+                // d theta = (x dy - y dx) / r^2, dy = -(b . da + a . db), dx = d . dc + c . dd.
+                a.add_grad(&bv, -x * w, out);
+                b.add_grad(&av, -x * w, out);
+                c.add_grad(&dv, -y * w, out);
+                d.add_grad(&cv, -y * w, out);
+                theta
+            }
+            Self::Asin([a, b]) => {
+                let (av, bv) = (a.eval(q), b.eval(q));
+                let z = av.dot(&bv).clamp(-1.0, 1.0);
+                let theta = z.asin();
+                let w = weight(theta) / (1.0 - z * z).max(f64::MIN_POSITIVE).sqrt();
+                a.add_grad(&bv, w, out);
+                b.add_grad(&av, w, out);
+                theta
+            }
+        }
+    }
 }
 
 impl JointCoord {
@@ -93,14 +168,7 @@ impl JointCoord {
                 parent,
                 child,
                 index,
-            } => {
-                let m = frame(parent, q).transpose() * frame(child, q);
-                match index {
-                    0 => (-m[(1, 2)]).atan2(m[(2, 2)]),
-                    1 => m[(0, 2)].clamp(-1.0, 1.0).asin(),
-                    _ => (-m[(0, 1)]).atan2(m[(0, 0)]),
-                }
-            }
+            } => cardan(parent, child, *index).value(q),
         }
     }
     /// Rate `(d value / dq) q'`.
@@ -110,17 +178,14 @@ impl JointCoord {
             Self::Slide { gap, axis } => {
                 gap.eval(qd).dot(&axis.eval(q)) + gap.eval(q).dot(&axis.eval(qd))
             }
-            Self::Cardan { .. } => {
-                // Output only: a central difference along q' (error O(h^2)).
-                let h = 1e-7;
-                let qp: Vec<f64> = q.iter().zip(qd).map(|(a, b)| a + h * b).collect();
-                let qm: Vec<f64> = q.iter().zip(qd).map(|(a, b)| a - h * b).collect();
-                (self.value(&qp) - self.value(&qm)) / (2.0 * h)
-            }
+            Self::Cardan {
+                parent,
+                child,
+                index,
+            } => cardan(parent, child, *index).rate(q, qd),
         }
     }
-    /// Add `w d value / dq` into `out` (no-op for Cardan angles, which carry no
-    /// springs or torques).
+    /// Add `w d value / dq` into `out`.
     pub fn add_grad(&self, q: &[f64], w: f64, out: &mut [f64]) {
         match self {
             Self::Angle(a) => {
@@ -130,11 +195,17 @@ impl JointCoord {
                 gap.add_grad(&axis.eval(q), w, out);
                 axis.add_grad(&gap.eval(q), w, out);
             }
-            Self::Cardan { .. } => {}
+            Self::Cardan {
+                parent,
+                child,
+                index,
+            } => {
+                cardan(parent, child, *index).value_and_add_grad(q, |_| w, out);
+            }
         }
     }
-    /// The value, and `weight(value) d value / dq` added into `out` (nothing for
-    /// Cardan angles), evaluating the coordinate's directions once.
+    /// The value, and `weight(value) d value / dq` added into `out`, evaluating the
+    /// coordinate's directions once.
     pub fn value_and_add_grad(
         &self,
         q: &[f64],
@@ -151,7 +222,11 @@ impl JointCoord {
                 axis.add_grad(&g, w, out);
                 s
             }
-            Self::Cardan { .. } => self.value(q),
+            Self::Cardan {
+                parent,
+                child,
+                index,
+            } => cardan(parent, child, *index).value_and_add_grad(q, weight, out),
         }
     }
 }

@@ -1,6 +1,7 @@
 //! Models shared by several test files.
 
-/// A tree with one joint of every kind, plus a spring and a loop-free chain:
+/// A tree with one joint of every kind (springs on all but the weld), plus a point
+/// spring and a loop-free chain:
 /// ground -revolute- a -universal- b -spherical- c -prismatic- d -weld- e.
 pub fn every_joint(solver: &str) -> String {
     let body = |name: &str, x: f64| {
@@ -50,7 +51,13 @@ point = "p"
         "b",
         "parent_axis = \"ex\"\naxis = \"ey\"\nstiffness = [20.0, 10.0]\ndamping = [0.1, 0.2]",
     );
-    s += &joint("J3", "spherical", "b", "c", "");
+    s += &joint(
+        "J3",
+        "spherical",
+        "b",
+        "c",
+        "stiffness = [8.0, 6.0, 4.0]\ndamping = [0.05, 0.04, 0.03]\nrest = [0.1, 0.0, -0.1]",
+    );
     s += &joint(
         "J4",
         "prismatic",
