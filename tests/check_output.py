@@ -4,6 +4,7 @@
 Usage: python3 tests/check_output.py out.h5
 """
 import sys
+import tomllib
 
 import h5py
 import numpy as np
@@ -21,9 +22,14 @@ def main(path):
         for name in ["qd", "joint_angles", "joint_rates", "constraint_position", "constraint_velocity"]:
             assert f["structure/" + name].shape[0] == n, name
         e = f["structure/energy/total"][:]
+        toml = f["case"].attrs["toml"]
+        case = tomllib.loads(toml.decode() if isinstance(toml, bytes) else toml)
+        moving = case.get("motion", {}).get("kind", "fixed") != "fixed"
         if "aero" not in f:
-            # Undamped free vibration: energy conserved to the integration tolerance.
-            assert np.max(np.abs(e - e[0])) <= 1e-6 * max(abs(e[0]), 1.0), "energy"
+            if not moving:
+                # Undamped free vibration: energy conserved to the integration
+                # tolerance. (A prescribed root motion does work on the system.)
+                assert np.max(np.abs(e - e[0])) <= 1e-6 * max(abs(e[0]), 1.0), "energy"
         else:
             check_coupled(f, n)
         assert np.max(f["structure/constraint_position"][:]) < 1e-8, "constraints"
