@@ -43,11 +43,11 @@ struct Cli {
 #[derive(Clone, Copy, ValueEnum)]
 enum Formulation {
     JointCoordinates,
-    /// Spelled as in case files (`index-1`); `index1` also accepted.
+    /// Spelled as in case files and output (`index-1`); `index1` also accepted.
     #[value(name = "index-1", alias = "index1")]
     Index1,
     Ggl,
-    /// Spelled as in case files (`index-3`); `index3` also accepted.
+    /// Spelled as in case files and output (`index-3`); `index3` also accepted.
     #[value(name = "index-3", alias = "index3")]
     Index3,
 }

@@ -357,3 +357,39 @@ fn system_closed_loop_is_refused_by_joint_coordinates() {
         &["joints.pin", "closed loop", "index-1", "ggl", "index-3"],
     );
 }
+
+/// The formulation kinds parse under the names docs/cases.md gives (`index-1`,
+/// `index-3`) and the unhyphenated ones; a wrong kind lists what is allowed.
+#[test]
+fn formulation_kinds_parse_as_documented() {
+    use wingdyn::formulation::FormulationKind;
+    for (kind, expect) in [
+        ("index-1", "index-1"),
+        ("index1", "index-1"),
+        ("index-3", "index-3"),
+        ("index3", "index-3"),
+        ("ggl", "ggl"),
+        ("joint-coordinates", "joint-coordinates"),
+    ] {
+        let t = paper_text().replace(
+            "formulation = { kind = \"joint-coordinates\" }",
+            &format!("formulation = {{ kind = \"{kind}\" }}"),
+        );
+        let case = Case::from_toml(&t).unwrap_or_else(|e| panic!("{kind}: {e}"));
+        assert_eq!(case.solver.formulation.name(), expect);
+        if kind == "index-1" {
+            assert!(matches!(
+                case.solver.formulation,
+                FormulationKind::Index1 {
+                    projection: true,
+                    ..
+                }
+            ));
+        }
+    }
+    let t = paper_text().replace(
+        "formulation = { kind = \"joint-coordinates\" }",
+        "formulation = { kind = \"index-2\" }",
+    );
+    assert_mentions(&error_of(&t), &["index-2", "index-1", "index-3"]);
+}

@@ -30,7 +30,9 @@ pub enum FormulationKind {
     /// Velocity transformation to joint coordinates (open trees only).
     #[default]
     JointCoordinates,
-    /// Index-1 with optional Baumgarte stabilization and projection.
+    /// Index-1 with optional Baumgarte stabilization and projection (`index-1`;
+    /// `index1` also accepted).
+    #[serde(rename = "index-1", alias = "index1")]
     Index1 {
         /// Baumgarte velocity gain alpha (1/s).
         #[serde(default)]
@@ -44,7 +46,8 @@ pub enum FormulationKind {
     },
     /// Stabilized index-2 (Gear-Gupta-Leimkuhler).
     Ggl,
-    /// The index-3 DAE as it stands.
+    /// The index-3 DAE as it stands (`index-3`; `index3` also accepted).
+    #[serde(rename = "index-3", alias = "index3")]
     Index3,
 }
 
