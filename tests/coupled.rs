@@ -125,12 +125,16 @@ fn rigid_wing_against_aero_only(motion: Motion, aero_motion: MotionConfig) -> f6
         "{compared} of {} times matched",
         recs.len()
     );
-    let swing = h.lift.iter().fold(0.0f64, |m, l| m.max((l - mean).abs())) / mean;
+    // After the impulsive start (t = 0), which is there whatever the motion.
+    let swing = h.lift[1..]
+        .iter()
+        .fold(0.0f64, |m, l| m.max((l - mean).abs()))
+        / mean;
     println!(
         "rigid wing vs aero-only UVLM: max lift difference {worst:.3e} of the mean lift \
          {mean:.1} N (lift swings {swing:.3} of the mean)"
     );
-    assert!(swing > 0.02, "the motion hardly changes the lift: {swing}");
+    assert!(swing > 0.05, "the motion hardly changes the lift: {swing}");
     worst
 }
 

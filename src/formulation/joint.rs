@@ -123,6 +123,15 @@ impl JointCoordinates {
         theta_d: &[f64],
         t: f64,
     ) -> Option<(Mat<f64>, Vec<f64>)> {
+        let bw = self.assemble(theta, theta_d, t)?;
+        let d = bw.g.len();
+        let m = Mat::from_fn(d, d, |i, j| bw.mbar[(i.max(j), i.min(j))]);
+        Some((m, bw.g.clone()))
+    }
+
+    /// Pose recursion, forces and the body-by-body `R^T M R`, `R^T (Q - M bias)` at a
+    /// state; `None` for a model without that path.
+    fn assemble(&mut self, theta: &[f64], theta_d: &[f64], t: f64) -> Option<&mut Bodywise> {
         let bw = self.bodywise.as_mut()?;
         self.tree
             .evaluate(&self.model, theta, theta_d, t, &mut self.poses);
@@ -134,9 +143,7 @@ impl JointCoordinates {
             &mut self.q_force,
         );
         bw.assemble(theta, theta_d, &self.poses, &self.q_force);
-        let d = bw.g.len();
-        let m = Mat::from_fn(d, d, |i, j| bw.mbar[(i.max(j), i.min(j))]);
-        Some((m, bw.g.clone()))
+        Some(bw)
     }
 
     /// Whether the right-hand side uses the body-by-body assembly (otherwise the
@@ -183,24 +190,17 @@ impl Problem for JointCoordinates {
         Form::Explicit
     }
     fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
-        let Some(bw) = self.bodywise.as_mut() else {
+        if !self.is_bodywise() {
             return self.rhs_reference(t, y, f);
-        };
+        }
         clear_upper_vector_state();
         let d = self.model.ndof();
         let (theta, theta_d) = y.split_at(d);
-        self.tree
-            .evaluate(&self.model, theta, theta_d, t, &mut self.poses);
-        self.model.forces_except(
-            &self.poses.q,
-            &self.poses.qd,
-            t,
-            &bw.skip,
-            &mut self.q_force,
-        );
-        bw.assemble(theta, theta_d, &self.poses, &self.q_force);
         f[..d].copy_from_slice(theta_d);
-        if bw.solve(&mut f[d..]) {
+        let solved = self
+            .assemble(theta, theta_d, t)
+            .is_some_and(|bw| bw.solve(&mut f[d..]));
+        if solved {
             Ok(())
         } else {
             Err(singular(t))

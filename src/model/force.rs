@@ -95,25 +95,7 @@ impl TimeFn {
                 finite("before", *before)?;
                 finite("after", *after)
             }
-            Self::Table { t, value } => {
-                if t.len() != value.len() || t.is_empty() {
-                    return Err(ModelError::invalid(
-                        format!("{field}.t"),
-                        format!("{} times and {} values", t.len(), value.len()),
-                        "at least one time, as many as values",
-                    ));
-                }
-                if t.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan())
-                    || t.iter().chain(value).any(|v| !v.is_finite())
-                {
-                    return Err(ModelError::invalid(
-                        format!("{field}.t"),
-                        format!("{t:?}"),
-                        "finite, strictly increasing times and finite values",
-                    ));
-                }
-                Ok(())
-            }
+            Self::Table { t, value } => super::motion::table_check(field, t, value, 1),
         }
     }
 

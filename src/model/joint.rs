@@ -187,22 +187,7 @@ impl JointCoord {
     }
     /// Add `w d value / dq` into `out`.
     pub fn add_grad(&self, q: &[f64], w: f64, out: &mut [f64]) {
-        match self {
-            Self::Angle(a) => {
-                a.value_and_grad(q, w, out);
-            }
-            Self::Slide { gap, axis } => {
-                gap.add_grad(&axis.eval(q), w, out);
-                axis.add_grad(&gap.eval(q), w, out);
-            }
-            Self::Cardan {
-                parent,
-                child,
-                index,
-            } => {
-                cardan(parent, child, *index).value_and_add_grad(q, |_| w, out);
-            }
-        }
+        self.value_and_add_grad(q, |_| w, out);
     }
     /// The value, and `weight(value) d value / dq` added into `out`, evaluating the
     /// coordinate's directions once.

@@ -55,7 +55,7 @@ impl Signal {
                 offset,
             } => sine_check(field, &[amplitude, omega, phase, offset], *omega),
             Signal::Ramp { rate } => finite(field, "rate", *rate),
-            Signal::Table { t, s } => table_check(field, t, s),
+            Signal::Table { t, s } => table_check(field, t, s, 2),
         }
     }
 
@@ -138,6 +138,9 @@ pub enum Motion {
     },
 }
 
+/// The field names of a rigid motion's components, in declaration order.
+const COMPONENTS: [&str; 6] = ["x", "y", "z", "roll", "pitch", "yaw"];
+
 /// The root's pose at one time: a material point at reference position `x_ref` is at
 /// `c + rot (x_ref - center)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -217,12 +220,19 @@ fn sine_check(field: &str, values: &[&f64], omega: f64) -> Result<(), ModelError
     Ok(())
 }
 
-fn table_check(field: &str, t: &[f64], s: &[f64]) -> Result<(), ModelError> {
-    if t.len() != s.len() || t.len() < 2 {
+/// Check a time table `(t_i, s_i)`: at least `min_len` points, as many values as
+/// times, finite, strictly increasing times; `field` names it in errors.
+pub(crate) fn table_check(
+    field: &str,
+    t: &[f64],
+    s: &[f64],
+    min_len: usize,
+) -> Result<(), ModelError> {
+    if t.len() != s.len() || t.len() < min_len {
         return Err(ModelError::invalid(
             format!("{field}.t"),
             format!("{} times and {} values", t.len(), s.len()),
-            "at least two times, as many as values",
+            format!("at least {min_len} time(s), as many as values"),
         ));
     }
     if t.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan())
@@ -231,7 +241,7 @@ fn table_check(field: &str, t: &[f64], s: &[f64]) -> Result<(), ModelError> {
         return Err(ModelError::invalid(
             format!("{field}.t"),
             format!("{t:?}"),
-            "finite, strictly increasing times",
+            "finite, strictly increasing times and finite values",
         ));
     }
     Ok(())
@@ -247,7 +257,7 @@ impl Motion {
                 omega,
                 phase,
             } => sine_check(field, &[amplitude, omega, phase, &0.0], *omega),
-            Motion::Table { t, s } => table_check(field, t, s),
+            Motion::Table { t, s } => table_check(field, t, s, 2),
             Motion::Rigid {
                 center,
                 x,
@@ -260,14 +270,7 @@ impl Motion {
                 for (k, c) in center.iter().enumerate() {
                     finite(field, &format!("center[{k}]"), *c)?;
                 }
-                for (name, s) in [
-                    ("x", x),
-                    ("y", y),
-                    ("z", z),
-                    ("roll", roll),
-                    ("pitch", pitch),
-                    ("yaw", yaw),
-                ] {
+                for (name, s) in COMPONENTS.iter().zip([x, y, z, roll, pitch, yaw]) {
                     s.validate(&format!("{field}.{name}"))?;
                 }
                 Ok(())
@@ -295,27 +298,23 @@ impl Motion {
                 pitch,
                 yaw,
             } => {
-                let parts: Vec<String> = [
-                    ("x", x),
-                    ("y", y),
-                    ("z", z),
-                    ("roll", roll),
-                    ("pitch", pitch),
-                    ("yaw", yaw),
-                ]
-                .iter()
-                .filter_map(|(name, s)| match s {
-                    Signal::Zero => None,
-                    Signal::Sine {
-                        amplitude, omega, ..
-                    } => Some(format!(
-                        "{name} sine {amplitude} at {:.4} Hz",
-                        omega / (2.0 * std::f64::consts::PI)
-                    )),
-                    Signal::Ramp { rate } => Some(format!("{name} ramp {rate}/s")),
-                    Signal::Table { t, .. } => Some(format!("{name} table of {} points", t.len())),
-                })
-                .collect();
+                let parts: Vec<String> = COMPONENTS
+                    .iter()
+                    .zip([x, y, z, roll, pitch, yaw])
+                    .filter_map(|(name, s)| match s {
+                        Signal::Zero => None,
+                        Signal::Sine {
+                            amplitude, omega, ..
+                        } => Some(format!(
+                            "{name} sine {amplitude} at {:.4} Hz",
+                            omega / (2.0 * std::f64::consts::PI)
+                        )),
+                        Signal::Ramp { rate } => Some(format!("{name} ramp {rate}/s")),
+                        Signal::Table { t, .. } => {
+                            Some(format!("{name} table of {} points", t.len()))
+                        }
+                    })
+                    .collect();
                 format!("rigid about {center:?}: {}", parts.join(", "))
             }
         }
