@@ -533,12 +533,20 @@ fn cmd_check(case_path: &str) -> Result<(), String> {
     let mass: f64 = model.bodies.iter().map(|b| b.mass).sum();
     out!("{}: valid", case.name);
     out!(
-        "  bodies {}, joints {}, natural coordinates {}, constraints {}, degrees of freedom {}",
+        "  bodies {}, joints {}, natural coordinates {}, constraints {}, degrees of freedom {}{}",
         model.bodies.len(),
         model.joints.len(),
         model.nq(),
         model.nc(),
-        model.ndof()
+        model.ndof(),
+        if model.drives.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " of the joints, {} driven coordinates (run with index-1, ggl or index-3)",
+                model.drives.len()
+            )
+        }
     );
     out!(
         "  total mass {mass:.1} kg; formulation {}, backend {}, t_end {} s, output every {} s",
@@ -549,6 +557,14 @@ fn cmd_check(case_path: &str) -> Result<(), String> {
     );
     if !case.motion.is_fixed() {
         out!("  root motion: {}", case.motion.describe());
+    }
+    for d in &model.drives {
+        out!(
+            "  drive {}: {} {}",
+            d.name,
+            ["x", "y", "z"][d.axis],
+            d.signal.describe()
+        );
     }
     for j in &model.joints {
         match j.stiffness[..] {

@@ -140,9 +140,12 @@ pub fn run_to_hdf5(
     if let Some(tip) = model.bodies.last() {
         w.add_tip(tip.generators[0]).map_err(out_err)?;
     }
+    // Modes (and the modal amplitudes) are those of the joint-coordinate
+    // linearization: an open tree without drives. A closed loop or a driven system
+    // runs without them.
     let count = case.coupling.modes.min(model.ndof());
-    if count > 0 {
-        let mut jc = JointCoordinates::new(model.clone()).map_err(DriverError::from)?;
+    let tree = JointCoordinates::new(model.clone()).ok();
+    if let (true, Some(mut jc)) = (count > 0, tree) {
         let md = modes(&mut jc, count).map_err(DriverError::from)?;
         w.write_modes(&md).map_err(out_err)?;
         let proj = ModalProjection::new(&mut jc, &md);

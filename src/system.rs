@@ -18,8 +18,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::formulation::JointCoordinates;
 use crate::model::{
-    build_joint, Body, JointKind, JointSpec, Load, LoadTarget, Model, ModelError, Motion, Root,
-    SlotKind, Spring, TimeFn,
+    build_joint, Body, Drive, JointKind, JointSpec, Load, LoadTarget, Model, ModelError, Motion,
+    Root, Signal, SlotKind, Spring, TimeFn,
 };
 
 /// The name of the ground in joints, springs and loads.
@@ -43,6 +43,32 @@ pub struct SystemConfig {
     /// Time-dependent point forces and joint torques.
     #[serde(default)]
     pub loads: Vec<LoadConfig>,
+    /// Prescribed motions of points of bodies.
+    #[serde(default)]
+    pub drives: Vec<DriveConfig>,
+}
+
+/// `[[system.drives]]`: global coordinates of a point of a body prescribed as
+/// functions of time, each its reference value plus a signal (m). A component left
+/// out stays free. One constraint row per given component.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveConfig {
+    /// Name.
+    pub name: String,
+    /// The body (not the ground, which `[motion]` moves).
+    pub body: String,
+    /// Its point.
+    pub point: String,
+    /// Displacement along global x (m).
+    #[serde(default)]
+    pub x: Option<Signal>,
+    /// Displacement along global y (m).
+    #[serde(default)]
+    pub y: Option<Signal>,
+    /// Displacement along global z (m).
+    #[serde(default)]
+    pub z: Option<Signal>,
 }
 
 /// `[system.ground]`.
@@ -828,6 +854,46 @@ impl SystemConfig {
                 }
             }
         }
+        let mut drives = Vec::new();
+        let mut drive_names = std::collections::BTreeSet::new();
+        for (i, d) in self.drives.iter().enumerate() {
+            if d.name.is_empty() || !drive_names.insert(d.name.as_str()) {
+                return Err(ModelError::invalid(
+                    format!("system.drives[{i}].name"),
+                    format!("{:?}", d.name),
+                    "a unique, non-empty name",
+                ));
+            }
+            let field = format!("drives.{}", d.name);
+            let b = body_of(format!("{field}.body"), &d.body)?;
+            if b == ground {
+                return Err(ModelError::invalid(
+                    format!("{field}.body"),
+                    "\"ground\"",
+                    "a body of system.bodies (the ground's motion is [motion])",
+                ));
+            }
+            let (_, x) = slot_of(format!("{field}.point"), b, &d.point, SlotKind::Point)?;
+            let components = [("x", &d.x), ("y", &d.y), ("z", &d.z)];
+            if components.iter().all(|(_, c)| c.is_none()) {
+                return Err(ModelError::invalid(
+                    field,
+                    "no component",
+                    "at least one of x, y, z (a signal: zero, sine, ramp or table)",
+                ));
+            }
+            for (axis, (key, c)) in components.iter().enumerate() {
+                let Some(signal) = c else { continue };
+                signal.validate(&format!("{field}.{key}"))?;
+                drives.push(Drive {
+                    name: d.name.clone(),
+                    point: bodies[b].material_point(&x),
+                    axis,
+                    reference: x[axis],
+                    signal: signal.clone(),
+                });
+            }
+        }
         let root = Root {
             slots: root_slots,
             motion: motion.clone(),
@@ -836,6 +902,7 @@ impl SystemConfig {
         let mut model = Model::new(kinds, names, q, bodies, Some(ground), root, joints, gravity)?;
         model.springs = springs;
         model.loads = loads;
+        model.drives = drives;
         Ok(SystemModel {
             model,
             theta0,

@@ -393,3 +393,83 @@ fn formulation_kinds_parse_as_documented() {
     );
     assert_mentions(&error_of(&t), &["index-2", "index-1", "index-3"]);
 }
+
+fn cart_text() -> String {
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/driven-cart-pendulum.toml"
+    ))
+    .unwrap()
+}
+
+/// `[[system.drives]]`: the body, point, components and signals are checked when the
+/// model is built; a drive on a coordinate the joints cannot move (or one set twice)
+/// when the run starts, naming the drive's component.
+#[test]
+fn system_bad_drives() {
+    let drive = "body = \"cart\"\npoint = \"center\"\nx = { kind = \"sine\", amplitude = 0.2, omega = 6.283185307179586 }";
+    let with = |new: &str| cart_text().replace(drive, new);
+    assert_mentions(
+        &error_of(&with(
+            "body = \"ground\"\npoint = \"origin\"\nx = { kind = \"zero\" }",
+        )),
+        &["drives.shaker.body", "ground", "[motion]"],
+    );
+    assert_mentions(
+        &error_of(&with("body = \"cart\"\npoint = \"center\"")),
+        &["drives.shaker", "no component", "x, y, z"],
+    );
+    assert_mentions(
+        &error_of(&with(
+            "body = \"cart\"\npoint = \"top\"\nx = { kind = \"zero\" }",
+        )),
+        &["drives.shaker.point", "\"top\"", "center"],
+    );
+    assert_mentions(
+        &error_of(&with(
+            "body = \"wheel\"\npoint = \"center\"\nx = { kind = \"zero\" }",
+        )),
+        &["drives.shaker.body", "\"wheel\"", "cart, bob"],
+    );
+    assert_mentions(
+        &error_of(&with(
+            "body = \"cart\"\npoint = \"center\"\nx = { kind = \"sine\", amplitude = 0.2, omega = -1.0 }",
+        )),
+        &["drives.shaker.x", "omega"],
+    );
+    assert_mentions(
+        &error_of(&with(
+            "body = \"cart\"\npoint = \"center\"\nx = { kind = \"table\", t = [0.0, 2.0, 1.0], s = [0.0, 0.1, 0.2] }",
+        )),
+        &["drives.shaker.x", "increasing"],
+    );
+    assert_mentions(
+        &error_of(&with(
+            "body = \"cart\"\npoint = \"center\"\nx = { kind = \"zero\" }\nspeed = 3.0",
+        )),
+        &["speed"],
+    );
+    let twice = cart_text().replace(
+        "[solver]",
+        "[[system.drives]]\nname = \"shaker\"\nbody = \"bob\"\npoint = \"tip\"\nz = { kind = \"zero\" }\n\n[solver]",
+    );
+    assert_mentions(&error_of(&twice), &["system.drives[1].name", "unique"]);
+    // The rail runs along x: the cart's z is not free, and x set twice is redundant.
+    for (new, field) in [
+        ("z = { kind = \"zero\" }", "drives.again.z"),
+        ("x = { kind = \"zero\" }", "drives."),
+    ] {
+        let t = cart_text().replace(
+            "[solver]",
+            &format!(
+                "[[system.drives]]\nname = \"again\"\nbody = \"cart\"\npoint = \"center\"\n{new}\n\n[solver]"
+            ),
+        );
+        let case = Case::from_toml(&t).expect("parses");
+        let err = wingdyn::driver::run_case(&case, &mut Vec::<wingdyn::sim::Record>::new())
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_else(|| panic!("accepted {new}"));
+        assert_mentions(&err, &[field, "cannot move", "each set once"]);
+    }
+}

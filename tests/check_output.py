@@ -24,11 +24,14 @@ def main(path):
         e = f["structure/energy/total"][:]
         toml = f["case"].attrs["toml"]
         case = tomllib.loads(toml.decode() if isinstance(toml, bytes) else toml)
-        moving = case.get("motion", {}).get("kind", "fixed") != "fixed"
+        moving = case.get("motion", {}).get("kind", "fixed") != "fixed" or bool(
+            case.get("system", {}).get("drives")
+        )
         if "aero" not in f:
             if not moving:
                 # Undamped free vibration: energy conserved to the integration
-                # tolerance. (A prescribed root motion does work on the system.)
+                # tolerance. (A prescribed root motion or a drive does work on
+                # the system.)
                 assert np.max(np.abs(e - e[0])) <= 1e-6 * max(abs(e[0]), 1.0), "energy"
         else:
             check_coupled(f, n)

@@ -23,6 +23,21 @@ fn check_summarizes_the_prescribed_motion() {
 }
 
 #[test]
+fn check_lists_the_drives() {
+    let o = wingdyn(&["check", "cases/driven-cart-pendulum.toml"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}");
+    assert!(
+        out.contains("degrees of freedom 2 of the joints, 1 driven"),
+        "{out}"
+    );
+    assert!(
+        out.contains("drive shaker: x sine 0.2 at 1.0000 Hz"),
+        "{out}"
+    );
+}
+
+#[test]
 fn check_names_the_bad_field() {
     let dir = std::env::temp_dir().join(format!("wingdyn-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");

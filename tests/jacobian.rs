@@ -220,3 +220,18 @@ fn spherical_joint_springs() {
     });
     check("spherical springs", &m, 0.2, true);
 }
+
+/// A driven point (cases/driven-cart-pendulum.toml): the drive row is linear in `q`
+/// with a time-dependent right-hand side, so it adds constant `Phi_q` entries and
+/// nothing to the Hessian terms; springs and dampers on both joints added here.
+#[test]
+fn driven_point() {
+    let mut m = model("driven-cart-pendulum.toml");
+    assert_eq!(m.drives.len(), 1, "the cart is driven");
+    for j in m.joints.iter_mut() {
+        j.stiffness[0] = 40.0;
+        j.damping[0] = 0.5;
+        j.rest[0] = 0.1;
+    }
+    check("driven cart", &m, 0.4, true);
+}

@@ -102,9 +102,20 @@ const G: f64 = 9.81;
 const J: f64 = 0.01 + M * L * L;
 
 fn compare(case: &Case, reference: &[f64], what: &str) {
+    compare_angle(case, 0, reference, what, &runs());
+}
+
+/// Joint angle `angle` of `case`, run by each of `runs`, against `reference`.
+fn compare_angle(
+    case: &Case,
+    angle: usize,
+    reference: &[f64],
+    what: &str,
+    runs: &[(FormulationKind, BackendConfig, f64)],
+) {
     let scale = reference.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(scale > 0.1, "{what}: the reference hardly moves ({scale})");
-    for (f, b, bound) in runs() {
+    for &(f, b, bound) in runs {
         let mut c = case.clone();
         c.solver.formulation = f;
         c.solver.backend = b;
@@ -113,7 +124,7 @@ fn compare(case: &Case, reference: &[f64], what: &str) {
         let err = rec
             .iter()
             .zip(reference)
-            .map(|(r, th)| (r.angles[0] - th).abs())
+            .map(|(r, th)| (r.angles[angle] - th).abs())
             .fold(0.0, f64::max);
         let phi = rec.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
         println!(
@@ -142,6 +153,153 @@ fn shaken_pendulum_matches_its_lagrange_equation() {
         501,
     );
     compare(&case, &reference, "shaken support");
+}
+
+/// cases/driven-cart-pendulum.toml: the same pendulum hinged to a cart on a rail,
+/// the cart's centre driven along x by X(t) = A sin(W t) (`[[system.drives]]`, a
+/// rheonomic constraint). The swing angle obeys the shaken pendulum's equation; the
+/// drive starts at X'(0) = A W, and the run's start is the impulse that brings the
+/// cart to that speed, which conserves the angular momentum about the hinge,
+/// J theta' - m l X' cos(theta), so theta'(0) = m l A W / J. The natural-coordinate
+/// formulations run it with the bounds of `runs`; the rail's slide must be X(t) to
+/// round-off of the constraint (the drive row is linear in q); joint coordinates
+/// refuse it with an error naming the drive and the formulations that take it.
+#[test]
+fn driven_cart_pendulum_matches_the_shaken_pendulum_equation() {
+    let case = Case::from_toml(&case_file("driven-cart-pendulum.toml")).expect("case");
+    let (a, w) = (0.2, 2.0 * std::f64::consts::PI);
+    let reference = rk4_reference(
+        |t, th, _| (M * L * (-a * w * w * (w * t).sin()) * th.cos() - M * G * L * th.sin()) / J,
+        [0.0, M * L * a * w / J],
+        1e-4,
+        100,
+        501,
+    );
+    let natural: Vec<_> = runs()
+        .into_iter()
+        .filter(|r| r.0 != FormulationKind::JointCoordinates)
+        .collect();
+    assert!(!natural.is_empty());
+    compare_angle(&case, 1, &reference, "driven cart", &natural);
+    let rec = run(&case);
+    let slide = rec
+        .iter()
+        .map(|r| (r.angles[0] - a * (w * r.t).sin()).abs())
+        .fold(0.0, f64::max);
+    println!("driven cart: max |slide - X(t)| = {slide:.1e} m");
+    assert!(slide < 1e-9, "slide off the drive by {slide:e} m");
+    // The drive as a cosine, X(t) = A cos(W t): it starts at X = A, at rest. The start
+    // moves the cart there along its rail (the correction in joint coordinates leaves
+    // the hinge alone), so the pendulum hangs at rest and theta'' follows
+    // X'' = -A W^2 cos(W t).
+    let cosine = Case::from_toml(&case_file("driven-cart-pendulum.toml").replace(
+        "omega = 6.283185307179586 }",
+        "omega = 6.283185307179586, phase = 1.5707963267948966 }",
+    ))
+    .expect("cosine case");
+    let reference = rk4_reference(
+        |t, th, _| (M * L * (-a * w * w * (w * t).cos()) * th.cos() - M * G * L * th.sin()) / J,
+        [0.0, 0.0],
+        1e-4,
+        100,
+        501,
+    );
+    let rec = run(&cosine);
+    assert!((rec[0].angles[0] - a).abs() < 1e-12, "{:?}", rec[0].angles);
+    assert!(rec[0].angles[1].abs() < 1e-12 && rec[0].rates[1].abs() < 1e-12);
+    compare_angle(&cosine, 1, &reference, "cosine-driven cart", &natural[..1]);
+    let mut jc = case.clone();
+    jc.solver.formulation = FormulationKind::JointCoordinates;
+    let err = run_case(&jc, &mut Vec::<Record>::new())
+        .err()
+        .map(|e| e.to_string())
+        .unwrap_or_default();
+    for want in ["drives.shaker", "index-1", "ggl", "index-3"] {
+        assert!(
+            err.contains(want),
+            "joint coordinates: {err:?} lacks {want}"
+        );
+    }
+}
+
+/// The pendulum as a free body, no joint at all, its pivot driven in x, y and z
+/// (x as the cart above, y and z held): three drive rows make the moving spherical
+/// joint, and the motion from the same impulsive start (the angular momentum about
+/// the pivot is unchanged) is the cart's planar swing, about y, read here from the
+/// tip's position, theta = atan2(-(x_tip - x_pivot), -(z_tip - z_pivot)). Bounds as
+/// in `runs`: the out-of-plane motion is zero by symmetry and stays at round-off.
+#[test]
+fn free_body_with_a_driven_point_swings_like_the_hinged_one() {
+    let text = r#"
+name = "driven-free-pendulum"
+gravity = [0.0, 0.0, -9.81]
+
+[[system.bodies]]
+name = "bob"
+mass = 1.0
+cg = [0.0, 0.0, -1.0]
+principal_inertia = [0.01, 0.01, 0.01]
+points = { pivot = [0.0, 0.0, 0.0], tip = [0.0, 0.0, -1.0] }
+vectors = { axis = [0.0, 1.0, 0.0] }
+
+[[system.drives]]
+name = "shaker"
+body = "bob"
+point = "pivot"
+x = { kind = "sine", amplitude = 0.2, omega = 6.283185307179586 }
+y = { kind = "zero" }
+z = { kind = "zero" }
+
+[solver]
+formulation = { kind = "index-1" }
+backend = { kind = "dopri5", rtol = 1e-10, atol = 1e-12 }
+t_end = 5.0
+output_dt = 0.01
+"#;
+    let case = Case::from_toml(text).expect("case");
+    let (model, _) = case.model().expect("model");
+    let slot = |name: &str| {
+        model
+            .slot_names
+            .iter()
+            .position(|n| n == name)
+            .unwrap_or_else(|| panic!("no slot {name} in {:?}", model.slot_names))
+    };
+    let (pivot, tip) = (slot("bob.pivot"), slot("bob.tip"));
+    let (a, w) = (0.2, 2.0 * std::f64::consts::PI);
+    let reference = rk4_reference(
+        |t, th, _| (M * L * (-a * w * w * (w * t).sin()) * th.cos() - M * G * L * th.sin()) / J,
+        [0.0, M * L * a * w / J],
+        1e-4,
+        100,
+        501,
+    );
+    for (f, b, bound) in runs()
+        .into_iter()
+        .filter(|r| r.0 != FormulationKind::JointCoordinates)
+    {
+        let mut c = case.clone();
+        c.solver.formulation = f;
+        c.solver.backend = b;
+        let rec = run(&c);
+        assert_eq!(rec.len(), reference.len());
+        let (mut err, mut off_plane) = (0.0f64, 0.0f64);
+        for (r, th) in rec.iter().zip(&reference) {
+            let d: Vec<f64> = (0..3)
+                .map(|k| r.q[3 * tip + k] - r.q[3 * pivot + k])
+                .collect();
+            err = err.max((f64::atan2(-d[0], -d[2]) - th).abs());
+            off_plane = off_plane.max(d[1].abs().max(r.q[3 * pivot + 1].abs()));
+        }
+        println!(
+            "driven free body, {} / {}: max |theta - Lagrange| = {err:.2e} rad, \
+             out of plane {off_plane:.1e} m",
+            f.name(),
+            b.name()
+        );
+        assert!(err < bound, "{}: {err:e} >= {bound:e}", f.name());
+        assert!(off_plane < 1e-9, "{}: out of plane {off_plane:e}", f.name());
+    }
 }
 
 /// The same pendulum on a support that pitches about the pivot by

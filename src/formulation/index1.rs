@@ -213,6 +213,43 @@ impl Index1 {
         Ok(self.buf[n..].to_vec())
     }
 
+    /// The velocities just after the constraints are imposed at `(q, t)` by an
+    /// impulse on a system moving with `qd`: `[M Phi_q^T; Phi_q 0] [q'+; mu] =
+    /// [M q'; -Phi_t]`, the velocities nearest `qd` in the kinetic-energy norm that
+    /// satisfy `Phi_q q'+ + Phi_t = 0` (`mu` is the impulse). A consistent start for
+    /// drives whose motion does not begin at rest.
+    pub fn impulsive_velocities(
+        &mut self,
+        t: f64,
+        q: &[f64],
+        qd: &[f64],
+    ) -> Result<Vec<f64>, ModelError> {
+        let n = self.model.nq();
+        let ok = match &mut self.solver {
+            Solver::Sparse(s) => s.factor(&self.model, q, None),
+            Solver::Dense(aug) => {
+                fill_dense(&self.model, q, aug);
+                true
+            }
+        };
+        if !ok {
+            return Err(singular(t));
+        }
+        let mut buf = vec![0.0; self.buf.len()];
+        let dim = buf.len();
+        self.model.mass_mul(qd, &mut buf[..n]);
+        self.model.phi_t(t, &mut buf[n..]);
+        for b in &mut buf[n..] {
+            *b = -*b;
+        }
+        self.solve(MatMut::from_column_major_slice_mut(&mut buf, dim, 1));
+        if buf.iter().any(|v| !v.is_finite()) {
+            return Err(singular(t));
+        }
+        buf.truncate(n);
+        Ok(buf)
+    }
+
     fn baumgarte(&self) -> bool {
         self.alpha != 0.0 || self.beta != 0.0
     }

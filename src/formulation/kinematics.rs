@@ -145,6 +145,14 @@ impl Tree {
     /// A body reached twice (a closed loop) is an error naming the formulations
     /// that can run it.
     pub fn new(model: &Model) -> Result<Self, ModelError> {
+        if let Some(d) = model.drives.first() {
+            return Err(ModelError::invalid(
+                format!("drives.{}", d.name),
+                "a driven point (a rheonomic constraint on the tree)",
+                "no drives for the joint-coordinate formulation; driven points run with \
+                 the index-1, ggl or index-3 formulations",
+            ));
+        }
         let nb = model.bodies.len();
         let is_root = |b: usize| b == ROOT || Some(b) == model.root_body;
         let mut body_joint = vec![None; nb];

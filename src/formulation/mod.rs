@@ -14,6 +14,7 @@ mod joint;
 pub mod kinematics;
 
 pub use dae::{Ggl, Index3};
+pub(crate) use index1::project as project_onto;
 pub use index1::Index1;
 pub use joint::JointCoordinates;
 

@@ -6,7 +6,7 @@
 //! Equations (design.md): `M q'' + Phi_q^T lambda = Q(q, q', t)`, `Phi(q, t) = 0`,
 //! with `M` constant. All constraints here are bilinear in `q` (rigid-body dot
 //! products, joint axis conditions) or linear (shared joint points, extra slots of a
-//! body, the prescribed root), so
+//! body, the prescribed root, the driven point coordinates), so
 //! `Phi_q` is linear in `q` and `(Phi_q q')_q q'` is exact and cheap.
 mod angle;
 mod body;
@@ -103,6 +103,23 @@ pub struct Root {
     pub axis: usize,
 }
 
+/// A driving constraint: one global coordinate of a material point follows a
+/// prescribed function of time, `e_axis . r_P(q) = reference + s(t)` (one row,
+/// rheonomic and linear in `q`).
+#[derive(Debug, Clone)]
+pub struct Drive {
+    /// Name, as in the case file (`drives.<name>.<axis>`).
+    pub name: String,
+    /// The material point, a linear combination of its body's slots.
+    pub point: Dir,
+    /// Global axis (0 x, 1 y, 2 z).
+    pub axis: usize,
+    /// The coordinate in the reference configuration (m).
+    pub reference: f64,
+    /// The displacement from it (m).
+    pub signal: Signal,
+}
+
 /// A point load on a body: force (N, global axes) at a material point.
 #[derive(Debug, Clone)]
 pub struct PointLoad {
@@ -143,6 +160,8 @@ pub struct Model {
     pub gravity: Vector3<f64>,
     /// Constant point loads.
     pub point_loads: Vec<PointLoad>,
+    /// Driving constraints on point coordinates (after the root rows in `Phi`).
+    pub drives: Vec<Drive>,
     /// External generalized forces in natural coordinates (for example air loads),
     /// set from outside between steps.
     pub external: Vec<f64>,
@@ -268,6 +287,7 @@ impl Model {
             loads: Vec::new(),
             gravity,
             point_loads: Vec::new(),
+            drives: Vec::new(),
             mass,
             q_gravity,
         };
@@ -280,7 +300,17 @@ impl Model {
     }
     /// Number of constraint equations.
     pub fn nc(&self) -> usize {
+        self.bilinear.len() + 3 * self.linear.len() + 3 * self.root.slots.len() + self.drives.len()
+    }
+    /// First row of the driving constraints in `Phi`.
+    pub fn drive_row(&self) -> usize {
         self.bilinear.len() + 3 * self.linear.len() + 3 * self.root.slots.len()
+    }
+    /// The model without its driving constraints (the tree that positions it).
+    pub fn without_drives(&self) -> Model {
+        let mut m = self.clone();
+        m.drives.clear();
+        m
     }
     /// Number of joint coordinates (degrees of freedom of the tree).
     pub fn ndof(&self) -> usize {
@@ -365,6 +395,10 @@ impl Model {
                 out[nb + 3 * i + k] = q[3 * s + k] - x[k];
             }
         }
+        let nd = self.drive_row();
+        for (i, d) in self.drives.iter().enumerate() {
+            out[nd + i] = d.point.eval(q)[d.axis] - d.reference - d.signal.eval(t).0;
+        }
     }
 
     /// Constraint Jacobian `Phi_q` (dense, nc x nq), overwritten.
@@ -398,6 +432,12 @@ impl Model {
                 f(nb + 3 * i + k, 3 * s + k, 1.0);
             }
         }
+        nb += 3 * self.root.slots.len();
+        for (i, d) in self.drives.iter().enumerate() {
+            for &(c, s) in &d.point.terms {
+                f(nb + i, 3 * s + d.axis, c);
+            }
+        }
     }
 
     /// The mass matrix as slot blocks `(row slot, column slot, value)`, each block
@@ -417,6 +457,10 @@ impl Model {
                 out[nb + 3 * i + k] = -v[k];
             }
         }
+        let nd = self.drive_row();
+        for (i, d) in self.drives.iter().enumerate() {
+            out[nd + i] = -d.signal.eval(t).1;
+        }
     }
 
     /// `gamma = -(Phi_q q')_q q' - 2 Phi_qt q' - Phi_tt`, the right-hand side of the
@@ -433,6 +477,10 @@ impl Model {
             for k in 0..3 {
                 out[nb + 3 * i + k] = a[k];
             }
+        }
+        let nd = self.drive_row();
+        for (i, d) in self.drives.iter().enumerate() {
+            out[nd + i] = d.signal.eval(t).2;
         }
     }
 

@@ -59,6 +59,21 @@ impl Signal {
         }
     }
 
+    /// A few words for `wingdyn check`.
+    pub fn describe(&self) -> String {
+        match self {
+            Signal::Zero => "held".into(),
+            Signal::Sine {
+                amplitude, omega, ..
+            } => format!(
+                "sine {amplitude} at {:.4} Hz",
+                omega / (2.0 * std::f64::consts::PI)
+            ),
+            Signal::Ramp { rate } => format!("ramp {rate}/s"),
+            Signal::Table { t, .. } => format!("table of {} points", t.len()),
+        }
+    }
+
     /// Value, first and second derivative at `t`.
     pub fn eval(&self, t: f64) -> (f64, f64, f64) {
         match self {
@@ -301,19 +316,8 @@ impl Motion {
                 let parts: Vec<String> = COMPONENTS
                     .iter()
                     .zip([x, y, z, roll, pitch, yaw])
-                    .filter_map(|(name, s)| match s {
-                        Signal::Zero => None,
-                        Signal::Sine {
-                            amplitude, omega, ..
-                        } => Some(format!(
-                            "{name} sine {amplitude} at {:.4} Hz",
-                            omega / (2.0 * std::f64::consts::PI)
-                        )),
-                        Signal::Ramp { rate } => Some(format!("{name} ramp {rate}/s")),
-                        Signal::Table { t, .. } => {
-                            Some(format!("{name} table of {} points", t.len()))
-                        }
-                    })
+                    .filter(|(_, s)| **s != Signal::Zero)
+                    .map(|(name, s)| format!("{name} {}", s.describe()))
                     .collect();
                 format!("rigid about {center:?}: {}", parts.join(", "))
             }
