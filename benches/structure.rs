@@ -50,5 +50,110 @@ fn structure(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, structure);
+/// The paper wing linearized about its static equilibrium,
+/// `theta'' = -M_bar^-1 K_bar (theta - theta_eq)`, from the same released-load start:
+/// the same ten modes and amplitudes, so Dopri5 takes about the same steps, but each
+/// evaluation is a 10 x 10 matrix-vector product (about 30 ns). Its time is the floor
+/// of the integrator's own work at this step count, whatever the structure costs.
+struct LinearWing {
+    a: Vec<f64>,
+    d: usize,
+}
+
+impl wingdyn::solver::Problem for LinearWing {
+    fn dim(&self) -> usize {
+        2 * self.d
+    }
+    fn form(&self) -> wingdyn::solver::Form {
+        wingdyn::solver::Form::Explicit
+    }
+    fn rhs(
+        &mut self,
+        _t: f64,
+        y: &[f64],
+        f: &mut [f64],
+    ) -> Result<(), wingdyn::solver::ProblemError> {
+        let d = self.d;
+        let (x, v) = y.split_at(d);
+        f[..d].copy_from_slice(v);
+        for i in 0..d {
+            let row = &self.a[i * d..(i + 1) * d];
+            f[d + i] = -row.iter().zip(x).map(|(a, x)| a * x).sum::<f64>();
+        }
+        Ok(())
+    }
+}
+
+fn linear_wing() -> (LinearWing, Vec<f64>) {
+    use faer::linalg::solvers::Solve;
+    use wingdyn::formulation::JointCoordinates;
+    let case = paper_wing();
+    let (model, _) = case.model().expect("model");
+    let theta0 = wingdyn::driver::initial_theta(&case, &model).expect("start");
+    let mut jc = JointCoordinates::new(model).expect("tree");
+    let eq = wingdyn::modes::static_equilibrium(&mut jc).expect("equilibrium");
+    let d = eq.len();
+    let zero = vec![0.0; d];
+    let mbar = jc.reduced(&eq, &zero, 0.0).0;
+    let mut k = faer::Mat::<f64>::zeros(d, d);
+    let mut th = eq.clone();
+    for j in 0..d {
+        let h = 1e-6;
+        th[j] = eq[j] + h;
+        let gp = jc.reduced(&th, &zero, 0.0).1;
+        th[j] = eq[j] - h;
+        let gm = jc.reduced(&th, &zero, 0.0).1;
+        th[j] = eq[j];
+        for i in 0..d {
+            k[(i, j)] = -(gp[i] - gm[i]) / (2.0 * h);
+        }
+    }
+    let a = mbar.llt(faer::Side::Lower).expect("M_bar > 0").solve(&k);
+    let a: Vec<f64> = (0..d * d).map(|i| a[(i / d, i % d)]).collect();
+    let mut y0: Vec<f64> = theta0.iter().zip(&eq).map(|(t, e)| t - e).collect();
+    y0.extend(zero);
+    (LinearWing { a, d }, y0)
+}
+
+/// What 1000 x real time would leave room for: the run at rtol 1e-8 with the
+/// integrator alone (the linearized wing) and with the ten `sin_cos` of the joint
+/// angles alone, per evaluation of the nonlinear run (111 770 evaluations).
+fn floor(c: &mut Criterion) {
+    use wingdyn::solver::solve;
+    let mut g = c.benchmark_group("paper_wing_floor");
+    g.sample_size(20);
+    let t_out: Vec<f64> = (1..=1000).map(|i| i as f64 * 0.01).collect();
+    let (_, y0) = linear_wing();
+    let method = wingdyn::rk::Dopri5::new(1e-8, 1e-10);
+    let stats = solve(&method, linear_wing().0, 0.0, &y0, &t_out, false)
+        .expect("linear run")
+        .stats;
+    eprintln!(
+        "linearized wing, Dopri5 rtol 1e-8, 10 s: {} steps, {} evaluations",
+        stats.steps, stats.rhs_evals
+    );
+    g.bench_function("linearized_wing_dopri5_rtol1e-8_10s", |b| {
+        b.iter_batched(
+            || linear_wing().0,
+            |p| solve(&method, p, 0.0, &y0, &t_out, false).expect("run"),
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    let angles: Vec<f64> = (0..10).map(|i| 0.01 * i as f64).collect();
+    g.bench_function("ten_sincos_x_111770", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for e in 0..111_770u32 {
+                for a in &angles {
+                    let (s, c) = black_box(a + e as f64 * 1e-9).sin_cos();
+                    acc += s + c;
+                }
+            }
+            acc
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, structure, floor);
 criterion_main!(benches);
