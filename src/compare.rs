@@ -32,7 +32,8 @@ pub struct CompareRow {
     pub max_phi: f64,
     /// Max |Phi_q q' + Phi_t| over the outputs.
     pub max_phi_dot: f64,
-    /// Max |E(t) + dissipated(t) - E(0)| / max(|E(0)|, kinetic scale) over the outputs.
+    /// Max |E(t) + dissipated(t) - prescribed work(t) - air work(t) - E(0)| /
+    /// max(|E(0)|, kinetic scale) over the outputs.
     pub energy_error: f64,
     /// Max over outputs and coordinates of |q - q_ref| (m), q_ref the tightest run.
     pub max_diff: f64,
@@ -99,7 +100,7 @@ fn energy_error(recs: &[Record]) -> f64 {
     recs.iter()
         .map(|r| {
             let work = r.aero.as_ref().map_or(0.0, |a| a.sample.work);
-            (r.energy.total() + r.dissipated - e0 - work).abs() / scale
+            (r.energy.total() + r.dissipated - r.prescribed_work - e0 - work).abs() / scale
         })
         .fold(0.0, f64::max)
 }

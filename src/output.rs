@@ -213,9 +213,14 @@ impl H5Writer {
         w.add("structure/energy/load", &[], scalar(|r| r.energy.load))?;
         w.add("structure/energy/dissipated", &[], scalar(|r| r.dissipated))?;
         w.add(
+            "structure/energy/prescribed_work",
+            &[],
+            scalar(|r| r.prescribed_work),
+        )?;
+        w.add(
             "structure/energy/total",
             &[],
-            scalar(|r| r.energy.total() + r.dissipated),
+            scalar(|r| r.energy.total() + r.dissipated - r.prescribed_work),
         )?;
         w.add("diagnostics/wall_time", &[], scalar(|r| r.wall))?;
         Ok(w)
@@ -422,6 +427,19 @@ impl H5Writer {
         Ok(())
     }
 
+    /// `/structure/drive_forces` (n, rows): the force of each drive row on its point
+    /// along its axis (N), labelled `<drive>.<axis>` in the attribute `drive_labels`
+    /// of `/structure`.
+    pub fn add_drives(&mut self, labels: &[String]) -> hdf5::Result<()> {
+        let g = self.file.group("structure")?;
+        set_text_attr(&g, "drive_labels", &labels.join(","))?;
+        self.add(
+            "structure/drive_forces",
+            &[labels.len()],
+            Box::new(|r, _, o| o.extend_from_slice(&r.drive_forces)),
+        )
+    }
+
     /// The open file (for extra groups such as /modes).
     pub fn file(&self) -> &File {
         &self.file
@@ -436,7 +454,7 @@ impl H5Writer {
             .as_ref()
             .map_or_else(Vec::new, |p| p.amplitudes(&r.angles));
         let d = Derived {
-            balance: total + r.dissipated - e0 - work,
+            balance: total + r.dissipated - r.prescribed_work - e0 - work,
             modal,
         };
         for c in &mut self.columns {

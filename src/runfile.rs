@@ -137,6 +137,14 @@ pub fn run_to_hdf5(
             }
         }
     }
+    if !model.drives.is_empty() {
+        let labels: Vec<String> = model
+            .drives
+            .iter()
+            .map(|d| format!("{}.{}", d.name, ["x", "y", "z"][d.axis]))
+            .collect();
+        w.add_drives(&labels).map_err(out_err)?;
+    }
     if let Some(tip) = model.bodies.last() {
         w.add_tip(tip.generators[0]).map_err(out_err)?;
     }

@@ -6,7 +6,7 @@ use std::time::Instant;
 use thiserror::Error;
 use wingdyn_solver::{Method, SolverError, Stats, Stepper};
 
-use crate::formulation::Structural;
+use crate::formulation::{Index1, Structural};
 use crate::model::{Energy, Model};
 
 /// One output record.
@@ -31,6 +31,13 @@ pub struct Record {
     /// Energy dissipated by the dampers since the start (J, trapezoidal rule over
     /// output steps).
     pub dissipated: f64,
+    /// Work done on the system by its prescribed motions, the root's `[motion]` and
+    /// the drives, since the start (J): the power of the rheonomic constraints,
+    /// `lambda^T Phi_t`, by the trapezoidal rule over the times it is sampled at.
+    /// 0 when nothing is prescribed to move.
+    pub prescribed_work: f64,
+    /// Force of each drive row on its point along the row's axis (N), `-lambda`.
+    pub drive_forces: Vec<f64>,
     /// Wall time since the start (s).
     pub wall: f64,
     /// Air loads, in coupled runs.
@@ -192,6 +199,61 @@ impl Dissipation {
     }
 }
 
+/// The multipliers of the rheonomic constraints (the prescribed root's rows and the
+/// drives), from the index-1 system at the sampled state (the same equations every
+/// formulation integrates, so their values agree to the integration tolerance), and
+/// the work they do, `int lambda^T Phi_t dt` (the constraint force `-Phi_q^T lambda`
+/// has power `-lambda^T Phi_q q' = lambda^T Phi_t` on the constraint manifold), by
+/// the trapezoidal rule over the samples.
+pub(crate) struct Prescribed {
+    index1: Option<Index1>,
+    phit: Vec<f64>,
+    last: Option<(f64, f64)>,
+    total: f64,
+}
+
+impl Prescribed {
+    /// For `model`; nothing is computed if nothing moves by prescription.
+    pub(crate) fn new(model: &Model) -> Self {
+        let moving = !model.root.motion.is_fixed() || !model.drives.is_empty();
+        Self {
+            index1: moving.then(|| Index1::new(model.clone(), 0.0, 0.0, false)),
+            phit: vec![0.0; model.nc()],
+            last: None,
+            total: 0.0,
+        }
+    }
+
+    /// Sample at `(t, q, q')` with `model`'s current external loads: the work so
+    /// far (J) and the drive forces (N). NaN if the augmented matrix is singular
+    /// there (the integration itself would have failed first).
+    pub(crate) fn sample(
+        &mut self,
+        model: &Model,
+        t: f64,
+        q: &[f64],
+        qd: &[f64],
+    ) -> (f64, Vec<f64>) {
+        let Some(i1) = self.index1.as_mut() else {
+            return (0.0, Vec::new());
+        };
+        i1.model_mut().external.copy_from_slice(&model.external);
+        let (power, forces) = match i1.multipliers(t, q, qd) {
+            Ok(lambda) => {
+                model.phi_t(t, &mut self.phit);
+                let p = lambda.iter().zip(&self.phit).map(|(l, p)| l * p).sum();
+                (p, lambda[model.drive_row()..].iter().map(|l| -l).collect())
+            }
+            Err(_) => (f64::NAN, vec![f64::NAN; model.drives.len()]),
+        };
+        if let Some((tp, pp)) = self.last {
+            self.total += 0.5 * (power + pp) * (t - tp);
+        }
+        self.last = Some((t, power));
+        (self.total, forces)
+    }
+}
+
 /// The structural part of a record at `(t, q, q')` (no air loads).
 pub(crate) fn structural_record(
     model: &Model,
@@ -199,10 +261,13 @@ pub(crate) fn structural_record(
     q: &[f64],
     qd: &[f64],
     dissipated: f64,
+    prescribed: (f64, Vec<f64>),
     wall: f64,
 ) -> Record {
     let (phi_norm, phid_norm) = constraint_norms(model, t, q, qd);
     Record {
+        prescribed_work: prescribed.0,
+        drive_forces: prescribed.1,
         t,
         angles: model.joint_angles(q),
         rates: model.joint_rates(q, qd),
@@ -233,6 +298,7 @@ pub fn run<P: Structural, M: Method>(
     let mut q = vec![0.0; n];
     let mut qd = vec![0.0; n];
     let mut dissipation = Dissipation::default();
+    let mut prescribed = Prescribed::new(stepper.problem().model());
     let mut records = 0;
     let mut emit = |stepper: &mut M::Stepper<P>, records: &mut usize| -> Result<(), RunError> {
         let t = stepper.t();
@@ -241,7 +307,16 @@ pub fn run<P: Structural, M: Method>(
         p.natural(t, &y, &mut q, &mut qd);
         let model = p.model();
         let dissipated = dissipation.sample(model, t, &q, &qd);
-        let r = structural_record(model, t, &q, &qd, dissipated, start.elapsed().as_secs_f64());
+        let work = prescribed.sample(model, t, &q, &qd);
+        let r = structural_record(
+            model,
+            t,
+            &q,
+            &qd,
+            dissipated,
+            work,
+            start.elapsed().as_secs_f64(),
+        );
         *records += 1;
         sink.record(&r)
             .map_err(|message| RunError::Output { t, message })?;

@@ -19,7 +19,8 @@ def main(path):
         assert n >= 2 and t[0] == 0.0 and np.all(np.diff(t) > 0), "time"
         q = f["structure/q"]
         assert q.shape[0] == n and q.shape[1] % 3 == 0, q.shape
-        for name in ["qd", "joint_angles", "joint_rates", "constraint_position", "constraint_velocity"]:
+        for name in ["qd", "joint_angles", "joint_rates", "constraint_position", "constraint_velocity",
+                     "energy/prescribed_work"]:
             assert f["structure/" + name].shape[0] == n, name
         e = f["structure/energy/total"][:]
         toml = f["case"].attrs["toml"]
@@ -30,13 +31,25 @@ def main(path):
         if "aero" not in f:
             if not moving:
                 # Undamped free vibration: energy conserved to the integration
-                # tolerance. (A prescribed root motion or a drive does work on
-                # the system.)
+                # tolerance.
                 assert np.max(np.abs(e - e[0])) <= 1e-6 * max(abs(e[0]), 1.0), "energy"
+            else:
+                # A prescribed root motion or a drive does work, which the total
+                # subtracts: balanced to the trapezoidal rule's error over the
+                # outputs (about 1e-3 of the work at 100 outputs per second).
+                w = np.max(np.abs(f["structure/energy/prescribed_work"][:]))
+                assert w > 0 and np.max(np.abs(e - e[0])) <= 3e-3 * w, "energy balance"
         else:
             check_coupled(f, n)
         assert np.max(f["structure/constraint_position"][:]) < 1e-8, "constraints"
         assert f["diagnostics"].attrs["steps"] > 0
+        if "drives" in case.get("system", {}):
+            labels = f["structure"].attrs["drive_labels"]
+            labels = (labels.decode() if isinstance(labels, bytes) else labels).split(",")
+            assert f["structure/drive_forces"].shape == (n, len(labels)), "drive forces"
+            assert np.all(np.isfinite(f["structure/drive_forces"][:])), "drive forces"
+            assert "modes" not in f, "modes of a driven system"
+
         if "modal" in f:
             m = f["modal/frequencies_hz"].size
             assert f["modal/amplitudes"].shape == (n, m)

@@ -204,10 +204,29 @@ fn driven_cart_pendulum_matches_the_shaken_pendulum_equation() {
         100,
         501,
     );
-    let rec = run(&cosine);
-    assert!((rec[0].angles[0] - a).abs() < 1e-12, "{:?}", rec[0].angles);
-    assert!(rec[0].angles[1].abs() < 1e-12 && rec[0].rates[1].abs() < 1e-12);
+    let rc = run(&cosine);
+    assert!((rc[0].angles[0] - a).abs() < 1e-12, "{:?}", rc[0].angles);
+    assert!(rc[0].angles[1].abs() < 1e-12 && rc[0].rates[1].abs() < 1e-12);
     compare_angle(&cosine, 1, &reference, "cosine-driven cart", &natural[..1]);
+    // The drive's force on the cart: the rail takes no force along x and the hinge
+    // is internal, so it is the rate of the x-momentum, F = m_c X'' + m x_G'' with
+    // x_G = X - l sin(theta): F = (m_c + m) X'' - m l (theta'' cos - theta'^2 sin),
+    // theta'' from the equation of motion. The multipliers come from the index-1
+    // system at each recorded state, so they carry the state's integration error
+    // (1e-11 rad here): bound 1e-8 of the largest force.
+    let mc = 2.0;
+    let mut worst: f64 = 0.0;
+    let mut fmax: f64 = 0.0;
+    for r in &rec {
+        let (th, thd) = (r.angles[1], r.rates[1]);
+        let xdd = -a * w * w * (w * r.t).sin();
+        let thdd = (M * L * xdd * th.cos() - M * G * L * th.sin()) / J;
+        let f = (mc + M) * xdd - M * L * (thdd * th.cos() - thd * thd * th.sin());
+        worst = worst.max((r.drive_forces[0] - f).abs());
+        fmax = fmax.max(f.abs());
+    }
+    println!("driven cart: drive force off the momentum balance by {worst:.2e} N of {fmax:.2} N");
+    assert!(fmax > 1.0 && worst < 1e-8 * fmax, "{worst:e} N of {fmax} N");
     let mut jc = case.clone();
     jc.solver.formulation = FormulationKind::JointCoordinates;
     let err = run_case(&jc, &mut Vec::<Record>::new())
@@ -492,5 +511,63 @@ output_dt = 0.01
         );
         assert!(err < bound, "{}: {err:e}", f.name());
         assert!(phid < 1e-5, "{}: velocity constraints {phid:e}", f.name());
+    }
+}
+
+/// The energy balance of a prescribed motion: E(t) + dissipated(t) - W(t) = E(0),
+/// with W the work of the rheonomic constraints (`Record::prescribed_work`, the
+/// trapezoidal rule over the output times of the power lambda^T Phi_t). Its error is
+/// the trapezoidal rule's, O(dt^2): halving the output step must divide it by about
+/// 4 (3 to 5 allowed), which a wrong sign or a missing term, an O(1) error that does
+/// not shrink, would not do. Its size, (T dt^2 / 12) max |P''|, is about 1e-3 of the
+/// work at dt = 0.01 s for these 1 Hz motions (bound 3e-3). On the shaken pendulum (root motion; joint coordinates,
+/// the multipliers from the index-1 system at the recorded states) and on the
+/// driven cart (a drive; index-1).
+#[test]
+fn prescribed_work_closes_the_energy_balance() {
+    for (file, f) in [
+        ("shaken-pendulum.toml", FormulationKind::JointCoordinates),
+        (
+            "driven-cart-pendulum.toml",
+            FormulationKind::Index1 {
+                alpha: 0.0,
+                beta: 0.0,
+                projection: true,
+            },
+        ),
+    ] {
+        let mut case = Case::from_toml(&case_file(file)).expect("case");
+        case.solver.formulation = f;
+        case.solver.t_end = 2.0;
+        let mut errs = vec![];
+        for dt in [0.01, 0.005] {
+            case.solver.output_dt = dt;
+            let rec = run(&case);
+            let e0 = rec[0].energy.total();
+            let work = rec
+                .iter()
+                .map(|r| r.prescribed_work.abs())
+                .fold(0.0, f64::max);
+            let err = rec
+                .iter()
+                .map(|r| (r.energy.total() + r.dissipated - r.prescribed_work - e0).abs())
+                .fold(0.0, f64::max);
+            println!(
+                "{file}, output every {dt} s: balance error {err:.3e} J, |W| up to {work:.3} J"
+            );
+            assert!(
+                work > 0.1,
+                "{file}: the motion does hardly any work ({work})"
+            );
+            errs.push((err, work));
+        }
+        let ratio = errs[0].0 / errs[1].0;
+        for (err, work) in errs {
+            assert!(err < 3e-3 * work, "{file}: {err:e} J of {work} J");
+        }
+        assert!(
+            (3.0..5.0).contains(&ratio),
+            "{file}: error ratio {ratio} on halving dt"
+        );
     }
 }

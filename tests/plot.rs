@@ -7,6 +7,16 @@ use std::process::Command;
 use wingdyn::aero_case::write_history;
 use wingdyn_aero::{run_prescribed, AeroConfig};
 
+/// The tests run on parallel threads of one process, and HDF5 locks the files it
+/// opens (flock) on descriptors a spawned child inherits: a `wingdyn` started by one
+/// test while another has a file open holds that file's lock until it exits, and the
+/// other test's next open fails ("unable to lock file"). The tests take turns.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("wingdyn-plot-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
@@ -33,6 +43,7 @@ fn assert_png(p: &std::path::Path) {
 
 #[test]
 fn plots_one_and_two_files() {
+    let _turn = serial();
     let a = aero_file("alpha4", 4.0);
     let b = aero_file("alpha2", 2.0);
     let dir = tmp("one");
@@ -56,6 +67,7 @@ fn plots_one_and_two_files() {
 
 #[test]
 fn an_unreadable_file_names_its_path() {
+    let _turn = serial();
     let bad = tmp("not-hdf5.h5");
     std::fs::write(&bad, "plain text").unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_wingdyn"))

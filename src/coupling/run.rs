@@ -26,7 +26,9 @@ use wingdyn_solver::{Method, Stepper};
 use super::LatticeMap;
 use crate::formulation::Structural;
 use crate::model::ModelError;
-use crate::sim::{structural_record, AeroRecord, AeroSample, Dissipation, RunError, Sink, Summary};
+use crate::sim::{
+    structural_record, AeroRecord, AeroSample, Dissipation, Prescribed, RunError, Sink, Summary,
+};
 
 /// A coupled run failed in the aerodynamics.
 #[derive(Debug, thiserror::Error)]
@@ -261,6 +263,7 @@ pub fn run_coupled<P: Structural, M: Method>(
     let aero_err = |t: f64, source: AeroError| RunError::Aero(AeroFailure { t, source });
     let mut work = 0.0;
     let mut dissipation = Dissipation::default();
+    let mut prescribed = Prescribed::new(stepper.problem().model());
     let mut records = 0;
     let mut outputs = 0;
     let mut f_prev: Option<Vec<f64>> = None;
@@ -283,6 +286,7 @@ pub fn run_coupled<P: Structural, M: Method>(
         let f_now = lp.generalized(t, &loads)?;
         let model = stepper.problem().model();
         let dissipated = dissipation.sample(model, t, &lp.q, &lp.qd);
+        let work_prescribed = prescribed.sample(model, t, &lp.q, &lp.qd);
         if k % output_every == 0 || k == steps {
             let (body_forces, body_moments) =
                 c.map.body_loads(&lp.q, &lp.nodes, &loads.node_forces);
@@ -300,6 +304,7 @@ pub fn run_coupled<P: Structural, M: Method>(
                 &lp.q,
                 &lp.qd,
                 dissipated,
+                work_prescribed,
                 start.elapsed().as_secs_f64(),
             );
             r.aero = Some(Box::new(AeroRecord {
