@@ -6,7 +6,7 @@ use serde::Serialize;
 
 use crate::case::{BackendConfig, Case};
 use crate::driver::run_case;
-use crate::formulation::FormulationKind;
+use crate::formulation::{FormulationKind, JointCoordinates};
 use crate::sim::Record;
 
 /// One row of the comparison.
@@ -85,9 +85,9 @@ pub fn sensible(f: &FormulationKind, b: &BackendConfig) -> bool {
     }
 }
 
-/// Largest |E(t) + D(t) - E(0) - W(t)| over the run, relative to the energy scale,
-/// where W is the work of the air loads in a coupled run (0 otherwise). (With a
-/// prescribed root motion the fuselage also does work, which this does not count.)
+/// Largest |E(t) + D(t) - P(t) - E(0) - W(t)| over the run, relative to the energy
+/// scale, where P is the work of the prescribed motions and W that of the air loads
+/// in a coupled run (0 otherwise).
 fn energy_error(recs: &[Record]) -> f64 {
     let Some(first) = recs.first() else {
         return f64::NAN;
@@ -112,14 +112,30 @@ fn run_one(case: &Case) -> Result<(Vec<Record>, crate::sim::Summary, f64), Strin
     Ok((recs, s, start.elapsed().as_secs_f64()))
 }
 
-/// Run the reference (joint coordinates, Dopri5 at `ref_rtol`) and every pair.
+/// The reference run's formulation: joint coordinates, or index-1 with projection
+/// for a model they cannot take (a closed loop or a driven point).
+pub fn reference_formulation(case: &Case) -> Result<FormulationKind, String> {
+    let (model, _) = case.model().map_err(|e| e.to_string())?;
+    Ok(match JointCoordinates::new(model) {
+        Ok(_) => FormulationKind::JointCoordinates,
+        Err(_) => FormulationKind::Index1 {
+            alpha: 0.0,
+            beta: 0.0,
+            projection: true,
+        },
+    })
+}
+
+/// Run the reference (Dopri5 at `ref_rtol`: joint coordinates, or index-1 with
+/// projection for a model they cannot take, a closed loop or a driven point) and
+/// every pair.
 pub fn compare(
     case: &Case,
     pairs: &[(FormulationKind, BackendConfig)],
     ref_rtol: f64,
 ) -> Result<Vec<CompareRow>, String> {
     let mut reference = case.clone();
-    reference.solver.formulation = FormulationKind::JointCoordinates;
+    reference.solver.formulation = reference_formulation(case)?;
     reference.solver.backend = BackendConfig::Dopri5 {
         rtol: ref_rtol,
         atol: ref_rtol * 1e-2,

@@ -114,7 +114,8 @@ enum Command {
         /// Step of the fixed-step backend (s).
         #[arg(long, default_value_t = 1e-4)]
         rk4_dt: f64,
-        /// Relative tolerance of the reference run (joint coordinates, Dopri5).
+        /// Relative tolerance of the reference run (Dopri5; joint coordinates, or
+        /// index-1 for closed loops and driven points).
         #[arg(long, default_value_t = 1e-11)]
         ref_rtol: f64,
         /// End time in s (overrides solver.t_end).
@@ -466,9 +467,10 @@ fn cmd_compare(
         );
     } else {
         out!(
-            "{}: t_end = {} s, reference: joint coordinates / dopri5 at rtol {ref_rtol:e}",
+            "{}: t_end = {} s, reference: {} / dopri5 at rtol {ref_rtol:e}",
             case.name,
-            case.solver.t_end
+            case.solver.t_end,
+            wingdyn::compare::reference_formulation(&case)?.name()
         );
         out!("{}", format_table(&rows));
     }
