@@ -166,15 +166,9 @@ pub(crate) fn constraint_norms(model: &Model, t: f64, q: &[f64], qd: &[f64]) -> 
     let m = model.nc();
     let mut phi = vec![0.0; m];
     model.phi(q, t, &mut phi);
-    let mut phi_q = faer::Mat::zeros(m, model.nq());
-    model.phi_q(q, &mut phi_q);
     let mut rate = vec![0.0; m];
     model.phi_t(t, &mut rate);
-    for r in 0..m {
-        for j in 0..model.nq() {
-            rate[r] += phi_q[(r, j)] * qd[j];
-        }
-    }
+    model.for_phi_q(q, |r, j, v| rate[r] += v * qd[j]);
     let max = |v: &[f64]| v.iter().fold(0.0f64, |a, b| a.max(b.abs()));
     (max(&phi), max(&rate))
 }
