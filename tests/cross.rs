@@ -6,11 +6,13 @@
 //! (index-2) DAE with IDA (diffsol's own test suites accept 15-20 x tol; GGL / IDA
 //! measures 0.7-3 x here); 50 x rtol for diffsol's ESDIRK34, whose local errors on
 //! undamped oscillations add up over the steps (backends/diffsol tests measure 25 x
-//! on one period of an oscillator); 60 x rtol for the index-3 DAE with IDA, whose
-//! velocities IDA controls only to about rtol / h (backends/ida scales their error
-//! weights by h to converge at all on index 3), so that the positions drift more
-//! (measured 14 x on the cantilever and 27 x on the paper wing at rtol 1e-6). RK4
-//! with a fixed step is held to its own truncation error instead.
+//! on one period of an oscillator); 120 x rtol for the index-3 DAE with IDA, whose
+//! velocities IDA does not control: backends/ida scales their error weights by h
+//! and leaves them out of the local error test (without that the error test on
+//! them stopped the conical pendulum), so that the positions drift more (measured
+//! 60 x on the cantilever and 37 x on the paper wing at rtol 1e-6; 14 x and 27 x
+//! while the velocities were in the error test). RK4 with a fixed step is held to
+//! its own truncation error instead.
 use wingdyn::case::{BackendConfig, Case};
 use wingdyn::compare::{all_formulations, sensible};
 use wingdyn::driver::run_case;
@@ -81,7 +83,7 @@ fn check_all(base: &Case, rtol: f64) {
             }
             let factor = match (f, b) {
                 (_, BackendConfig::DiffsolSdirk { .. }) => 50.0,
-                (FormulationKind::Index3, _) => 60.0,
+                (FormulationKind::Index3, _) => 120.0,
                 _ => 20.0,
             };
             let mut c = base.clone();
@@ -130,6 +132,66 @@ fn all_pairs_agree_on_the_cantilever() {
 #[test]
 fn all_pairs_agree_on_the_paper_wing() {
     check_all(&case("paper-wing.toml", 1.0, 0.01), 1e-6);
+}
+
+/// The DAE forms with IDA on the two bundled systems that index-3 / IDA did not run
+/// (cases/slider-spring.toml: a prismatic slider released 0.1 m from the spring's
+/// rest length, where the corrector failed at t = 0; cases/spherical-pendulum.toml:
+/// the conical pendulum on a spherical joint, step-size underflow at t = 0.04-0.44 s
+/// depending on rtol), against joint coordinates / Dopri5 at rtol 1e-12. The
+/// pendulum runs 1 s, the slider 0.45 s, before its 5 N step load at 0.5 s: nothing
+/// restarts the integration at the jump, and over 1 s both DAE forms lose accuracy
+/// there (GGL 52 x, index-3 84 x rtol at 1e-6; 25 x and 1057 x at 1e-8). Measured at
+/// rtol 1e-6 / 1e-8: slider GGL 24 x / 16 x, index-3 97 x / 85 x; conical pendulum
+/// GGL 0.7 x / 20 x, index-3 43 x / 40 x. Bounds about twice the largest: 50 x rtol
+/// for GGL and 200 x for index-3 (whose velocities IDA does not control, as in
+/// `check_all`).
+#[cfg(feature = "ida")]
+#[test]
+fn dae_forms_with_ida_on_the_slider_and_the_conical_pendulum() {
+    for (name, t_end) in [
+        ("slider-spring.toml", 0.45),
+        ("spherical-pendulum.toml", 1.0),
+    ] {
+        let base = case(name, t_end, 0.01);
+        let mut reference = base.clone();
+        reference.solver.formulation = FormulationKind::JointCoordinates;
+        reference.solver.backend = BackendConfig::Dopri5 {
+            rtol: 1e-12,
+            atol: 1e-14,
+        };
+        let refs = run(&reference).unwrap();
+        for rtol in [1e-6, 1e-8] {
+            for (f, factor) in [
+                (FormulationKind::Ggl, 50.0),
+                (FormulationKind::Index3, 200.0),
+            ] {
+                let mut c = base.clone();
+                c.solver.formulation = f;
+                c.solver.backend = BackendConfig::Ida {
+                    rtol,
+                    atol: rtol * 1e-3,
+                    max_order: 5,
+                };
+                let recs =
+                    run(&c).unwrap_or_else(|e| panic!("{name}, {} at {rtol:e}: {e}", f.name()));
+                assert_eq!(recs.len(), refs.len(), "{name}, {}", f.name());
+                let err = relative_error(&recs, &refs);
+                let phi = recs.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
+                println!(
+                    "{}: {} / ida at rtol {rtol:e}: error {err:.2e} ({:.1} x rtol), max |Phi| {phi:.1e}",
+                    base.name,
+                    f.name(),
+                    err / rtol
+                );
+                assert!(
+                    err < factor * rtol,
+                    "{name}, {} at {rtol:e}: {err:e} > {factor} x rtol",
+                    f.name()
+                );
+            }
+        }
+    }
 }
 
 /// Pairs that make no sense are refused by the interface with an error that says
@@ -186,10 +248,11 @@ fn nonsensical_pairs_are_refused() {
 /// first, 1 s; the two-body chain is the smallest that stopped at t = 0 before the
 /// first-step error weights were fixed, issue #4). GGL agrees with the reference
 /// within 20 x rtol (measured 4.4 and 6.9 x) and keeps both constraint levels.
-/// Index-3 is looser: IDA can only control its velocities to about rtol / h (the
-/// error weights of backends/ida scale them by h, the price of converging at all on
-/// index 3), so it is held to 2e-4 relative (measured 1.5e-5 and 2.7e-5) and 1e-6 m
-/// in the position constraints (measured 7.6e-8 and 3.4e-8).
+/// Index-3 is looser: IDA does not control its velocities (backends/ida scales their
+/// error weights by h, the price of converging at all on index 3, and leaves them
+/// out of the local error test), so it is held to 2e-4 relative (measured 1.4e-5
+/// and 1.3e-4; 1.5e-5 and 2.7e-5 while the velocities were in the error test) and
+/// 1e-6 m in the position constraints (measured 2.9e-8 and 1.7e-8).
 #[cfg(feature = "ida")]
 #[test]
 fn dae_forms_with_ida_on_pendulums() {

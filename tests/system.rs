@@ -404,9 +404,11 @@ time = { kind = "table", t = [0.0, 2.0], value = [0.0, 1.0] }
 
 /// GGL with IDA: 20 x rtol, the bound of tests/cross.rs (measured 4.7e-9).
 const GGL_BOUND: f64 = 2e-8;
-/// Index-3 with IDA: its velocities are only controlled to about rtol / h
-/// (tests/cross.rs), so 10 x the measured 1.9e-6.
-const INDEX3_BOUND: f64 = 2e-5;
+/// Index-3 with IDA: its velocities are not controlled (their error weights are
+/// scaled by h and they are left out of IDA's error test; tests/cross.rs), so about
+/// 2 x the measured 1.5e-5 (1.9e-6 while the velocities were in the error test,
+/// which stopped the conical pendulum).
+const INDEX3_BOUND: f64 = 3e-5;
 
 /// The bundled double pendulum (cases/double-pendulum.toml), released from the
 /// horizontal: energy is conserved to 1e-8 (measured 2.4e-10) of the potential-energy scale m g L over
@@ -857,12 +859,14 @@ parent_point = "b"
 
 /// The undamped spring-mass slider (its spring anchored at an extra point of the
 /// ground) in the natural-coordinate formulations: index-1 with projection on
-/// Dopri5, and GGL on IDA. The anchor is prescribed with the ground, so it must carry
+/// Dopri5, GGL and index-3 on IDA. The anchor is prescribed with the ground, so it must carry
 /// no tie row of its own: before that fix the constraint rows were redundant (29 for
 /// 27 coordinates and 1 degree of freedom) and every DAE form failed at t = 0.
 /// Reference: x0 cos(omega t), omega = 10 rad/s; tolerance 1e-7 m at rtol 1e-9
-/// (index-1) and 1e-5 m at rtol 1e-7 (GGL, whose BDF error is one order above rtol
-/// times the 0.1 m amplitude, accumulated over three periods).
+/// (index-1) and 1e-5 m at rtol 1e-7 (GGL and index-3 with IDA, whose BDF error is
+/// one order above rtol times the 0.1 m amplitude, accumulated over three periods;
+/// measured 3.5e-10, 8.5e-7 and 3.2e-6 m). Index-3 stopped at t = 0 here until its
+/// first step was chosen with the h-scaled error weights (backends/ida).
 #[test]
 fn spring_mass_slider_in_the_dae_forms() {
     let (k, m, x0) = (200.0f64, 2.0f64, -0.1f64);
@@ -885,6 +889,15 @@ fn spring_mass_slider_in_the_dae_forms() {
     if cfg!(feature = "ida") {
         pairs.push((
             FormulationKind::Ggl,
+            wingdyn::case::BackendConfig::Ida {
+                rtol: 1e-7,
+                atol: 1e-9,
+                max_order: 5,
+            },
+            1e-5,
+        ));
+        pairs.push((
+            FormulationKind::Index3,
             wingdyn::case::BackendConfig::Ida {
                 rtol: 1e-7,
                 atol: 1e-9,

@@ -38,16 +38,27 @@
 //! start). This is the scaling of RADAU5 (Hairer & Wanner, Solving ODEs II, VII.8);
 //! without it IDA's Newton test on the multipliers, whose round-off grows like
 //! `h^-2`, fails as soon as the step is small (the index-3 pendulum stops at
-//! t = 7e-8). The price: the velocities of an index-3 problem are controlled only to
-//! about `rtol / h`; prefer the GGL (index-2) or an index-1 form where accuracy of
-//! the velocities matters.
+//! t = 7e-8). With `suppress_algebraic_error` the velocities of an index-3 form
+//! (`p = 1`) also leave the local error test, as the multipliers do (the usual
+//! treatment of index-3 systems in BDF codes; Brenan, Campbell & Petzold, Numerical
+//! Solution of Initial-Value Problems in DAEs, 1996): after a step
+//! change their error estimate is of order (position correction) / h, which the
+//! weight h does not shrink, so that on the conical pendulum the retries of a
+//! rejected step ran down to the minimum step (t = 0.04-0.44 s, whatever rtol). The
+//! price: the velocities of an index-3 problem are not controlled, only the
+//! positions; prefer the GGL (index-2) or an index-1 form where accuracy of the
+//! velocities matters.
 //!
 //! IDA evaluates the error weights of its first step (after `init` and after every
 //! re-initialisation) before it has chosen that step, and keeps them through all
 //! retries of the first step. The wrapper therefore chooses the first step itself
 //! (IDA's rule: `0.001 |t_out - t0|`, reduced so that the weighted norm of `h y'` over
-//! the differential components is 0.5; or [`Ida::h0`]; clipped to [`Ida::h_max`]),
-//! passes it to `IDASetInitStep`, and scales the first weights with it. (Scaled with
+//! the differential components, with the weights `h^p / (rtol |y| + atol)` of that
+//! step, is 0.5; or [`Ida::h0`]; clipped to [`Ida::h_max`]), passes it to
+//! `IDASetInitStep`, and scales the first weights with it. (With unscaled weights a
+//! start with nonzero accelerations, the index-3 velocities' `y'`, gave steps of
+//! 1e-12 s and less, where the iteration matrix, conditioned like h^-3, has exact
+//! zero pivots: the LU failed at every retry and IDA stopped at t = 0.) (Scaled with
 //! IDA's current step, zero at that point, the multipliers and index-3 velocities
 //! were weighted as for h = 1; their round-off, of order `eps / h`, then failed every
 //! Newton test and IDA stopped at t = 0 with the step at its minimum on every chain of
@@ -114,8 +125,9 @@ pub struct Ida {
     pub h_max: Option<f64>,
     /// First step; `None` lets IDA choose.
     pub h0: Option<f64>,
-    /// Leave the algebraic components out of the error test; `None` chooses `true`
-    /// for index >= 2 forms and `false` otherwise.
+    /// Leave the algebraic components (and for index 3 the velocities, the
+    /// components whose error weights are scaled by h) out of the error test;
+    /// `None` chooses `true` for index >= 2 forms and `false` otherwise.
     pub suppress_algebraic_error: Option<bool>,
 }
 

@@ -272,7 +272,7 @@ pub struct IdaStepper<P: Problem> {
     yp: Vector,
     /// Scratch vector for IDAGetDky (written through the C side from `&self`).
     dky: Vector,
-    _id: Vector,
+    id: Vector,
     user: Box<UserData<P>>,
     ctx: Context,
     opts: Ida,
@@ -375,7 +375,7 @@ impl<P: Problem> IdaStepper<P> {
             y,
             yp,
             dky,
-            _id: id,
+            id,
             user,
             ctx,
             opts,
@@ -391,6 +391,20 @@ impl<P: Problem> IdaStepper<P> {
         if index >= 2 {
             s.high_index_yp(&differential)?;
             s.user.h_power = s.index_powers(&differential)?;
+            if suppress && index >= 3 {
+                // The index-2 components of an index-3 form (the velocities) leave
+                // the local error test with the algebraic ones (IDA's id vector only
+                // masks that test): their error estimate after a step change is
+                // of order (position correction) / h, so with weights h / tol it
+                // does not shrink with the step, and the retries of a rejected step
+                // ran down to the minimum step (the conical pendulum).
+                let id = s.id.as_mut_slice();
+                for (v, &p) in id.iter_mut().zip(&s.user.h_power) {
+                    if p > 0 {
+                        *v = 0.0;
+                    }
+                }
+            }
         }
         let m = s.mem.raw();
         s.user.mem = m;
@@ -420,7 +434,7 @@ impl<P: Problem> IdaStepper<P> {
             if let Some(h) = opts.h0 {
                 s.check(sun::IDASetInitStep(m, h))?;
             }
-            s.check(sun::IDASetId(m, s._id.raw()))?;
+            s.check(sun::IDASetId(m, s.id.raw()))?;
             s.check(sun::IDASetSuppressAlg(m, suppress as c_int))?;
         }
         if index <= 1 {
@@ -709,6 +723,11 @@ impl<P: Problem> IdaStepper<P> {
     /// step IDA itself would choose (`0.001 |t_stop - t|`, or less so that the
     /// weighted norm of `h y'` over the differential components is 0.5; IDA guide,
     /// section on the initial step), or `h0` when given, clipped to `h_max`. The
+    /// norm is taken with the weights of that step, `h^p / (rtol |y| + atol)`:
+    /// with the unscaled weights the accelerations of a loaded start (the index-3
+    /// velocities' `y'`, 10 m/s^2 on the slider, atol 1e-11) gave h = 4.5e-12 s,
+    /// where the iteration matrix (condition ~ h^-3, 4e31) has exact zero pivots,
+    /// the LU failed at every retry (SUNLS_LUFACT_FAIL) and IDA stopped at t = 0. The
     /// error-weight callback scales the weights of the first step with it: IDA
     /// evaluates them before it has chosen the step and keeps them through every
     /// retry of the first step, so with the current step (zero at that point) the
@@ -723,17 +742,32 @@ impl<P: Problem> IdaStepper<P> {
                 let y = self.y.as_slice();
                 let yp = self.yp.as_slice();
                 let differential = self.user.problem.differential();
-                let mut sum = 0.0;
-                for i in 0..self.n {
-                    if differential[i] {
-                        let w = 1.0 / (self.opts.rtol * y[i].abs() + self.opts.atol);
-                        sum += (yp[i] * w).powi(2);
+                let powers = &self.user.h_power;
+                let (rtol, atol, n) = (self.opts.rtol, self.opts.atol, self.n);
+                // The weighted norm of h y' with the weights this step will use,
+                // h^p / (rtol |y| + atol) (increasing in h).
+                let norm = |h: f64| {
+                    let hw = h.min(1.0);
+                    let mut sum = 0.0;
+                    for i in (0..n).filter(|&i| differential[i]) {
+                        let w = hw.powi(i32::from(powers[i])) / (rtol * y[i].abs() + atol);
+                        sum += (h * yp[i] * w).powi(2);
                     }
-                }
-                let ypnorm = (sum / self.n as f64).sqrt();
+                    (sum / n as f64).sqrt()
+                };
                 let mut h = 1e-3 * tdist;
-                if ypnorm > 0.5 / h {
-                    h = 0.5 / ypnorm;
+                if norm(h) > 0.5 {
+                    // Bisection on log h for norm(h) = 0.5.
+                    let (mut lo, mut hi) = (h * 1e-30, h);
+                    while hi > lo * (1.0 + 1e-6) {
+                        let mid = (lo * hi).sqrt();
+                        if norm(mid) > 0.5 {
+                            hi = mid;
+                        } else {
+                            lo = mid;
+                        }
+                    }
+                    h = lo;
                 }
                 h
             }
