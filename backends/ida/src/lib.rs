@@ -42,9 +42,10 @@
 //! (`p = 1`) also leave the local error test, as the multipliers do (the usual
 //! treatment of index-3 systems in BDF codes; Brenan, Campbell & Petzold, Numerical
 //! Solution of Initial-Value Problems in DAEs, 1996): after a step
-//! change their error estimate is of order (position correction) / h, which the
-//! weight h does not shrink, so that on the conical pendulum the retries of a
-//! rejected step ran down to the minimum step (t = 0.04-0.44 s, whatever rtol). The
+//! change their error estimate is of order (position correction) / h, and IDA keeps
+//! the weights of a rejected step through its retries, so that on the conical
+//! pendulum the retries of a rejected step ran down to the minimum step
+//! (t = 0.04-0.44 s, whatever rtol) with the BDF order stuck at 1. The
 //! price: the velocities of an index-3 problem are not controlled, only the
 //! positions; prefer the GGL (index-2) or an index-1 form where accuracy of the
 //! velocities matters.

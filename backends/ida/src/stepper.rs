@@ -394,10 +394,10 @@ impl<P: Problem> IdaStepper<P> {
             if suppress && index >= 3 {
                 // The index-2 components of an index-3 form (the velocities) leave
                 // the local error test with the algebraic ones (IDA's id vector only
-                // masks that test): their error estimate after a step change is
-                // of order (position correction) / h, so with weights h / tol it
-                // does not shrink with the step, and the retries of a rejected step
-                // ran down to the minimum step (the conical pendulum).
+                // masks that test, not the Newton test): their error estimate after
+                // a step change is of order (position correction) / h, IDA keeps the
+                // weights of a rejected step through its retries, and on the conical
+                // pendulum the retries ran down to the minimum step.
                 let id = s.id.as_mut_slice();
                 for (v, &p) in id.iter_mut().zip(&s.user.h_power) {
                     if p > 0 {
