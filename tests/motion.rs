@@ -95,6 +95,12 @@ fn runs() -> Vec<(FormulationKind, BackendConfig, f64)> {
     v
 }
 
+/// Bound on the driven cart's swing angle with index-3 / IDA at rtol 1e-9 (rad),
+/// about 8 x the 1.2e-5 rad measured: with its velocities outside the error test
+/// (docs/backends.md) index-3 controls only the positions, and the swing's phase
+/// error builds up over the 5 s, about 1e4 x rtol (GGL: 7e-9 rad).
+const INDEX3_BOUND: f64 = 1e-4;
+
 const M: f64 = 1.0;
 const L: f64 = 1.0;
 const G: f64 = 9.81;
@@ -175,11 +181,23 @@ fn driven_cart_pendulum_matches_the_shaken_pendulum_equation() {
         100,
         501,
     );
-    let natural: Vec<_> = runs()
+    let mut natural: Vec<_> = runs()
         .into_iter()
         .filter(|r| r.0 != FormulationKind::JointCoordinates)
         .collect();
     assert!(!natural.is_empty());
+    if cfg!(feature = "ida") {
+        // Index-3 with IDA, the loosest of the forms (INDEX3_BOUND).
+        natural.push((
+            FormulationKind::Index3,
+            BackendConfig::Ida {
+                rtol: 1e-9,
+                atol: 1e-11,
+                max_order: 5,
+            },
+            INDEX3_BOUND,
+        ));
+    }
     compare_angle(&case, 1, &reference, "driven cart", &natural);
     let rec = run(&case);
     let slide = rec
