@@ -276,6 +276,26 @@ pub(crate) fn structural_record(
     }
 }
 
+/// Gap before a break where the integration stops (relative to max(1, |t|)): every
+/// evaluation of the step that ends there sees the inputs from before the break.
+const BREAK_GAP: f64 = 1e-12;
+
+/// Stop just before the break `tb` and restart at `tb` itself with the same state:
+/// the steps up to it see only the inputs from before (a step load is
+/// right-continuous, so a step ending exactly at `tb` would see its new value in its
+/// last stages), the restart's first evaluation those from after, and no step
+/// straddles the jump. Skipping the gap changes the state by about
+/// `1e-12 |q'|`, below any tolerance.
+fn break_at<P: Structural, S: Stepper<P>>(stepper: &mut S, tb: f64) -> Result<(), RunError> {
+    let before = tb - BREAK_GAP * tb.abs().max(1.0);
+    if before > stepper.t() {
+        stepper.advance_to(before)?;
+    }
+    let y = stepper.y().to_vec();
+    stepper.reset(tb, &y)?;
+    Ok(())
+}
+
 /// Integrate `problem` with `method` from `(t0, y0)`, stopping exactly on each of
 /// `t_out` and handing a record to `sink` at `t0` and every output time.
 pub fn run<P: Structural, M: Method>(
@@ -321,11 +341,22 @@ pub fn run<P: Structural, M: Method>(
         Ok(())
     };
     emit(&mut stepper, &mut records)?;
+    let breaks = stepper.problem().model().breaks();
+    let mut next_break = 0;
     for &t in t_out {
-        if t <= stepper.t() {
+        // Restart at every break before (or at) this output time.
+        while let Some(&tb) = breaks.get(next_break).filter(|&&tb| tb <= t) {
+            next_break += 1;
+            if tb > stepper.t() {
+                break_at(&mut stepper, tb)?;
+            }
+        }
+        if t < stepper.t() || (t == stepper.t() && t == t0) {
             continue;
         }
-        stepper.advance_to(t)?;
+        if t > stepper.t() {
+            stepper.advance_to(t)?;
+        }
         let mut y = stepper.y().to_vec();
         if stepper.problem_mut().project(t, &mut y) {
             stepper.set_state(&y)?;

@@ -139,9 +139,10 @@ fn all_pairs_agree_on_the_paper_wing() {
 /// rest length, where the corrector failed at t = 0; cases/spherical-pendulum.toml:
 /// the conical pendulum on a spherical joint, step-size underflow at t = 0.04-0.44 s
 /// depending on rtol), against joint coordinates / Dopri5 at rtol 1e-12. The
-/// pendulum runs 1 s, the slider 0.45 s, before its 5 N step load at 0.5 s: nothing
-/// restarts the integration at the jump, and over 1 s both DAE forms lose accuracy
-/// there (GGL 52 x, index-3 84 x rtol at 1e-6; 25 x and 1057 x at 1e-8). Measured at
+/// pendulum runs 1 s, the slider 0.45 s, before its 5 N step load at 0.5 s: over 1 s
+/// the DAE forms' global error keeps growing (GGL 52 x, index-3 84 x rtol at 1e-6;
+/// 25 x and 1057 x at 1e-8), the same whether or not the run restarts at the jump
+/// (it does, `Model::breaks`; IDA's error test already handles the jump). Measured at
 /// rtol 1e-6 / 1e-8: slider GGL 24 x / 16 x, index-3 97 x / 85 x; conical pendulum
 /// GGL 0.7 x / 20 x, index-3 43 x / 40 x. Bounds about twice the largest: 50 x rtol
 /// for GGL and 200 x for index-3 (whose velocities IDA does not control, as in

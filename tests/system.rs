@@ -402,6 +402,64 @@ time = { kind = "table", t = [0.0, 2.0], value = [0.0, 1.0] }
     let _ = m;
 }
 
+/// A step force between output times, integrated by Dopri5 at a loose tolerance
+/// (rtol 1e-6): the run stops just before the switch and restarts on it
+/// (`Model::breaks`), so no step straddles the jump and the response after it,
+/// x = F / k (1 - cos omega_n (t - t0)), is as accurate as a smooth run. Measured
+/// 4.5e-10 m (joint coordinates; index-1 alike); stepping across the jump, as before
+/// the breaks, gave 2.3e-8 m here (and 2.6e-6 m on the bundled slider, released
+/// 0.1 m off rest with the step at 0.5 s). Bound 2e-9 m over 1 s. (A BDF method gains
+/// nothing measurable here: its error test already shrinks the step at the jump and
+/// its global error, 1.1e-8 m, dominates.)
+#[test]
+fn step_load_between_outputs_restarts_the_integration() {
+    let (k, f, t0) = (200.0f64, 5.0f64, 0.2345f64);
+    let wn = (k / 2.0f64).sqrt();
+    let text = slider("")
+        .replace("DAMPING", "0.0")
+        .replace("initial = [-0.1]", "")
+        .replace(
+            "[system.ground]",
+            "[[system.loads]]\nkind = \"force\"\nbody = \"block\"\npoint = \"centre\"\n\
+             force = [0.0, 3.0, 4.0]\ntime = { kind = \"step\", time = 0.2345 }\n\n[system.ground]",
+        );
+    let case = Case::from_toml(&text).expect("case");
+    let (model, _) = case.model().expect("model");
+    assert_eq!(model.breaks(), vec![t0]);
+    for formulation in [
+        FormulationKind::JointCoordinates,
+        FormulationKind::Index1 {
+            alpha: 0.0,
+            beta: 0.0,
+            projection: true,
+        },
+    ] {
+        let mut c = case.clone();
+        c.solver.formulation = formulation;
+        c.solver.backend = BackendConfig::Dopri5 {
+            rtol: 1e-6,
+            atol: 1e-9,
+        };
+        let recs = run(&c);
+        let err = recs
+            .iter()
+            .map(|r| {
+                let x = if r.t < t0 {
+                    0.0
+                } else {
+                    f / k * (1.0 - (wn * (r.t - t0)).cos())
+                };
+                (slide(r) - x).abs()
+            })
+            .fold(0.0, f64::max);
+        println!(
+            "step at {t0} s, {} / dopri5: max error {err:.2e} m",
+            formulation.name()
+        );
+        assert!(err < 2e-9, "{}: {err:e} m", formulation.name());
+    }
+}
+
 /// GGL with IDA: 20 x rtol, the bound of tests/cross.rs (measured 4.7e-9).
 const GGL_BOUND: f64 = 2e-8;
 /// Index-3 with IDA: its velocities are not controlled (their error weights are

@@ -99,6 +99,16 @@ impl TimeFn {
         }
     }
 
+    /// Times where the function or its slope jumps: a step's switching time, a
+    /// table's knots.
+    pub fn breaks(&self) -> Vec<f64> {
+        match self {
+            Self::Step { time, .. } => vec![*time],
+            Self::Table { t, .. } => t.clone(),
+            _ => Vec::new(),
+        }
+    }
+
     /// Value at `t`.
     pub fn eval(&self, t: f64) -> f64 {
         match self {

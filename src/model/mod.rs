@@ -306,6 +306,23 @@ impl Model {
     pub fn drive_row(&self) -> usize {
         self.bilinear.len() + 3 * self.linear.len() + 3 * self.root.slots.len()
     }
+    /// Times where a load, the root motion or a drive is not smooth (a step load
+    /// switches, a table has a knot), ascending and without repeats: an integrator
+    /// should stop there and restart rather than step across.
+    pub fn breaks(&self) -> Vec<f64> {
+        let mut t: Vec<f64> = self
+            .loads
+            .iter()
+            .flat_map(|l| l.time.breaks())
+            .chain(self.root.motion.breaks())
+            .chain(self.drives.iter().flat_map(|d| d.signal.breaks()))
+            .filter(|t| t.is_finite())
+            .collect();
+        t.sort_by(f64::total_cmp);
+        t.dedup();
+        t
+    }
+
     /// The model without its driving constraints (the tree that positions it).
     pub fn without_drives(&self) -> Model {
         let mut m = self.clone();

@@ -59,6 +59,14 @@ impl Signal {
         }
     }
 
+    /// Times where the second derivative jumps: a table's knots (C1 spline).
+    pub fn breaks(&self) -> Vec<f64> {
+        match self {
+            Signal::Table { t, .. } => t.clone(),
+            _ => Vec::new(),
+        }
+    }
+
     /// A few words for `wingdyn check`.
     pub fn describe(&self) -> String {
         match self {
@@ -321,6 +329,26 @@ impl Motion {
                     .collect();
                 format!("rigid about {center:?}: {}", parts.join(", "))
             }
+        }
+    }
+
+    /// Times where the motion's acceleration jumps: the knots of its tables.
+    pub fn breaks(&self) -> Vec<f64> {
+        match self {
+            Motion::Table { t, .. } => t.clone(),
+            Motion::Rigid {
+                x,
+                y,
+                z,
+                roll,
+                pitch,
+                yaw,
+                ..
+            } => [x, y, z, roll, pitch, yaw]
+                .iter()
+                .flat_map(|s| s.breaks())
+                .collect(),
+            _ => Vec::new(),
         }
     }
 
