@@ -55,6 +55,7 @@ fn structure(c: &mut Criterion) {
 /// the same ten modes and amplitudes, so Dopri5 takes about the same steps, but each
 /// evaluation is a 10 x 10 matrix-vector product (about 30 ns). Its time is the floor
 /// of the integrator's own work at this step count, whatever the structure costs.
+#[derive(Clone)]
 struct LinearWing {
     a: Vec<f64>,
     d: usize,
@@ -93,25 +94,11 @@ fn linear_wing() -> (LinearWing, Vec<f64>) {
     let mut jc = JointCoordinates::new(model).expect("tree");
     let eq = wingdyn::modes::static_equilibrium(&mut jc).expect("equilibrium");
     let d = eq.len();
-    let zero = vec![0.0; d];
-    let mbar = jc.reduced(&eq, &zero, 0.0).0;
-    let mut k = faer::Mat::<f64>::zeros(d, d);
-    let mut th = eq.clone();
-    for j in 0..d {
-        let h = 1e-6;
-        th[j] = eq[j] + h;
-        let gp = jc.reduced(&th, &zero, 0.0).1;
-        th[j] = eq[j] - h;
-        let gm = jc.reduced(&th, &zero, 0.0).1;
-        th[j] = eq[j];
-        for i in 0..d {
-            k[(i, j)] = -(gp[i] - gm[i]) / (2.0 * h);
-        }
-    }
+    let (mbar, k) = wingdyn::modes::linearization(&mut jc, &eq);
     let a = mbar.llt(faer::Side::Lower).expect("M_bar > 0").solve(&k);
     let a: Vec<f64> = (0..d * d).map(|i| a[(i / d, i % d)]).collect();
     let mut y0: Vec<f64> = theta0.iter().zip(&eq).map(|(t, e)| t - e).collect();
-    y0.extend(zero);
+    y0.extend(vec![0.0; d]);
     (LinearWing { a, d }, y0)
 }
 
@@ -123,9 +110,9 @@ fn floor(c: &mut Criterion) {
     let mut g = c.benchmark_group("paper_wing_floor");
     g.sample_size(20);
     let t_out: Vec<f64> = (1..=1000).map(|i| i as f64 * 0.01).collect();
-    let (_, y0) = linear_wing();
+    let (wing, y0) = linear_wing();
     let method = wingdyn::rk::Dopri5::new(1e-8, 1e-10);
-    let stats = solve(&method, linear_wing().0, 0.0, &y0, &t_out, false)
+    let stats = solve(&method, wing.clone(), 0.0, &y0, &t_out, false)
         .expect("linear run")
         .stats;
     eprintln!(
@@ -134,7 +121,7 @@ fn floor(c: &mut Criterion) {
     );
     g.bench_function("linearized_wing_dopri5_rtol1e-8_10s", |b| {
         b.iter_batched(
-            || linear_wing().0,
+            || wing.clone(),
             |p| solve(&method, p, 0.0, &y0, &t_out, false).expect("run"),
             criterion::BatchSize::LargeInput,
         )

@@ -98,6 +98,24 @@ fn newton_equilibrium(jc: &mut JointCoordinates) -> Result<Vec<f64>, ModelError>
     })
 }
 
+/// The linearization `M_bar theta'' + K_bar (theta - theta_eq) = 0` about `theta`
+/// (a static equilibrium, at rest): the reduced mass matrix and the symmetrized
+/// stiffness, from central differences of the generalized force.
+pub fn linearization(jc: &mut JointCoordinates, theta: &[f64]) -> (Mat<f64>, Mat<f64>) {
+    let d = theta.len();
+    let zero = vec![0.0; d];
+    let (mbar, _) = jc.reduced(theta, &zero, 0.0);
+    let mut k = fd_stiffness(jc, theta);
+    for i in 0..d {
+        for j in 0..i {
+            let s = 0.5 * (k[(i, j)] + k[(j, i)]);
+            k[(i, j)] = s;
+            k[(j, i)] = s;
+        }
+    }
+    (mbar, k)
+}
+
 /// The first `count` modes about the static equilibrium.
 pub fn modes(jc: &mut JointCoordinates, count: usize) -> Result<Modes, ModelError> {
     let d = jc.model().ndof();
@@ -111,16 +129,7 @@ pub fn modes(jc: &mut JointCoordinates, count: usize) -> Result<Modes, ModelErro
     let theta = static_equilibrium(jc)?;
     let saved = std::mem::replace(&mut jc.model_mut().root.motion, Motion::Fixed);
     let out = (|| {
-        let zero = vec![0.0; d];
-        let (mbar, _) = jc.reduced(&theta, &zero, 0.0);
-        let mut k = fd_stiffness(jc, &theta);
-        for i in 0..d {
-            for j in 0..i {
-                let s = 0.5 * (k[(i, j)] + k[(j, i)]);
-                k[(i, j)] = s;
-                k[(j, i)] = s;
-            }
-        }
+        let (mbar, k) = linearization(jc, &theta);
         let llt = mbar.llt(Side::Lower).map_err(|_| ModelError::Singular {
             what: "reduced mass matrix",
             t: 0.0,

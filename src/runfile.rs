@@ -152,8 +152,10 @@ pub fn run_to_hdf5(
     // linearization: an open tree without drives. A closed loop or a driven system
     // runs without them.
     let count = case.coupling.modes.min(model.ndof());
-    let tree = JointCoordinates::new(model.clone()).ok();
-    if let (true, Some(mut jc)) = (count > 0, tree) {
+    let tree = (count > 0)
+        .then(|| JointCoordinates::new(model.clone()).ok())
+        .flatten();
+    if let Some(mut jc) = tree {
         let md = modes(&mut jc, count).map_err(DriverError::from)?;
         w.write_modes(&md).map_err(out_err)?;
         let proj = ModalProjection::new(&mut jc, &md);

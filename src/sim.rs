@@ -343,6 +343,7 @@ pub fn run<P: Structural, M: Method>(
     emit(&mut stepper, &mut records)?;
     let breaks = stepper.problem().model().breaks();
     let mut next_break = 0;
+    let mut last_emitted = t0;
     for &t in t_out {
         // Restart at every break before (or at) this output time.
         while let Some(&tb) = breaks.get(next_break).filter(|&&tb| tb <= t) {
@@ -351,9 +352,10 @@ pub fn run<P: Structural, M: Method>(
                 break_at(&mut stepper, tb)?;
             }
         }
-        if t < stepper.t() || (t == stepper.t() && t == t0) {
+        if t <= last_emitted {
             continue;
         }
+        // A break may have brought the stepper onto t already.
         if t > stepper.t() {
             stepper.advance_to(t)?;
         }
@@ -362,6 +364,7 @@ pub fn run<P: Structural, M: Method>(
             stepper.set_state(&y)?;
         }
         emit(&mut stepper, &mut records)?;
+        last_emitted = t;
     }
     Ok(Summary {
         stats: stepper.stats(),

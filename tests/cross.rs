@@ -54,14 +54,19 @@ fn relative_error(a: &[Record], reference: &[Record]) -> f64 {
         / scale
 }
 
-fn check_all(base: &Case, rtol: f64) {
+/// The reference run of `base`: joint coordinates, Dopri5 at rtol 1e-12.
+fn reference_run(base: &Case) -> Vec<Record> {
     let mut reference = base.clone();
     reference.solver.formulation = FormulationKind::JointCoordinates;
     reference.solver.backend = BackendConfig::Dopri5 {
         rtol: 1e-12,
         atol: 1e-14,
     };
-    let refs = run(&reference).unwrap();
+    run(&reference).unwrap()
+}
+
+fn check_all(base: &Case, rtol: f64) {
+    let refs = reference_run(base);
     let atol = rtol * 1e-3;
     let mut backends = vec![
         BackendConfig::Dopri5 { rtol, atol },
@@ -155,13 +160,7 @@ fn dae_forms_with_ida_on_the_slider_and_the_conical_pendulum() {
         ("spherical-pendulum.toml", 1.0),
     ] {
         let base = case(name, t_end, 0.01);
-        let mut reference = base.clone();
-        reference.solver.formulation = FormulationKind::JointCoordinates;
-        reference.solver.backend = BackendConfig::Dopri5 {
-            rtol: 1e-12,
-            atol: 1e-14,
-        };
-        let refs = run(&reference).unwrap();
+        let refs = reference_run(&base);
         for rtol in [1e-6, 1e-8] {
             for (f, factor) in [
                 (FormulationKind::Ggl, 50.0),

@@ -107,6 +107,20 @@ const G: f64 = 9.81;
 /// Inertia about the pivot: 0.01 about the centre of mass plus m l^2.
 const J: f64 = 0.01 + M * L * L;
 
+/// The shaken pendulum's swing angle, J theta'' + m g l sin(theta) =
+/// m l X''(t) cos(theta) with X(t) = A sin(W t) (A = 0.2 m, W = 2 pi rad/s), from
+/// theta = 0 and `theta_d0`, sampled every 0.01 s over 5 s.
+fn shaken_reference(theta_d0: f64) -> Vec<f64> {
+    let (a, w) = (0.2, 2.0 * std::f64::consts::PI);
+    rk4_reference(
+        |t, th, _| (M * L * (-a * w * w * (w * t).sin()) * th.cos() - M * G * L * th.sin()) / J,
+        [0.0, theta_d0],
+        1e-4,
+        100,
+        501,
+    )
+}
+
 fn compare(case: &Case, reference: &[f64], what: &str) {
     compare_angle(case, 0, reference, what, &runs());
 }
@@ -150,15 +164,7 @@ fn compare_angle(
 #[test]
 fn shaken_pendulum_matches_its_lagrange_equation() {
     let case = Case::from_toml(&case_file("shaken-pendulum.toml")).expect("case");
-    let (a, w) = (0.2, 2.0 * std::f64::consts::PI);
-    let reference = rk4_reference(
-        |t, th, _| (M * L * (-a * w * w * (w * t).sin()) * th.cos() - M * G * L * th.sin()) / J,
-        [0.0, 0.0],
-        1e-4,
-        100,
-        501,
-    );
-    compare(&case, &reference, "shaken support");
+    compare(&case, &shaken_reference(0.0), "shaken support");
 }
 
 /// cases/driven-cart-pendulum.toml: the same pendulum hinged to a cart on a rail,
@@ -174,13 +180,7 @@ fn shaken_pendulum_matches_its_lagrange_equation() {
 fn driven_cart_pendulum_matches_the_shaken_pendulum_equation() {
     let case = Case::from_toml(&case_file("driven-cart-pendulum.toml")).expect("case");
     let (a, w) = (0.2, 2.0 * std::f64::consts::PI);
-    let reference = rk4_reference(
-        |t, th, _| (M * L * (-a * w * w * (w * t).sin()) * th.cos() - M * G * L * th.sin()) / J,
-        [0.0, M * L * a * w / J],
-        1e-4,
-        100,
-        501,
-    );
+    let reference = shaken_reference(M * L * a * w / J);
     let mut natural: Vec<_> = runs()
         .into_iter()
         .filter(|r| r.0 != FormulationKind::JointCoordinates)
@@ -304,13 +304,7 @@ output_dt = 0.01
     };
     let (pivot, tip) = (slot("bob.pivot"), slot("bob.tip"));
     let (a, w) = (0.2, 2.0 * std::f64::consts::PI);
-    let reference = rk4_reference(
-        |t, th, _| (M * L * (-a * w * w * (w * t).sin()) * th.cos() - M * G * L * th.sin()) / J,
-        [0.0, M * L * a * w / J],
-        1e-4,
-        100,
-        501,
-    );
+    let reference = shaken_reference(M * L * a * w / J);
     for (f, b, bound) in runs()
         .into_iter()
         .filter(|r| r.0 != FormulationKind::JointCoordinates)

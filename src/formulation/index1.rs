@@ -225,14 +225,7 @@ impl Index1 {
         qd: &[f64],
     ) -> Result<Vec<f64>, ModelError> {
         let n = self.model.nq();
-        let ok = match &mut self.solver {
-            Solver::Sparse(s) => s.factor(&self.model, q, None),
-            Solver::Dense(aug) => {
-                fill_dense(&self.model, q, aug);
-                true
-            }
-        };
-        if !ok {
+        if !self.factor(q, None) {
             return Err(singular(t));
         }
         let mut buf = vec![0.0; self.buf.len()];
@@ -256,26 +249,27 @@ impl Index1 {
 
     /// Factor the augmented matrix at `q` and set up its right-hand side in
     /// `self.buf`; with Baumgarte terms, `self.rate = Phi_q q'` on the way.
-    fn factor_and_rhs(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), ProblemError> {
-        let n = self.model.nq();
-        let baumgarte = self.baumgarte();
+    /// Factor the augmented matrix at `q`; with `qd`, also `self.rate = Phi_q q'`.
+    /// `false` if the factorization failed.
+    fn factor(&mut self, q: &[f64], qd: Option<&[f64]>) -> bool {
         self.rate.fill(0.0);
-        let ok = match &mut self.solver {
-            Solver::Sparse(s) => s.factor(
-                &self.model,
-                q,
-                baumgarte.then_some((qd, &mut self.rate[..])),
-            ),
+        match &mut self.solver {
+            Solver::Sparse(s) => s.factor(&self.model, q, qd.map(|qd| (qd, &mut self.rate[..]))),
             Solver::Dense(aug) => {
                 fill_dense(&self.model, q, aug);
-                if baumgarte {
+                if let Some(qd) = qd {
                     let rate = &mut self.rate;
                     self.model.for_phi_q(q, |r, j, v| rate[r] += v * qd[j]);
                 }
                 true
             }
-        };
-        if !ok {
+        }
+    }
+
+    fn factor_and_rhs(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Result<(), ProblemError> {
+        let n = self.model.nq();
+        let baumgarte = self.baumgarte();
+        if !self.factor(q, baumgarte.then_some(qd)) {
             return Err(ProblemError::new(singular(t)));
         }
         let (top, bottom) = self.buf.split_at_mut(n);
