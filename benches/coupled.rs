@@ -8,8 +8,8 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use wingdyn::case::Case;
-use wingdyn::driver::run_case;
-use wingdyn::sim::{Record, Sink};
+use wingdyn::run::run_case;
+use wingdyn::run::{Record, Sink};
 use wingdyn_aero::WakeConfig;
 
 /// Keeps lift, wake rings and wall time per record.

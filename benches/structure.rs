@@ -6,9 +6,9 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use wingdyn::case::{BackendConfig, Case};
-use wingdyn::driver::run_case;
 use wingdyn::formulation::FormulationKind;
-use wingdyn::sim::{Record, Sink};
+use wingdyn::run::run_case;
+use wingdyn::run::{Record, Sink};
 
 /// Discards records (output cost is not what is measured).
 struct Discard;
@@ -90,11 +90,11 @@ fn linear_wing() -> (LinearWing, Vec<f64>) {
     use wingdyn::formulation::JointCoordinates;
     let case = paper_wing();
     let (model, _) = case.model().expect("model");
-    let theta0 = wingdyn::driver::initial_theta(&case, &model).expect("start");
+    let theta0 = wingdyn::case::initial_theta(&case, &model).expect("start");
     let mut jc = JointCoordinates::new(model).expect("tree");
-    let eq = wingdyn::modes::static_equilibrium(&mut jc).expect("equilibrium");
+    let eq = wingdyn::analysis::modes::static_equilibrium(&mut jc).expect("equilibrium");
     let d = eq.len();
-    let (mbar, k) = wingdyn::modes::linearization(&mut jc, &eq);
+    let (mbar, k) = wingdyn::analysis::modes::linearization(&mut jc, &eq);
     let a = mbar.llt(faer::Side::Lower).expect("M_bar > 0").solve(&k);
     let a: Vec<f64> = (0..d * d).map(|i| a[(i / d, i % d)]).collect();
     let mut y0: Vec<f64> = theta0.iter().zip(&eq).map(|(t, e)| t - e).collect();

@@ -6,8 +6,8 @@
 //! [formulation ...]`: the numbers are the spans of the joint-coordinate runs and of
 //! the natural-coordinate runs (index-1, GGL, index-3); names (`joint-coordinates`,
 //! `index-1`, `ggl`, `index-3`) keep only those formulations.
+use wingdyn::analysis::compare::{compare, sensible};
 use wingdyn::case::{BackendConfig, Case};
-use wingdyn::compare::{compare, sensible};
 use wingdyn::formulation::FormulationKind;
 
 fn main() -> Result<(), String> {

@@ -1,30 +1,27 @@
 //! wingdyn: time-domain simulation of flexible aircraft wings.
 //!
+//! The crate's rooms, in the order of one run's data flow (docs/architecture.md):
+//!
 //! * [`model`]: the multibody system in natural coordinates and the wing generator;
-//! * [`system`]: the general multibody input (`[system]` in a case file);
-//! * [`formulation`]: its equations of motion in four formulations;
-//! * [`modes`]: linear modes about the static equilibrium;
-//! * [`sim`]: the run loop that drives a backend and records a trajectory.
+//!   [`system`]: the general multibody input (`[system]` in a case file);
+//! * [`formulation`]: its equations of motion in four formulations, and the static
+//!   equilibrium;
+//! * [`coupling`]: the vortex lattice on the bodies and the coupling options;
+//! * [`case`]: case files, their validation and the [`case::Plan`] built from them;
+//! * [`run`]: the one run loop and its step strategies;
+//! * [`analysis`]: modes and comparisons of formulations and backends;
+//! * `io`: the HDF5 and XDMF files, runs into files, plots.
 #![warn(missing_docs)]
 
-pub mod aero_case;
+pub mod analysis;
 pub mod case;
-pub mod compare;
 pub mod coupling;
-pub mod driver;
 pub mod formulation;
+#[cfg(feature = "hdf5")]
+pub mod io;
 pub mod model;
-pub mod modes;
-#[cfg(feature = "hdf5")]
-pub mod output;
-#[cfg(feature = "plot")]
-pub mod plot;
-#[cfg(feature = "hdf5")]
-pub mod runfile;
-pub mod sim;
+pub mod run;
 pub mod system;
-#[cfg(feature = "hdf5")]
-pub mod xdmf;
 
 pub use wingdyn_aero as aero;
 pub use wingdyn_diffsol as diffsol;

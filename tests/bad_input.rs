@@ -466,7 +466,7 @@ fn system_bad_drives() {
             ),
         );
         let case = Case::from_toml(&t).expect("parses");
-        let err = wingdyn::driver::run_case(&case, &mut Vec::<wingdyn::sim::Record>::new())
+        let err = wingdyn::run::run_case(&case, &mut Vec::<wingdyn::run::Record>::new())
             .err()
             .map(|e| e.to_string())
             .unwrap_or_else(|| panic!("accepted {new}"));

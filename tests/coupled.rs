@@ -1,12 +1,12 @@
 //! The seed's wing with the UVLM riding on its bodies: the bundled coupled cases
 //! (cases/paper-wing-heave-ground.toml, -heave-free-air.toml, -gust.toml), shortened.
+use wingdyn::analysis::modes::{modes, ModalProjection};
 use wingdyn::case::{BackendConfig, Case};
 use wingdyn::coupling::Scheme;
-use wingdyn::driver::run_case;
 use wingdyn::formulation::{FormulationKind, JointCoordinates};
 use wingdyn::model::Motion;
-use wingdyn::modes::{modes, ModalProjection};
-use wingdyn::sim::{Record, RunError};
+use wingdyn::run::run_case;
+use wingdyn::run::{Record, RunCaseError, RunError, StopReason};
 use wingdyn_aero::{MotionConfig, WakeConfig};
 
 fn case(name: &str) -> Case {
@@ -107,7 +107,7 @@ fn rigid_wing_against_aero_only(motion: Motion, aero_motion: MotionConfig) -> f6
     aero.wake = prescribed_wake();
     c.motion = motion;
     let recs = run(&c);
-    let mut cfg = c.coupled_aero().expect("valid").expect("coupled");
+    let mut cfg = c.placed_aero().expect("valid").expect("coupled");
     cfg.motion = aero_motion;
     cfg.time.t_end = Some(c.solver.t_end);
     let h = wingdyn_aero::run_prescribed(&cfg).expect("aero-only run");
@@ -441,7 +441,10 @@ fn coupling_non_convergence_is_a_typed_error() {
     c.coupling.max_iterations = 2;
     let mut recs = Vec::new();
     match run_case(&c, &mut recs) {
-        Err(wingdyn::driver::DriverError::Run(RunError::Coupling { t, iterations, .. })) => {
+        Err(RunCaseError::Stopped(StopReason::Failed {
+            error: RunError::Coupling { t, iterations, .. },
+            ..
+        })) => {
             assert_eq!(iterations, 2);
             assert_eq!(t, 0.0);
             assert_eq!(recs.len(), 1, "the record at t = 0 was delivered");
@@ -463,7 +466,10 @@ fn lattice_reaching_the_ground_is_a_typed_error() {
     };
     let mut recs = Vec::new();
     match run_case(&c, &mut recs) {
-        Err(wingdyn::driver::DriverError::Run(RunError::Aero(e))) => {
+        Err(RunCaseError::Stopped(StopReason::Failed {
+            error: RunError::Aero(e),
+            ..
+        })) => {
             println!("{e}");
             assert!(
                 e.t > 0.1 && e.t < 0.5,

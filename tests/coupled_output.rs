@@ -4,9 +4,10 @@
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 
-use wingdyn::case::Case;
+use wingdyn::case::{Case, CaseFile, Plan};
+use wingdyn::io::runfile::{run_to_hdf5, RunOptions};
 use wingdyn::model::Motion;
-use wingdyn::runfile::{run_to_hdf5, RunOptions};
+use wingdyn::run::Ended;
 
 fn case_text(name: &str) -> String {
     let path = format!("{}/cases/{name}.toml", env!("CARGO_MANIFEST_DIR"));
@@ -17,6 +18,12 @@ fn tmp(name: &str) -> String {
     let dir = std::env::temp_dir().join("wingdyn-tests");
     std::fs::create_dir_all(&dir).expect("temp dir");
     dir.join(name).to_string_lossy().into_owned()
+}
+
+/// Plan `c` (read from `text`) and run it into `path`.
+fn run_file(c: &Case, text: &str, path: &str, opts: &RunOptions) -> Ended {
+    let plan = Plan::build(CaseFile::Structure(c.clone()), text, "test").expect("plan");
+    run_to_hdf5(&plan, path, opts).expect("the file is written")
 }
 
 fn status(f: &hdf5::File) -> (String, String) {
@@ -37,7 +44,9 @@ fn complete_coupled_file() {
     let mut c = Case::from_toml(&text).expect("case");
     c.solver.t_end = 0.25;
     let path = tmp("complete.h5");
-    let s = run_to_hdf5(&c, &text, &path, &RunOptions::default()).expect("run");
+    let s = run_file(&c, &text, &path, &RunOptions::default())
+        .into_result()
+        .expect("run");
     assert_eq!(s.records, 11);
     let f = hdf5::File::open(&path).expect("file");
     assert_eq!(status(&f).0, "completed");
@@ -95,8 +104,8 @@ fn failed_coupled_run_keeps_a_valid_file() {
         phase: std::f64::consts::PI,
     };
     let path = tmp("failed.h5");
-    let e = run_to_hdf5(&c, &text, &path, &RunOptions::default()).expect_err("fails");
-    assert!(!e.interrupted());
+    let e = run_file(&c, &text, &path, &RunOptions::default());
+    assert_eq!(e.stop.status(), "failed", "{}", e.stop);
     let f = hdf5::File::open(&path).expect("a valid file");
     let (st, why) = status(&f);
     assert_eq!(st, "failed");
@@ -117,8 +126,8 @@ fn interrupted_run_says_so() {
         progress: false,
         stop: Some(Arc::new(AtomicBool::new(true))),
     };
-    let e = run_to_hdf5(&c, &text, &path, &opts).expect_err("interrupted");
-    assert!(e.interrupted(), "{e}");
+    let e = run_file(&c, &text, &path, &opts);
+    assert_eq!(e.stop.exit_code(), 130, "{}", e.stop);
     let f = hdf5::File::open(&path).expect("a valid file");
     assert_eq!(status(&f).0, "interrupted");
     assert_eq!(f.dataset("time").expect("time").shape()[0], 1);

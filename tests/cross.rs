@@ -1,4 +1,4 @@
-//! Every sensible formulation x backend pair (`wingdyn::compare::sensible`) on the
+//! Every sensible formulation x backend pair (`wingdyn::analysis::compare::sensible`) on the
 //! same structural cases, against a tight reference (joint coordinates, Dopri5 at
 //! rtol 1e-12). The error is the largest difference in any natural coordinate over
 //! the outputs, relative to the largest excursion of the reference from its start.
@@ -13,11 +13,11 @@
 //! 60 x on the cantilever and 37 x on the paper wing at rtol 1e-6; 14 x and 27 x
 //! while the velocities were in the error test). RK4 with a fixed step is held to
 //! its own truncation error instead.
+use wingdyn::analysis::compare::{all_formulations, sensible};
 use wingdyn::case::{BackendConfig, Case};
-use wingdyn::compare::{all_formulations, sensible};
-use wingdyn::driver::run_case;
 use wingdyn::formulation::FormulationKind;
-use wingdyn::sim::Record;
+use wingdyn::run::run_case;
+use wingdyn::run::Record;
 
 fn case(name: &str, t_end: f64, dt: f64) -> Case {
     let text =
@@ -258,7 +258,7 @@ fn nonsensical_pairs_are_refused() {
 fn dae_forms_with_ida_on_pendulums() {
     use wingdyn::formulation::{Ggl, Index3, JointCoordinates, Structural};
     use wingdyn::model::wing::{build_chain, uniform_cantilever};
-    use wingdyn::sim::run;
+    use wingdyn::run::run_problem as run;
     for bodies in [1, 2] {
         let mut spec = uniform_cantilever(bodies, 2.0, 0.0, 0.0, 3.0, 0.01);
         spec.gravity = nalgebra::Vector3::new(0.0, 9.81, 0.0);
@@ -282,6 +282,7 @@ fn dae_forms_with_ida_on_pendulums() {
             &t_out,
             &mut refs,
         )
+        .into_result()
         .unwrap();
         let rtol = 1e-7;
         let ida = wingdyn::ida::Ida::new(rtol, rtol * 1e-3);
@@ -289,11 +290,13 @@ fn dae_forms_with_ida_on_pendulums() {
         let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
         let mut g: Vec<Record> = vec![];
         run(&ida, p, 0.0, &y0, &t_out, &mut g)
+            .into_result()
             .unwrap_or_else(|e| panic!("{bodies} bodies, ggl: {e}"));
         let mut p = Index3::new(model);
         let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
         let mut i3: Vec<Record> = vec![];
         run(&ida, p, 0.0, &y0, &t_out, &mut i3)
+            .into_result()
             .unwrap_or_else(|e| panic!("{bodies} bodies, index-3: {e}"));
         for (name, recs) in [("ggl", &g), ("index-3", &i3)] {
             assert_eq!(recs.len(), refs.len(), "{bodies} bodies, {name}");

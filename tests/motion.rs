@@ -3,9 +3,9 @@
 //! Lagrange equations, and every formulation on a spatial chain driven in all six
 //! components.
 use wingdyn::case::{BackendConfig, Case};
-use wingdyn::driver::run_case;
 use wingdyn::formulation::FormulationKind;
-use wingdyn::sim::Record;
+use wingdyn::run::run_case;
+use wingdyn::run::Record;
 
 fn case_file(name: &str) -> String {
     std::fs::read_to_string(format!("{}/cases/{name}", env!("CARGO_MANIFEST_DIR")))

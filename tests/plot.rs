@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::Command;
 
-use wingdyn::aero_case::write_history;
+use wingdyn::io::aero_file::write_history;
 use wingdyn_aero::{run_prescribed, AeroConfig};
 
 /// The tests run on parallel threads of one process, and HDF5 locks the files it
@@ -31,7 +31,14 @@ fn aero_file(name: &str, incidence: f64) -> PathBuf {
     cfg.time.steps = Some(12);
     let h = run_prescribed(&cfg).unwrap();
     let p = tmp(&format!("{name}.h5"));
-    write_history(p.to_str().unwrap(), "", name, &h).unwrap();
+    write_history(
+        p.to_str().unwrap(),
+        "",
+        name,
+        &h,
+        &wingdyn::run::StopReason::Completed { t_end: 0.0 },
+    )
+    .unwrap();
     p
 }
 
@@ -47,7 +54,7 @@ fn plots_one_and_two_files() {
     let a = aero_file("alpha4", 4.0);
     let b = aero_file("alpha2", 2.0);
     let dir = tmp("one");
-    let r = wingdyn::plot::plot_files(std::slice::from_ref(&a), &dir).unwrap();
+    let r = wingdyn::io::plot::plot_files(std::slice::from_ref(&a), &dir).unwrap();
     assert_eq!(r.written, vec![dir.join("lift.png")]);
     assert_png(&dir.join("lift.png"));
     // Aero-only files have no tip or modal histories: skipped with notes.

@@ -2,10 +2,10 @@
 use approx::assert_relative_eq;
 use faer::Mat;
 use nalgebra::{Matrix3, Rotation3, Vector3};
+use wingdyn::analysis::modes::modes;
 use wingdyn::formulation::{Index1, JointCoordinates, Structural};
 use wingdyn::model::wing::{build_chain, uniform_cantilever};
 use wingdyn::model::{Body, SlotKind};
-use wingdyn::modes::modes;
 
 /// Phi_q against central differences of Phi, and gamma against the directional
 /// derivative of Phi_q q' along q' (gamma = -(Phi_q q')_q q' for the bilinear rows,
@@ -190,7 +190,7 @@ fn cantilever_chain_converges_to_beam_theory_at_second_order() {
 /// rtol 1e-10; tip positions agree to 1e-6 relative to the tip deflection.
 #[test]
 fn joint_coordinates_and_index1_agree() {
-    use wingdyn::sim::{run, Record};
+    use wingdyn::run::{run_problem as run, Record};
     use wingdyn_rk::Dopri5;
     let (model, slots) = build_chain(&uniform_cantilever(4, 4.0, 2.0e5, 1.0e5, 20.0, 1.0)).unwrap();
     let tip = *slots.points.last().unwrap();
@@ -208,8 +208,12 @@ fn joint_coordinates_and_index1_agree() {
     let m = Dopri5::new(1e-10, 1e-12);
     let mut a: Vec<Record> = vec![];
     let mut b: Vec<Record> = vec![];
-    run(&m, jc, 0.0, &y_jc, &t_out, &mut a).unwrap();
-    run(&m, i1, 0.0, &y_i1, &t_out, &mut b).unwrap();
+    run(&m, jc, 0.0, &y_jc, &t_out, &mut a)
+        .into_result()
+        .unwrap();
+    run(&m, i1, 0.0, &y_i1, &t_out, &mut b)
+        .into_result()
+        .unwrap();
     let deflection0 = (k.q[3 * tip + 2]).abs();
     for (ra, rb) in a.iter().zip(&b) {
         let dz = (ra.q[3 * tip + 2] - rb.q[3 * tip + 2]).abs();
@@ -252,7 +256,7 @@ fn ellip_k(k: f64) -> f64 {
 /// Baumgarte stabilization alone).
 #[test]
 fn large_amplitude_pendulum_period_and_energy_per_formulation() {
-    use wingdyn::sim::{run, Record};
+    use wingdyn::run::{run_problem as run, Record};
     use wingdyn_rk::Dopri5;
     let g = 9.81;
     let h = 2.0;
@@ -281,21 +285,21 @@ fn large_amplitude_pendulum_period_and_energy_per_formulation() {
         ("joint-coordinates", {
             let y0 = jc.state_from(0.0, &th, &zero, &k.q, &k.qd);
             let mut r = vec![];
-            run(&m, jc, 0.0, &y0, &t_out, &mut r).unwrap();
+            run(&m, jc, 0.0, &y0, &t_out, &mut r).into_result().unwrap();
             r
         }),
         ("index-1 projected", {
             let mut p = Index1::new(model.clone(), 0.0, 0.0, true);
             let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
             let mut r = vec![];
-            run(&m, p, 0.0, &y0, &t_out, &mut r).unwrap();
+            run(&m, p, 0.0, &y0, &t_out, &mut r).into_result().unwrap();
             r
         }),
         ("index-1 Baumgarte", {
             let mut p = Index1::new(model.clone(), 5.0, 5.0, false);
             let y0 = p.state_from(0.0, &th, &zero, &k.q, &k.qd);
             let mut r = vec![];
-            run(&m, p, 0.0, &y0, &t_out, &mut r).unwrap();
+            run(&m, p, 0.0, &y0, &t_out, &mut r).into_result().unwrap();
             r
         }),
     ];
@@ -325,9 +329,9 @@ fn large_amplitude_pendulum_period_and_energy_per_formulation() {
 #[test]
 fn paper_wing_released_tip_load_joint_vs_index1() {
     use wingdyn::case::Case;
-    use wingdyn::driver::run_case;
     use wingdyn::formulation::FormulationKind;
-    use wingdyn::sim::Record;
+    use wingdyn::run::run_case;
+    use wingdyn::run::Record;
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/cases/paper-wing.toml"

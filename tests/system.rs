@@ -2,12 +2,12 @@
 //! kind, joint-coordinate kinematics, and closed-form anchors for springs, sliders,
 //! pendulums and time-dependent loads.
 use faer::Mat;
+use wingdyn::analysis::modes::modes;
 use wingdyn::case::{BackendConfig, Case};
-use wingdyn::driver::run_case;
 use wingdyn::formulation::{FormulationKind, JointCoordinates};
 use wingdyn::model::Model;
-use wingdyn::modes::modes;
-use wingdyn::sim::Record;
+use wingdyn::run::run_case;
+use wingdyn::run::Record;
 
 mod common;
 

@@ -4,8 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use wingdyn::aero_case::write_history;
-use wingdyn::xdmf::write_xdmf;
+use wingdyn::io::aero_file::write_history;
+use wingdyn::io::xdmf::write_xdmf;
 use wingdyn_aero::{run_prescribed, AeroConfig, AeroHistory, SurfaceDims, WakeSnapshot};
 
 fn tmp(name: &str) -> PathBuf {
@@ -116,7 +116,14 @@ fn check(h5: &Path, xdmf: &Path) -> (usize, u64) {
 fn aero_only_xdmf_matches_the_datasets() {
     let h = tiny_history();
     let h5 = tmp("tiny.h5");
-    write_history(h5.to_str().unwrap(), "", "tiny", &h).unwrap();
+    write_history(
+        h5.to_str().unwrap(),
+        "",
+        "tiny",
+        &h,
+        &wingdyn::run::StopReason::Completed { t_end: 0.0 },
+    )
+    .unwrap();
     let xdmf = h5.with_extension("xdmf");
     write_xdmf(&h5, &xdmf).unwrap();
     let (steps, cells) = check(&h5, &xdmf);
@@ -166,7 +173,14 @@ fn two_surfaces_and_an_empty_wake() {
     }
     h.wake = wake;
     let h5 = tmp("two.h5");
-    write_history(h5.to_str().unwrap(), "", "two", &h).unwrap();
+    write_history(
+        h5.to_str().unwrap(),
+        "",
+        "two",
+        &h,
+        &wingdyn::run::StopReason::Completed { t_end: 0.0 },
+    )
+    .unwrap();
     // XDMF in another directory: the HDF5 is referenced relative to it.
     let sub = tmp("sub");
     std::fs::create_dir_all(&sub).unwrap();

@@ -1,6 +1,8 @@
-//! Aeroelastic coupling: the vortex lattice rides on the bodies.
+//! Aeroelastic coupling: the vortex lattice rides on the bodies ([`LatticeMap`]),
+//! and the options of the coupled step ([`CouplingConfig`]); the step itself is a
+//! strategy of the run loop (`run::coupled`).
+mod config;
 mod map;
-mod run;
 
+pub use config::{aero_steps, CouplingConfig, Scheme};
 pub use map::LatticeMap;
-pub use run::{aero_steps, run_coupled, AeroFailure, Coupled, CouplingConfig, Scheme};

@@ -35,6 +35,7 @@ use super::kinematics::{DofAxis, Kinematics, Tree};
 use crate::model::{JointCoord, Model, SlotKind, ROOT};
 
 /// A body with mass or inertia that is not the root.
+#[derive(Clone)]
 struct Inertial {
     body: usize,
     mass: f64,
@@ -45,6 +46,7 @@ struct Inertial {
 }
 
 /// A joint in processing order.
+#[derive(Clone)]
 struct Link {
     child: usize,
     /// `None` for the root (or the root body).
@@ -169,6 +171,7 @@ fn joint_space_springs(model: &Model, tree: &Tree) -> Vec<JointSpring> {
 }
 
 /// Buffers and tree data of the body-by-body assembly.
+#[derive(Clone)]
 pub(super) struct Bodywise {
     inertial: Vec<Inertial>,
     links: Vec<Link>,

@@ -52,7 +52,7 @@ impl Problem for Index3 {
         2 * self.model.nq() + self.model.nc()
     }
     fn form(&self) -> Form {
-        Form::Mass { index: 3 }
+        super::FormulationKind::Index3.form()
     }
     fn mass(&self) -> Option<&Mat<f64>> {
         Some(&self.mass)
@@ -142,7 +142,7 @@ impl Problem for Ggl {
         2 * self.model.nq() + 2 * self.model.nc()
     }
     fn form(&self) -> Form {
-        Form::Mass { index: 2 }
+        super::FormulationKind::Ggl.form()
     }
     fn mass(&self) -> Option<&Mat<f64>> {
         Some(&self.mass)

@@ -314,7 +314,12 @@ impl Problem for Index1 {
         2 * self.model.nq()
     }
     fn form(&self) -> Form {
-        Form::Explicit
+        super::FormulationKind::Index1 {
+            alpha: self.alpha,
+            beta: self.beta,
+            projection: self.projection,
+        }
+        .form()
     }
     fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
         let n = self.model.nq();

@@ -18,6 +18,7 @@ use crate::model::{Model, ModelError};
 /// evaluation. [`JointCoordinates::reduced`] and
 /// [`JointCoordinates::rhs_reference`] keep the dense `R^T M R` path as the
 /// reference it is tested against.
+#[derive(Clone)]
 pub struct JointCoordinates {
     model: Model,
     tree: Tree,
@@ -187,7 +188,7 @@ impl Problem for JointCoordinates {
         2 * self.model.ndof()
     }
     fn form(&self) -> Form {
-        Form::Explicit
+        super::FormulationKind::JointCoordinates.form()
     }
     fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
         if !self.is_bodywise() {

@@ -12,6 +12,7 @@ mod dae;
 mod index1;
 mod joint;
 pub mod kinematics;
+pub mod statics;
 
 pub use dae::{Ggl, Index3};
 pub(crate) use index1::project as project_onto;
@@ -20,7 +21,7 @@ pub use joint::JointCoordinates;
 
 use faer::Mat;
 use serde::{Deserialize, Serialize};
-use wingdyn_solver::Problem;
+use wingdyn_solver::{Form, Problem};
 
 use crate::model::Model;
 
@@ -56,7 +57,45 @@ fn yes() -> bool {
     true
 }
 
+/// The formulations by name, as case files, the command line and output spell them.
+pub const FORMULATION_NAMES: [&str; 4] = ["joint-coordinates", "index-1", "ggl", "index-3"];
+
 impl FormulationKind {
+    /// The formulation called `name` (one of [`FORMULATION_NAMES`], or `index1` /
+    /// `index3`), with its options at their defaults (index-1: projection, no
+    /// Baumgarte terms).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Some(match name {
+            "joint-coordinates" => Self::JointCoordinates,
+            "index-1" | "index1" => Self::Index1 {
+                alpha: 0.0,
+                beta: 0.0,
+                projection: true,
+            },
+            "ggl" => Self::Ggl,
+            "index-3" | "index3" => Self::Index3,
+            _ => return None,
+        })
+    }
+
+    /// Every formulation with its default options.
+    pub fn all() -> Vec<Self> {
+        FORMULATION_NAMES
+            .iter()
+            .filter_map(|n| Self::from_name(n))
+            .collect()
+    }
+
+    /// The form its equations take ([`Problem::form`] of its problem), which decides
+    /// the backends that can integrate it.
+    pub fn form(&self) -> Form {
+        match self {
+            Self::JointCoordinates | Self::Index1 { .. } => Form::Explicit,
+            Self::Ggl => Form::Mass { index: 2 },
+            Self::Index3 => Form::Mass { index: 3 },
+        }
+    }
+
     /// Name for tables and output.
     pub fn name(&self) -> &'static str {
         match self {

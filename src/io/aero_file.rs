@@ -1,59 +1,20 @@
-//! Aerodynamics-only cases: a rigid lifting surface on a prescribed motion, no
-//! structure. The case file holds an `[aero]` table (docs/aero.md) and optionally
-//! `name`, `description` and `[output]`.
-use serde::{Deserialize, Serialize};
-use wingdyn_aero::{run_prescribed, AeroConfig, AeroError, AeroHistory};
+//! The HDF5 file of an aerodynamics-only run (docs/output.md, the `/aero` and
+//! `/wake` groups), written from its history with the status the run ended with.
+use ndarray::Array2;
+use wingdyn_aero::AeroHistory;
 
-use crate::case::{CaseError, OutputConfig};
-
-/// An aerodynamics-only case.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct AeroCase {
-    /// Case name.
-    #[serde(default)]
-    pub name: String,
-    /// Sources and assumptions.
-    #[serde(default)]
-    pub description: String,
-    /// The UVLM configuration.
-    pub aero: AeroConfig,
-    /// Output file.
-    #[serde(default)]
-    pub output: OutputConfig,
-}
-
-impl AeroCase {
-    /// Parse and validate.
-    pub fn from_toml(text: &str) -> Result<Self, CaseError> {
-        let c: AeroCase = toml::from_str(text).map_err(|e| CaseError::Parse(e.to_string()))?;
-        c.aero
-            .validate()
-            .map_err(|e| CaseError::Parse(e.to_string()))?;
-        Ok(c)
-    }
-
-    /// Run the prescribed motion.
-    pub fn run(&self) -> Result<AeroHistory, AeroError> {
-        run_prescribed(&self.aero)
-    }
-}
-
-/// Whether a case text describes an aerodynamics-only case (an `[aero]` table and no
-/// `[wing]`).
-pub fn is_aero_only(text: &str) -> bool {
-    match text.parse::<toml::Table>() {
-        Ok(t) => t.contains_key("aero") && !t.contains_key("wing"),
-        Err(_) => false,
-    }
-}
+use super::writer::{set_num_attr, set_text_attr};
+use crate::run::StopReason;
 
 /// Write an aerodynamics history to HDF5 (docs/output.md, the `/aero` and `/wake`
 /// groups).
-#[cfg(feature = "hdf5")]
-pub fn write_history(path: &str, case_text: &str, name: &str, h: &AeroHistory) -> hdf5::Result<()> {
-    use crate::output::{set_num_attr, set_text_attr};
-    use ndarray::Array2;
+pub fn write_history(
+    path: &str,
+    case_text: &str,
+    name: &str,
+    h: &AeroHistory,
+    stop: &StopReason,
+) -> hdf5::Result<()> {
     let file = hdf5::File::create(path)?;
     let case = file.create_group("case")?;
     set_text_attr(&case, "toml", case_text)?;
@@ -189,7 +150,7 @@ pub fn write_history(path: &str, case_text: &str, name: &str, h: &AeroHistory) -
     wake.new_dataset_builder()
         .with_data(&shape)
         .create("rows_ns")?;
-    set_text_attr(&file, "status", "completed")?;
-    set_text_attr(&file, "stop_reason", "reached the last step")?;
+    set_text_attr(&file, "status", stop.status())?;
+    set_text_attr(&file, "stop_reason", &stop.describe())?;
     file.flush()
 }

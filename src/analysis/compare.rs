@@ -5,9 +5,8 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::case::{BackendConfig, Case};
-use crate::driver::run_case;
 use crate::formulation::{FormulationKind, JointCoordinates};
-use crate::sim::Record;
+use crate::run::{run_case, Record, Summary};
 
 /// One row of the comparison.
 #[derive(Debug, Clone, Serialize)]
@@ -43,46 +42,19 @@ pub struct CompareRow {
 
 /// The formulation kinds compared by default (index-1 with projection).
 pub fn all_formulations() -> Vec<FormulationKind> {
-    vec![
-        FormulationKind::JointCoordinates,
-        FormulationKind::Index1 {
-            alpha: 0.0,
-            beta: 0.0,
-            projection: true,
-        },
-        FormulationKind::Ggl,
-        FormulationKind::Index3,
-    ]
+    FormulationKind::all()
 }
 
-/// The backends compared by default, at relative tolerance `rtol`.
+/// The backends compared by default, at relative tolerance `rtol` (absolute
+/// `rtol / 100`), RK4 at step `rk4_dt`.
 pub fn all_backends(rtol: f64, rk4_dt: f64) -> Vec<BackendConfig> {
-    let atol = rtol * 1e-2;
-    vec![
-        BackendConfig::Rk4 { dt: rk4_dt },
-        BackendConfig::Dopri5 { rtol, atol },
-        BackendConfig::Ida {
-            rtol,
-            atol,
-            max_order: 5,
-        },
-        BackendConfig::DiffsolBdf { rtol, atol },
-        BackendConfig::DiffsolSdirk { rtol, atol },
-    ]
+    BackendConfig::all((rtol, rtol * 1e-2), rk4_dt)
 }
 
-/// Whether a pair is sensible: explicit methods and diffsol need an ODE (diffsol
-/// takes index-1 mass forms, but the index-1 formulation here is already an ODE); IDA
-/// takes every formulation; a build without IDA leaves its pairs out.
+/// Whether a pair can run: the backend is in this build and its method takes the
+/// formulation's form of equations (the method's own [`wingdyn_solver::Method::check_form`]).
 pub fn sensible(f: &FormulationKind, b: &BackendConfig) -> bool {
-    let ode = matches!(
-        f,
-        FormulationKind::JointCoordinates | FormulationKind::Index1 { .. }
-    );
-    match b {
-        BackendConfig::Ida { .. } => cfg!(feature = "ida"),
-        _ => ode,
-    }
+    b.available() && b.check_form(f.form()).is_ok()
 }
 
 /// Largest |E(t) + D(t) - P(t) - E(0) - W(t)| over the run, relative to the energy
@@ -105,7 +77,7 @@ fn energy_error(recs: &[Record]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn run_one(case: &Case) -> Result<(Vec<Record>, crate::sim::Summary, f64), String> {
+fn run_one(case: &Case) -> Result<(Vec<Record>, Summary, f64), String> {
     let mut recs: Vec<Record> = Vec::new();
     let start = Instant::now();
     let s = run_case(case, &mut recs).map_err(|e| e.to_string())?;

@@ -6,8 +6,8 @@ use hdf5::types::VarLenUnicode;
 use hdf5::{File, Group};
 use ndarray::{s, Array2};
 
-use crate::modes::{ModalProjection, Modes};
-use crate::sim::{AeroRecord, AeroSample, Record, Sink};
+use crate::analysis::modes::{ModalProjection, Modes};
+use crate::run::{AeroRecord, AeroSample, Record, Sink};
 use wingdyn_solver::Stats;
 
 /// What a column takes from a record.
@@ -536,7 +536,7 @@ impl Sink for H5Writer {
 pub fn write_compare(
     path: &str,
     case_text: &str,
-    rows: &[crate::compare::CompareRow],
+    rows: &[crate::analysis::compare::CompareRow],
 ) -> hdf5::Result<()> {
     let file = match File::open_rw(path) {
         Ok(f) => f,
@@ -550,13 +550,16 @@ pub fn write_compare(
         file.unlink("compare")?;
     }
     let g = file.create_group("compare")?;
-    let join = |f: &dyn Fn(&crate::compare::CompareRow) -> String| {
+    let join = |f: &dyn Fn(&crate::analysis::compare::CompareRow) -> String| {
         rows.iter().map(f).collect::<Vec<_>>().join(",")
     };
     set_text_attr(&g, "formulation", &join(&|r| r.formulation.clone()))?;
     set_text_attr(&g, "backend", &join(&|r| r.backend.clone()))?;
     set_text_attr(&g, "error", &join(&|r| r.error.replace(',', ";")))?;
-    type Column<'a> = (&'a str, &'a dyn Fn(&crate::compare::CompareRow) -> f64);
+    type Column<'a> = (
+        &'a str,
+        &'a dyn Fn(&crate::analysis::compare::CompareRow) -> f64,
+    );
     let cols: [Column; 11] = [
         ("rtol", &|r| r.rtol),
         ("wall_s", &|r| r.wall_s),

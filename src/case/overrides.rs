@@ -1,0 +1,90 @@
+//! Changes a command makes to a case (`wingdyn run --t-end ...`), applied to the
+//! parsed data before it is validated, so the plan checks the case that runs. A flag
+//! that does not apply to the case's kind is refused with the reason.
+use super::{BackendConfig, CaseError, CaseFile, CaseKind};
+use crate::coupling::Scheme;
+use crate::formulation::FormulationKind;
+use crate::model::ModelError;
+
+/// Command-line overrides of a case.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    /// `--formulation`: replaces `solver.formulation`.
+    pub formulation: Option<FormulationKind>,
+    /// `--backend`: replaces `solver.backend`, keeping its tolerances where both
+    /// methods have them.
+    pub backend: Option<BackendConfig>,
+    /// `--t-end` (s): replaces `solver.t_end` (`aero.time.t_end` for an
+    /// aerodynamics-only case).
+    pub t_end: Option<f64>,
+    /// `--free-air`: removes the ground plane (`aero.ground`).
+    pub free_air: bool,
+    /// `--coupling`: replaces `coupling.scheme`.
+    pub coupling: Option<Scheme>,
+}
+
+fn refuse(flag: &str, kind: CaseKind, why: &str) -> CaseError {
+    ModelError::invalid(flag, format!("given for a {} case", kind.name()), why).into()
+}
+
+impl Overrides {
+    /// Apply to `file`, or refuse a flag its kind does not take.
+    pub fn apply(&self, file: &mut CaseFile) -> Result<(), CaseError> {
+        let kind = file.kind();
+        match file {
+            CaseFile::Aerodynamic(c) => {
+                let why = "cases with a structure ([wing] or [system]); an aerodynamics-only \
+                           case moves its rigid surface by aero.motion";
+                if self.formulation.is_some() {
+                    return Err(refuse("--formulation", kind, why));
+                }
+                if self.backend.is_some() {
+                    return Err(refuse("--backend", kind, why));
+                }
+                if self.coupling.is_some() {
+                    return Err(refuse(
+                        "--coupling",
+                        kind,
+                        "coupled cases ([wing] with [aero])",
+                    ));
+                }
+                if let Some(t) = self.t_end {
+                    c.aero.time.t_end = Some(t);
+                    c.aero.time.steps = None;
+                }
+                if self.free_air && c.aero.ground.take().is_some() {
+                    c.name.push_str(" (free air)");
+                }
+            }
+            CaseFile::Structure(c) => {
+                if kind == CaseKind::Structural {
+                    let why = "coupled cases ([wing] with [aero]); this case has no air loads";
+                    if self.free_air {
+                        return Err(refuse("--free-air", kind, why));
+                    }
+                    if self.coupling.is_some() {
+                        return Err(refuse("--coupling", kind, why));
+                    }
+                }
+                if let Some(a) = &mut c.aero {
+                    if self.free_air && a.ground.take().is_some() {
+                        c.name.push_str(" (free air)");
+                    }
+                }
+                if let Some(s) = self.coupling {
+                    c.coupling.scheme = s;
+                }
+                if let Some(f) = self.formulation {
+                    c.solver.formulation = f;
+                }
+                if let Some(b) = self.backend {
+                    c.solver.backend = b.with_tolerances_of(&c.solver.backend);
+                }
+                if let Some(t) = self.t_end {
+                    c.solver.t_end = t;
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,237 @@
+//! The plan of a run: a case validated once, with everything the run loop needs
+//! built once (the model, the start, the UVLM and the lattice on the bodies, the
+//! step schedule). `wingdyn check` builds the same plan and stops before the first
+//! step, so a case `check` accepts is a case `run` starts.
+use wingdyn_aero::geometry::{build_mesh, root_pitch_point};
+use wingdyn_aero::motion::RigidMotion;
+use wingdyn_aero::{time_grid, AeroConfig, AeroError, UvlmSolver};
+
+use super::{AeroCase, Case, CaseError, CaseFile, OutputFileConfig, Start};
+use crate::coupling::{aero_steps, LatticeMap};
+use crate::model::{Model, ModelError};
+
+/// Everything a run needs, validated and built.
+pub struct Plan {
+    /// Case name (the file stem where the case gives none).
+    pub name: String,
+    /// The case file's text (written to the output file).
+    pub text: String,
+    /// Output file settings.
+    pub output: OutputFileConfig,
+    /// What runs.
+    pub kind: PlanKind,
+}
+
+/// What a plan runs.
+pub enum PlanKind {
+    /// The structure alone.
+    Structure(Box<StructurePlan>),
+    /// The structure loaded by the UVLM.
+    Coupled(Box<StructurePlan>, Box<CoupledAeroPlan>),
+    /// A rigid lifting surface on a prescribed motion.
+    Prescribed(Box<PrescribedPlan>),
+}
+
+/// The structural part of a plan.
+pub struct StructurePlan {
+    /// The case, validated, with the command's overrides applied.
+    pub case: Case,
+    /// The model, built once.
+    pub model: Model,
+    /// The initial state.
+    pub start: Start,
+    /// Output times of a structure-only run (s), increasing, after t = 0.
+    pub output_times: Vec<f64>,
+}
+
+/// The aerodynamic part of a coupled plan.
+pub struct CoupledAeroPlan {
+    /// The `[aero]` table with the lattice placed on the structure.
+    pub config: AeroConfig,
+    /// The UVLM at its initial state.
+    pub uvlm: UvlmSolver,
+    /// Lattice nodes on the bodies.
+    pub map: LatticeMap,
+    /// Aero step (s).
+    pub dt: f64,
+    /// Number of aero steps to `solver.t_end`.
+    pub steps: usize,
+    /// A record every this many aero steps.
+    pub output_every: usize,
+}
+
+/// An aerodynamics-only plan.
+pub struct PrescribedPlan {
+    /// The case.
+    pub case: AeroCase,
+    /// The UVLM at its initial state.
+    pub uvlm: UvlmSolver,
+    /// Lattice nodes at t = 0 (m).
+    pub nodes: Vec<[f64; 3]>,
+    /// The prescribed rigid motion.
+    pub motion: RigidMotion,
+    /// Aero step (s).
+    pub dt: f64,
+    /// Number of steps (the first at t = 0).
+    pub steps: usize,
+}
+
+fn aero_err(e: AeroError) -> ModelError {
+    ModelError::invalid("aero", e.to_string(), "a valid [aero] table")
+}
+
+impl Plan {
+    /// Validate `file` (read from `text`) and build its plan; `default_name` names a
+    /// case that has no `name`.
+    pub fn build(file: CaseFile, text: &str, default_name: &str) -> Result<Self, CaseError> {
+        let name = match file.name() {
+            "" => default_name.to_string(),
+            n => n.to_string(),
+        };
+        let (output, kind) = match file {
+            CaseFile::Structure(case) => {
+                let output = case.output.clone();
+                (output, structure_kind(case)?)
+            }
+            CaseFile::Aerodynamic(case) => {
+                let output = case.output.clone();
+                let p = PrescribedPlan::build(case)?;
+                (output, PlanKind::Prescribed(Box::new(p)))
+            }
+        };
+        Ok(Self {
+            name,
+            text: text.to_string(),
+            output,
+            kind,
+        })
+    }
+
+    /// The plan of a structural or coupled case already parsed.
+    pub fn from_case(case: &Case) -> Result<Self, CaseError> {
+        let text = toml::to_string(case).unwrap_or_default();
+        Self::build(CaseFile::Structure(case.clone()), &text, "")
+    }
+
+    /// The structural part, if the plan has a structure.
+    pub fn structure(&self) -> Option<&StructurePlan> {
+        match &self.kind {
+            PlanKind::Structure(s) | PlanKind::Coupled(s, _) => Some(s),
+            PlanKind::Prescribed(_) => None,
+        }
+    }
+
+    /// The coupled UVLM part, if the plan is coupled.
+    pub fn coupled_aero(&self) -> Option<&CoupledAeroPlan> {
+        match &self.kind {
+            PlanKind::Coupled(_, a) => Some(a),
+            _ => None,
+        }
+    }
+
+    /// End time of the run (s).
+    pub fn t_end(&self) -> f64 {
+        match &self.kind {
+            PlanKind::Structure(s) | PlanKind::Coupled(s, _) => s.case.solver.t_end,
+            PlanKind::Prescribed(p) => (p.steps.max(1) - 1) as f64 * p.dt,
+        }
+    }
+}
+
+fn structure_kind(case: Case) -> Result<PlanKind, CaseError> {
+    case.validate_structure()?;
+    let placed = case.placed_aero()?;
+    let (model, _) = case.model()?;
+    let b = case.solver.backend;
+    if !b.available() {
+        return Err(ModelError::invalid(
+            "solver.backend.kind",
+            b.name(),
+            "a backend of this build (it has no SUNDIALS IDA: built without the `ida` feature)",
+        )
+        .into());
+    }
+    let f = case.solver.formulation;
+    if let Err(e) = b.check_form(f.form()) {
+        return Err(ModelError::invalid(
+            "solver.backend.kind",
+            format!("{} with the {} formulation", b.name(), f.name()),
+            format!("a backend that takes it ({e})"),
+        )
+        .into());
+    }
+    let start = Start::new(&case, &model, f)?;
+    let aero = match placed {
+        Some(config) => Some(CoupledAeroPlan::build(&case, &model, config)?),
+        None => None,
+    };
+    let structure = Box::new(StructurePlan {
+        output_times: case.output_times(),
+        model,
+        start,
+        case,
+    });
+    Ok(match aero {
+        Some(a) => PlanKind::Coupled(structure, Box::new(a)),
+        None => PlanKind::Structure(structure),
+    })
+}
+
+impl CoupledAeroPlan {
+    fn build(case: &Case, model: &Model, config: AeroConfig) -> Result<Self, CaseError> {
+        let mesh = build_mesh(&config).map_err(aero_err)?;
+        let map = LatticeMap::new(model, &case.span_stations(), &mesh.nodes)?;
+        let uvlm = UvlmSolver::from_config(&config).map_err(aero_err)?;
+        count_uvlm_build();
+        let dt = uvlm.dt();
+        let steps = aero_steps(case.solver.t_end, dt, "solver.t_end")?;
+        let output_every = (case.solver.output_dt / dt).round().max(1.0) as usize;
+        Ok(Self {
+            config,
+            uvlm,
+            map,
+            dt,
+            steps,
+            output_every,
+        })
+    }
+}
+
+impl PrescribedPlan {
+    fn build(case: AeroCase) -> Result<Self, CaseError> {
+        let cfg = &case.aero;
+        super::validate::count_aero_validation();
+        cfg.validate()
+            .map_err(|e| CaseError::Parse(e.to_string()))?;
+        let mesh = build_mesh(cfg).map_err(aero_err)?;
+        let uvlm = UvlmSolver::from_config(cfg).map_err(aero_err)?;
+        count_uvlm_build();
+        let (steps, dt) = time_grid(cfg);
+        let motion = RigidMotion::new(
+            &cfg.motion,
+            cfg.flow.speed,
+            cfg.ref_chord(),
+            root_pitch_point(cfg),
+        );
+        Ok(Self {
+            uvlm,
+            nodes: mesh.nodes,
+            motion,
+            dt,
+            steps,
+            case,
+        })
+    }
+}
+
+static UVLM_BUILDS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+fn count_uvlm_build() {
+    UVLM_BUILDS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// How many UVLM solvers plans have built in this process (a debug counter: one
+/// per coupled or aerodynamics-only run).
+pub fn uvlm_builds() -> usize {
+    UVLM_BUILDS.load(std::sync::atomic::Ordering::Relaxed)
+}

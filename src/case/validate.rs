@@ -1,0 +1,264 @@
+//! The rules a structural or coupled case must meet beyond its schema: every range
+//! serde cannot check, each error naming the field, the value and what is allowed.
+//! The bounds the solvers apply are taken from them (the tolerance floor from
+//! [`super::BackendConfig::validate`], whole multiples of the aero step from
+//! [`aero_steps`]), so a case valid here starts.
+use wingdyn_aero::{AeroConfig, MotionConfig};
+
+use super::schema::{Case, Initial, MassConfig, StiffnessConfig, WingConfig};
+use crate::coupling::aero_steps;
+use crate::formulation::FormulationKind;
+use crate::model::ModelError;
+
+fn positive(field: &str, v: f64, unit: &str) -> Result<(), ModelError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ModelError::invalid(
+            field,
+            v,
+            format!("a finite number > 0 {unit}"),
+        ))
+    }
+}
+
+impl Case {
+    /// Check every range that serde cannot, the `[aero]` table included.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        self.validate_structure()?;
+        self.placed_aero().map(|_| ())
+    }
+
+    /// Check everything but the `[aero]` table, which [`Case::placed_aero`] checks
+    /// while placing it.
+    pub(crate) fn validate_structure(&self) -> Result<(), ModelError> {
+        self.validate_solver()?;
+        match (&self.wing, &self.system) {
+            (Some(w), None) => w.validate()?,
+            (None, Some(_)) => {
+                if let Initial::ReleasedTipLoad { .. } = self.initial {
+                    return Err(ModelError::invalid(
+                        "initial.kind",
+                        "released-tip-load",
+                        "rest or static with [system] (the tip load belongs to [wing])",
+                    ));
+                }
+            }
+            (w, _) => {
+                return Err(ModelError::invalid(
+                    "wing / system",
+                    if w.is_some() { "both" } else { "neither" },
+                    "exactly one of [wing] (the chain generator) and [system] (general bodies and joints)",
+                ))
+            }
+        }
+        self.motion.validate("motion")?;
+        if self.aero.is_some() {
+            self.coupling.validate()?;
+        }
+        Ok(())
+    }
+
+    fn validate_solver(&self) -> Result<(), ModelError> {
+        let s = &self.solver;
+        positive("solver.t_end", s.t_end, "s")?;
+        positive("solver.output_dt", s.output_dt, "s")?;
+        s.backend.validate()?;
+        if let FormulationKind::Index1 { alpha, beta, .. } = s.formulation {
+            for (f, v) in [("alpha", alpha), ("beta", beta)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(ModelError::invalid(
+                        format!("solver.formulation.{f}"),
+                        v,
+                        ">= 0 1/s",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The UVLM configuration of a coupled case, with the lattice placed on the
+    /// structure (the mesh's z raised to the wing's height where there is no ground;
+    /// with a ground plane the mesh is raised by `aero.ground.height`, which must be
+    /// the wing's height). `None` for a structure-only case.
+    pub fn placed_aero(&self) -> Result<Option<AeroConfig>, ModelError> {
+        let Some(a) = &self.aero else {
+            return Ok(None);
+        };
+        count_aero_validation();
+        let bad = |field: &str, value: String, allowed: String| {
+            Err(ModelError::invalid(field, value, allowed))
+        };
+        a.validate()
+            .map_err(|e| ModelError::invalid("aero", e.to_string(), "a valid [aero] table"))?;
+        if a.motion != MotionConfig::Fixed {
+            return bad(
+                "aero.motion",
+                format!("{:?}", a.motion),
+                "absent (kind = \"fixed\"): in a coupled case the structure moves the lattice; \
+                 give the fuselage motion in [motion]"
+                    .into(),
+            );
+        }
+        if a.time.steps.is_some() || a.time.t_end.is_some() {
+            return bad(
+                "aero.time",
+                "steps / t_end".into(),
+                "only dt in a coupled case (the run's length is solver.t_end)".into(),
+            );
+        }
+        let Some(wing) = &self.wing else {
+            return bad(
+                "aero",
+                "an [aero] table with [system]".into(),
+                "[aero] with the [wing] generator only: the lattice is attached to the \
+                 wing's bodies by their span stations"
+                    .into(),
+            );
+        };
+        let mut a = a.clone();
+        match &a.ground {
+            Some(g) if (g.height - wing.height).abs() > 1e-9 => {
+                return bad(
+                    "aero.ground.height",
+                    format!("{} m", g.height),
+                    format!("the wing's height wing.height = {} m", wing.height),
+                );
+            }
+            Some(_) => {}
+            None => a.surface.origin[2] += wing.height,
+        }
+        let (_, dt) = wingdyn_aero::time_grid(&a);
+        aero_steps(self.solver.t_end, dt, "solver.t_end")?;
+        let ratio = self.solver.output_dt / dt;
+        if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) || ratio.round() < 1.0 {
+            return bad(
+                "solver.output_dt",
+                format!("{} s", self.solver.output_dt),
+                format!("a positive whole multiple of the aero step dt = {dt} s"),
+            );
+        }
+        Ok(Some(a))
+    }
+}
+
+impl WingConfig {
+    fn validate(&self) -> Result<(), ModelError> {
+        let w = self;
+        if w.bodies == 0 {
+            return Err(ModelError::invalid("wing.bodies", 0, ">= 1"));
+        }
+        positive("wing.semi_span", w.semi_span, "m")?;
+        if w.root != "welded" && w.root != "ground" {
+            return Err(ModelError::invalid(
+                "wing.root",
+                &w.root,
+                "\"welded\" or \"ground\"",
+            ));
+        }
+        if w.height < 0.0 || !w.height.is_finite() {
+            return Err(ModelError::invalid(
+                "wing.height",
+                w.height,
+                ">= 0 m (above the ground plane z = 0)",
+            ));
+        }
+        if !(w.stiffness_damping.is_finite() && w.stiffness_damping >= 0.0) {
+            return Err(ModelError::invalid(
+                "wing.stiffness_damping",
+                w.stiffness_damping,
+                ">= 0 s",
+            ));
+        }
+        w.stiffness.validate()?;
+        w.mass.validate(w.bodies)
+    }
+}
+
+impl StiffnessConfig {
+    fn validate(&self) -> Result<(), ModelError> {
+        match self {
+            StiffnessConfig::Uniform { ei, gj } => {
+                positive("wing.stiffness.ei", *ei, "N m^2")?;
+                positive("wing.stiffness.gj", *gj, "N m^2")?;
+            }
+            StiffnessConfig::Box {
+                root_chord,
+                taper,
+                thickness_root,
+                thickness_tip,
+                skin,
+                box_width_fraction,
+                young,
+                shear,
+            } => {
+                positive("wing.stiffness.root_chord", *root_chord, "m")?;
+                positive("wing.stiffness.taper", *taper, "")?;
+                positive("wing.stiffness.thickness_root", *thickness_root, "m")?;
+                positive("wing.stiffness.thickness_tip", *thickness_tip, "m")?;
+                positive("wing.stiffness.skin", *skin, "m")?;
+                positive("wing.stiffness.young", *young, "Pa")?;
+                positive("wing.stiffness.shear", *shear, "Pa")?;
+                if !(*box_width_fraction > 0.0 && *box_width_fraction <= 1.0) {
+                    return Err(ModelError::invalid(
+                        "wing.stiffness.box_width_fraction",
+                        box_width_fraction,
+                        "0 < fraction <= 1 of the local chord",
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl MassConfig {
+    fn validate(&self, bodies: usize) -> Result<(), ModelError> {
+        match self {
+            MassConfig::Table {
+                mass,
+                inertia,
+                cg_offset,
+            } => {
+                if mass.len() != bodies || inertia.len() != bodies {
+                    return Err(ModelError::invalid(
+                        "wing.mass",
+                        format!("{} masses and {} inertias", mass.len(), inertia.len()),
+                        format!("one of each per body ({})", bodies),
+                    ));
+                }
+                for (i, m) in mass.iter().enumerate() {
+                    positive(&format!("wing.mass.mass[{i}]"), *m, "kg")?;
+                }
+                if !cg_offset.is_finite() {
+                    return Err(ModelError::invalid(
+                        "wing.mass.cg_offset",
+                        cg_offset,
+                        "a finite offset (m)",
+                    ));
+                }
+            }
+            MassConfig::Uniform {
+                per_length,
+                polar_per_length,
+            } => {
+                positive("wing.mass.per_length", *per_length, "kg/m")?;
+                positive("wing.mass.polar_per_length", *polar_per_length, "kg m")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// How many times an `[aero]` table has been validated in this process (a debug
+/// counter: the plan validates each case's table once).
+pub fn aero_validations() -> usize {
+    AERO_VALIDATIONS.load(std::sync::atomic::Ordering::Relaxed)
+}
+
+static AERO_VALIDATIONS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+pub(crate) fn count_aero_validation() {
+    AERO_VALIDATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+}

@@ -1,0 +1,69 @@
+//! `wingdyn compare`: every formulation x backend pair that can run the case,
+//! against a tight reference, as a table, JSON or an HDF5 group.
+use wingdyn::analysis::compare::{
+    all_backends, all_formulations, compare as compare_pairs, format_table, reference_formulation,
+    sensible,
+};
+use wingdyn::case::Overrides;
+
+use super::Failure;
+
+/// `(rtol, rk4_dt, ref_rtol)`: the tolerance of the adaptive backends, the step of
+/// RK4 and the tolerance of the reference.
+type Accuracy = (f64, f64, f64);
+
+pub(crate) fn compare(
+    case_path: &str,
+    (rtol, rk4_dt, ref_rtol): Accuracy,
+    t_end: Option<f64>,
+    json: bool,
+    output: Option<String>,
+) -> Result<(), Failure> {
+    for (field, v) in [
+        ("--rtol", rtol),
+        ("--rk4-dt", rk4_dt),
+        ("--ref-rtol", ref_rtol),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(format!("invalid {field} = {v}: allowed a finite number > 0").into());
+        }
+    }
+    let overrides = Overrides {
+        t_end,
+        ..Overrides::default()
+    };
+    let plan = super::run::plan(case_path, &overrides)?;
+    let Some(structure) = plan.structure() else {
+        return Err(
+            "compare takes cases with a structure ([wing] or [system]); this one is \
+                    aerodynamics-only"
+                .into(),
+        );
+    };
+    let case = &structure.case;
+    let pairs: Vec<_> = all_formulations()
+        .into_iter()
+        .flat_map(|f| all_backends(rtol, rk4_dt).into_iter().map(move |b| (f, b)))
+        .filter(|(f, b)| sensible(f, b))
+        .collect();
+    let rows = compare_pairs(case, &pairs, ref_rtol)?;
+    if json {
+        out!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        out!(
+            "{}: t_end = {} s, reference: {} / dopri5 at rtol {ref_rtol:e}",
+            plan.name,
+            case.solver.t_end,
+            reference_formulation(case)?.name()
+        );
+        out!("{}", format_table(&rows));
+    }
+    if let Some(path) = output {
+        #[cfg(feature = "hdf5")]
+        wingdyn::io::writer::write_compare(&path, &plan.text, &rows)
+            .map_err(|e| format!("cannot write {path}: {e}"))?;
+        #[cfg(not(feature = "hdf5"))]
+        return Err(format!("cannot write {path}: built without the hdf5 feature").into());
+    }
+    Ok(())
+}

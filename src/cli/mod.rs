@@ -1,0 +1,236 @@
+//! The command line: arguments (clap), one module per command, and the mapping of
+//! how a command ended to the process exit code.
+use std::process::ExitCode;
+
+use clap::builder::{PossibleValue, PossibleValuesParser};
+use clap::{Parser, Subcommand, ValueEnum};
+use wingdyn::case::{BackendConfig, Overrides, BACKEND_NAMES, DEFAULT_RK4_DT, DEFAULT_TOLERANCES};
+use wingdyn::coupling::Scheme;
+use wingdyn::formulation::{FormulationKind, FORMULATION_NAMES};
+
+/// `println!` that ignores a closed stdout (`wingdyn modes --json | head`).
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($t)*);
+    }};
+}
+
+mod check;
+mod compare;
+mod modes;
+mod plot;
+mod run;
+
+#[derive(Parser)]
+#[command(
+    name = "wingdyn",
+    version,
+    about = "Time-domain simulation of flexible aircraft wings"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum CouplingArg {
+    Loose,
+    Strong,
+}
+
+/// The formulation names of case files and output (`index1` / `index3` also
+/// accepted).
+fn formulation_values() -> PossibleValuesParser {
+    PossibleValuesParser::new(FORMULATION_NAMES.map(|n| match n {
+        "index-1" => PossibleValue::new(n).alias("index1"),
+        "index-3" => PossibleValue::new(n).alias("index3"),
+        _ => PossibleValue::new(n),
+    }))
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a transient and write it to HDF5.
+    Run {
+        /// Case file (TOML).
+        case: String,
+        /// Output file (overrides output.path).
+        #[arg(short, long)]
+        output: Option<String>,
+        /// Formulation (overrides solver.formulation; cases with a structure).
+        #[arg(long, value_parser = formulation_values())]
+        formulation: Option<String>,
+        /// Backend (overrides solver.backend, tolerances kept where they apply;
+        /// cases with a structure).
+        #[arg(long, value_parser = PossibleValuesParser::new(BACKEND_NAMES))]
+        backend: Option<String>,
+        /// End time in s (overrides solver.t_end, or aero.time.t_end).
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// No summary on stdout and no progress bar.
+        #[arg(long)]
+        quiet: bool,
+        /// Remove the ground plane (cases with [aero]).
+        #[arg(long)]
+        free_air: bool,
+        /// The coupling scheme (overrides coupling.scheme; coupled cases).
+        #[arg(long, value_enum)]
+        coupling: Option<CouplingArg>,
+    },
+    /// Natural frequencies and mode shapes about the static equilibrium.
+    Modes {
+        /// Case file (TOML).
+        case: String,
+        /// Number of modes.
+        #[arg(long, default_value_t = 6)]
+        count: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Also write the modes to this HDF5 file.
+        #[arg(short, long)]
+        output: Option<String>,
+    },
+    /// Run every sensible formulation x backend pair on a case and tabulate work,
+    /// constraint violation, energy error and difference from a tight reference.
+    Compare {
+        /// Case file (TOML).
+        case: String,
+        /// Relative tolerance of the adaptive backends.
+        #[arg(long, default_value_t = 1e-6)]
+        rtol: f64,
+        /// Step of the fixed-step backend (s).
+        #[arg(long, default_value_t = DEFAULT_RK4_DT)]
+        rk4_dt: f64,
+        /// Relative tolerance of the reference run (Dopri5; joint coordinates, or
+        /// index-1 for closed loops and driven points).
+        #[arg(long, default_value_t = 1e-11)]
+        ref_rtol: f64,
+        /// End time in s (overrides solver.t_end).
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// Print JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Also write the table to this HDF5 file (group /compare).
+        #[arg(short, long)]
+        output: Option<String>,
+    },
+    /// Plot lift, tip displacement and modal amplitudes of one or two output files
+    /// (PNG; datasets a file lacks are skipped with a note).
+    Plot {
+        /// Output file (HDF5).
+        file: String,
+        /// A second output file, drawn on the same plots.
+        other: Option<String>,
+        /// Directory for the PNGs (default: the first file's directory).
+        #[arg(short, long)]
+        output: Option<String>,
+    },
+    /// Parse, validate and build a case's plan, and summarize it, without running.
+    Check {
+        /// Case file (TOML).
+        case: String,
+    },
+}
+
+/// How a command ended: its exit code, and a message for stderr.
+pub(crate) struct Failure {
+    code: u8,
+    message: String,
+}
+
+impl<E: std::fmt::Display> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Self {
+            code: 1,
+            message: e.to_string(),
+        }
+    }
+}
+
+/// The overrides `wingdyn run` was given.
+fn overrides(
+    formulation: Option<String>,
+    backend: Option<String>,
+    t_end: Option<f64>,
+    free_air: bool,
+    coupling: Option<CouplingArg>,
+) -> Result<Overrides, Failure> {
+    let backend = match backend {
+        Some(b) => Some(BackendConfig::from_name(
+            &b,
+            DEFAULT_TOLERANCES,
+            DEFAULT_RK4_DT,
+        )?),
+        None => None,
+    };
+    Ok(Overrides {
+        formulation: formulation.as_deref().and_then(FormulationKind::from_name),
+        backend,
+        t_end,
+        free_air,
+        coupling: coupling.map(|c| match c {
+            CouplingArg::Loose => Scheme::Loose,
+            CouplingArg::Strong => Scheme::Strong,
+        }),
+    })
+}
+
+/// Parse the command line and run the command.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    // The structural matrices are small (tens to a few hundred rows): threading
+    // inside faer costs more than it gains there.
+    faer::set_global_parallelism(faer::Par::Seq);
+    let r = match cli.command {
+        Command::Run {
+            case,
+            output,
+            formulation,
+            backend,
+            t_end,
+            quiet,
+            free_air,
+            coupling,
+        } => overrides(formulation, backend, t_end, free_air, coupling)
+            .and_then(|o| run::run(&case, output, &o, quiet)),
+        Command::Modes {
+            case,
+            count,
+            json,
+            output,
+        } => modes::modes(&case, count, json, output),
+        Command::Compare {
+            case,
+            rtol,
+            rk4_dt,
+            ref_rtol,
+            t_end,
+            json,
+            output,
+        } => compare::compare(&case, (rtol, rk4_dt, ref_rtol), t_end, json, output),
+        Command::Plot {
+            file,
+            other,
+            output,
+        } => plot::plot(&file, other, output),
+        Command::Check { case } => check::check(&case),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("error: {}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}
+
+/// The file name without directory and extension: the default case name.
+pub(crate) fn stem(path: &str) -> String {
+    std::path::Path::new(path)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}

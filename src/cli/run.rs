@@ -1,0 +1,116 @@
+//! `wingdyn run`: plan the case, run it into a file, and say how it ended.
+use wingdyn::case::{CaseFile, Overrides, Plan, PlanKind};
+use wingdyn::run::Ended;
+
+use super::{stem, Failure};
+
+/// The plan `wingdyn run` and `wingdyn check` build from a case file: the kind
+/// decided, the overrides applied, validated and built once.
+pub(crate) fn plan(case_path: &str, overrides: &Overrides) -> Result<Plan, Failure> {
+    let (mut file, text) = CaseFile::read(case_path)?;
+    overrides.apply(&mut file)?;
+    Ok(Plan::build(file, &text, &stem(case_path))?)
+}
+
+pub(crate) fn run(
+    case_path: &str,
+    output: Option<String>,
+    overrides: &Overrides,
+    quiet: bool,
+) -> Result<(), Failure> {
+    let plan = plan(case_path, overrides)?;
+    let path = output.unwrap_or_else(|| plan.output.path.clone());
+    let ended = run_into(&plan, &path, quiet)?;
+    if !ended.stop.completed() {
+        let t = match &ended.stop {
+            wingdyn::run::StopReason::Interrupted { t }
+            | wingdyn::run::StopReason::Failed { t, .. } => *t,
+            wingdyn::run::StopReason::Completed { t_end } => *t_end,
+        };
+        return Err(Failure {
+            code: ended.stop.exit_code(),
+            message: format!(
+                "{} (records up to t = {t} are in {path})",
+                ended.stop.describe()
+            ),
+        });
+    }
+    if !quiet {
+        summary(&plan, &ended, &path);
+    }
+    Ok(())
+}
+
+#[cfg(feature = "hdf5")]
+fn run_into(plan: &Plan, path: &str, quiet: bool) -> Result<Ended, Failure> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    use std::sync::Arc;
+    use wingdyn::io::runfile::{run_to_hdf5, RunOptions};
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    // A second SIGINT while the step finishes kills the process as usual.
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::Relaxed) {
+            std::process::exit(130);
+        }
+    });
+    let opts = RunOptions {
+        progress: !quiet,
+        stop: Some(stop),
+    };
+    Ok(run_to_hdf5(plan, path, &opts)?)
+}
+
+/// Without HDF5 the records go nowhere: the run prints its summary only.
+#[cfg(not(feature = "hdf5"))]
+fn run_into(plan: &Plan, _path: &str, _quiet: bool) -> Result<Ended, Failure> {
+    struct Discard;
+    impl<R> wingdyn::run::Sink<R> for Discard {
+        fn record(&mut self, _r: &R) -> Result<(), String> {
+            Ok(())
+        }
+    }
+    Ok(match &plan.kind {
+        PlanKind::Prescribed(p) => wingdyn::run::run_prescribed(p, &mut Discard).0,
+        _ => wingdyn::run::run(plan, &mut Discard),
+    })
+}
+
+fn summary(plan: &Plan, ended: &Ended, path: &str) {
+    let s = &ended.summary;
+    let written = if cfg!(feature = "hdf5") {
+        format!("-> {path}")
+    } else {
+        "(built without HDF5: nothing written)".into()
+    };
+    match &plan.kind {
+        PlanKind::Prescribed(p) => out!(
+            "{}: aero only, {} steps of {:.4e} s, wall {:.3} s {written}",
+            plan.name,
+            p.steps,
+            p.dt,
+            s.wall
+        ),
+        PlanKind::Structure(st) | PlanKind::Coupled(st, _) => {
+            let case = &st.case;
+            out!(
+                "{}: {} / {}{}, t_end = {} s, {} records {written}; {} steps ({} rejected), {} f evals, wall {:.3} s (real-time factor {:.2})",
+                plan.name,
+                case.solver.formulation.name(),
+                case.solver.backend.name(),
+                if case.aero.is_some() {
+                    format!(" + UVLM ({:?} coupling)", case.coupling.scheme).to_lowercase()
+                } else {
+                    String::new()
+                },
+                case.solver.t_end,
+                s.records,
+                s.stats.steps,
+                s.stats.rejected_steps,
+                s.stats.rhs_evals,
+                s.wall,
+                case.solver.t_end / s.wall.max(1e-12)
+            );
+        }
+    }
+}

@@ -1,0 +1,127 @@
+//! The `[coupling]` table of a coupled case: the scheme and its options
+//! (docs/coupling.md), and the rule that the run is a whole number of aero steps.
+use serde::{Deserialize, Serialize};
+
+use crate::model::ModelError;
+
+/// Loose or strong coupling.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Scheme {
+    /// Loads from the start of the step (optionally extrapolated), one solve per step.
+    #[default]
+    Loose,
+    /// Sub-iterations of each step until the loads converge.
+    Strong,
+}
+
+/// The `[coupling]` table of a coupled case (docs/cases.md).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CouplingConfig {
+    /// `loose` or `strong`.
+    #[serde(default)]
+    pub scheme: Scheme,
+    /// Loose coupling: hold the loads extrapolated to mid-step instead of those of the
+    /// step's start.
+    #[serde(default)]
+    pub extrapolate: bool,
+    /// Strong coupling: converged when |F_k+1 - F_k| <= tolerance |F_k+1| (Euclidean
+    /// norms of the generalized air forces).
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+    /// Strong coupling: iterations allowed per step.
+    #[serde(default = "default_iterations")]
+    pub max_iterations: usize,
+    /// Strong coupling: first relaxation factor of Aitken's method, in (0, 1].
+    #[serde(default = "default_relaxation")]
+    pub relaxation: f64,
+    /// Apply the air loads to the structure (false: the lattice rides along and the
+    /// loads are computed and recorded, but the structure does not feel them).
+    #[serde(default = "yes")]
+    pub apply_loads: bool,
+    /// Number of structural modes for the modal amplitudes in the output.
+    #[serde(default = "default_modes")]
+    pub modes: usize,
+    /// Write the wake every this many output steps (0: never).
+    #[serde(default = "one")]
+    pub wake_every: usize,
+    /// Aero steps taken on the initial lattice, held still, before t = 0: the wing
+    /// has been flying steadily (its wake shed) when the run starts. 0: an impulsive
+    /// start at t = 0 (the circulation jumps from zero, with the added-mass impulse
+    /// rho dGamma/dt that it implies).
+    #[serde(default)]
+    pub spin_up: usize,
+}
+
+fn default_tolerance() -> f64 {
+    1e-6
+}
+fn default_iterations() -> usize {
+    30
+}
+fn default_relaxation() -> f64 {
+    0.5
+}
+fn yes() -> bool {
+    true
+}
+fn default_modes() -> usize {
+    6
+}
+fn one() -> usize {
+    1
+}
+
+impl Default for CouplingConfig {
+    fn default() -> Self {
+        Self {
+            scheme: Scheme::Loose,
+            extrapolate: false,
+            tolerance: default_tolerance(),
+            max_iterations: default_iterations(),
+            relaxation: default_relaxation(),
+            apply_loads: true,
+            modes: default_modes(),
+            wake_every: 1,
+            spin_up: 0,
+        }
+    }
+}
+
+impl CouplingConfig {
+    /// Check the ranges serde cannot.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return Err(ModelError::invalid(
+                "coupling.tolerance",
+                self.tolerance,
+                "a finite number > 0",
+            ));
+        }
+        if self.max_iterations == 0 {
+            return Err(ModelError::invalid("coupling.max_iterations", 0, ">= 1"));
+        }
+        if !(self.relaxation > 0.0 && self.relaxation <= 1.0) {
+            return Err(ModelError::invalid(
+                "coupling.relaxation",
+                self.relaxation,
+                "0 < relaxation <= 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Number of aero steps in `t_end`, or the error naming `field`.
+pub fn aero_steps(t_end: f64, dt: f64, field: &str) -> Result<usize, ModelError> {
+    let steps = (t_end / dt).round();
+    if !(steps >= 1.0 && (steps * dt - t_end).abs() <= 1e-9 * t_end.max(dt)) {
+        return Err(ModelError::invalid(
+            field,
+            t_end,
+            format!("a positive whole multiple of the aero step dt = {dt} s"),
+        ));
+    }
+    Ok(steps as usize)
+}

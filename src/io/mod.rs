@@ -1,0 +1,8 @@
+//! What runs leave on disk and on screen: the HDF5 output file, the XDMF file
+//! beside it for ParaView, the aerodynamics-only file, runs into files, and plots.
+pub mod aero_file;
+#[cfg(feature = "plot")]
+pub mod plot;
+pub mod runfile;
+pub mod writer;
+pub mod xdmf;

@@ -1,0 +1,244 @@
+//! A plan run into an HDF5 file (docs/output.md), with a progress bar and an
+//! interrupt flag. Whatever happens, the file is closed valid, with its `status`
+//! (`completed`, `failed`, `interrupted`) and `stop_reason` from the run's
+//! [`StopReason`].
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use wingdyn_aero::AeroHistory;
+
+use super::aero_file::write_history;
+use super::writer::{set_num_attr, H5Writer};
+use crate::analysis::modes::{modes, ModalProjection};
+use crate::case::{Plan, PlanKind, PrescribedPlan, StructurePlan};
+use crate::formulation::JointCoordinates;
+use crate::run::{run, run_prescribed, Ended, PrescribedRecord, Sink};
+
+/// How to run.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Show a progress bar on stderr (drawn only when stderr is a terminal).
+    pub progress: bool,
+    /// Set to stop the run after the current step (SIGINT).
+    pub stop: Option<Arc<AtomicBool>>,
+}
+
+/// The output file could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write {path}: {message}")]
+pub struct OutputError {
+    /// File.
+    pub path: String,
+    /// Cause.
+    pub message: String,
+}
+
+/// Progress bar and interrupt flag around the sink that keeps the records.
+struct Live<'a, W> {
+    writer: &'a mut W,
+    bar: Option<ProgressBar>,
+    stop: Option<Arc<AtomicBool>>,
+}
+
+impl<R, W: Sink<R>> Sink<R> for Live<'_, W> {
+    fn record(&mut self, r: &R) -> Result<(), String> {
+        self.writer.record(r)
+    }
+
+    fn progress(&mut self, t: f64, steps: usize) {
+        if let Some(b) = &self.bar {
+            b.set_position((t * 1e3).round() as u64);
+            b.set_message(format!("t = {t:.3} s, {steps} steps"));
+        }
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.stop
+            .as_ref()
+            .is_some_and(|s| s.load(Ordering::Relaxed))
+    }
+}
+
+fn progress_bar(opts: &RunOptions, t_end: f64) -> Option<ProgressBar> {
+    opts.progress.then(|| {
+        let b = ProgressBar::with_draw_target(
+            Some((t_end * 1e3).round() as u64),
+            ProgressDrawTarget::stderr(),
+        );
+        if let Ok(style) = ProgressStyle::with_template(
+            "{bar:30} {percent:>3}% {msg}, wall {elapsed_precise}, left {eta_precise}",
+        ) {
+            b.set_style(style);
+        }
+        b
+    })
+}
+
+/// Run `plan` into the HDF5 file `path` (an XDMF file beside it for ParaView when
+/// the run has a lattice). The run's end, completed or not, is in the returned
+/// [`Ended`] and in the file; an error means the file could not be written.
+pub fn run_to_hdf5(plan: &Plan, path: &str, opts: &RunOptions) -> Result<Ended, OutputError> {
+    let out_err = |message: String| OutputError {
+        path: path.into(),
+        message,
+    };
+    let ended = match &plan.kind {
+        PlanKind::Prescribed(p) => run_prescribed_file(plan, p, path, opts),
+        PlanKind::Structure(s) | PlanKind::Coupled(s, _) => {
+            run_structure_file(plan, s, path, opts).map_err(|e| e.to_string())
+        }
+    }
+    .map_err(out_err)?;
+    if !matches!(plan.kind, PlanKind::Structure(_)) {
+        // The lattice and wake for ParaView, also for a run that stopped early.
+        let h5 = std::path::Path::new(path);
+        super::xdmf::write_xdmf(h5, &h5.with_extension("xdmf"))
+            .map_err(|e| out_err(e.to_string()))?;
+    }
+    Ok(ended)
+}
+
+fn run_structure_file(
+    plan: &Plan,
+    s: &StructurePlan,
+    path: &str,
+    opts: &RunOptions,
+) -> hdf5::Result<Ended> {
+    let mut w = structure_writer(plan, s, path)?;
+    let mut live = Live {
+        writer: &mut w,
+        bar: progress_bar(opts, s.case.solver.t_end),
+        stop: opts.stop.clone(),
+    };
+    let ended = run(plan, &mut live);
+    if let Some(b) = &live.bar {
+        b.finish_and_clear();
+    }
+    w.finish(
+        ended.stop.status(),
+        &ended.stop.describe(),
+        Some(ended.summary.stats),
+    )?;
+    Ok(ended)
+}
+
+/// The writer of a run with a structure, its `/case` metadata and the groups of
+/// what the run records.
+fn structure_writer(plan: &Plan, s: &StructurePlan, path: &str) -> hdf5::Result<H5Writer> {
+    let (case, model) = (&s.case, &s.model);
+    let mut meta = vec![
+        ("name", plan.name.clone()),
+        ("formulation", case.solver.formulation.name().to_string()),
+        ("backend", case.solver.backend.name().to_string()),
+        ("backend_options", format!("{:?}", case.solver.backend)),
+    ];
+    if case.aero.is_some() {
+        meta.push(("coupling", format!("{:?}", case.coupling)));
+    }
+    let mut w = H5Writer::create(
+        path,
+        &plan.text,
+        &meta,
+        model.nq(),
+        model.ndof(),
+        plan.output.flush_every,
+    )?;
+    let g = w.file().group("case")?;
+    let b = case.solver.backend;
+    let numbers = [
+        ("rtol", b.rtol()),
+        ("atol", b.atol()),
+        ("t_end", Some(case.solver.t_end)),
+        ("output_dt", Some(case.solver.output_dt)),
+        ("aero_dt", plan.coupled_aero().map(|a| a.dt)),
+    ];
+    for (k, v) in numbers {
+        if let Some(v) = v {
+            set_num_attr(&g, k, v)?;
+        }
+    }
+    if !model.drives.is_empty() {
+        let labels: Vec<String> = model
+            .drives
+            .iter()
+            .map(|d| format!("{}.{}", d.name, ["x", "y", "z"][d.axis]))
+            .collect();
+        w.add_drives(&labels)?;
+    }
+    if let Some(tip) = model.bodies.last() {
+        w.add_tip(tip.generators[0])?;
+    }
+    // Modes (and the modal amplitudes) are those of the joint-coordinate
+    // linearization: an open tree without drives. A closed loop or a driven system
+    // runs without them.
+    let count = case.coupling.modes.min(model.ndof());
+    let tree = (count > 0)
+        .then(|| JointCoordinates::new(model.clone()).ok())
+        .flatten();
+    if let Some(mut jc) = tree {
+        let md = modes(&mut jc, count).map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
+        w.write_modes(&md)?;
+        let proj = ModalProjection::new(&mut jc, &md);
+        w.add_modal(&md, proj)?;
+    }
+    if let Some(a) = plan.coupled_aero() {
+        let shape: Vec<[usize; 2]> = a.uvlm.dims().iter().map(|d| [d.nc, d.ns]).collect();
+        let ground = a.config.ground.as_ref().map(|g| g.height);
+        w.add_aero(&shape, model.bodies.len(), ground)?;
+    }
+    Ok(w)
+}
+
+/// Collects an aerodynamics-only run's records into its history.
+struct History(AeroHistory);
+
+impl Sink<PrescribedRecord> for History {
+    fn record(&mut self, r: &PrescribedRecord) -> Result<(), String> {
+        let (h, l) = (&mut self.0, &r.loads);
+        h.time.push(r.t);
+        h.heave.push(r.heave);
+        h.pitch.push(r.pitch);
+        h.cl.push(l.cl);
+        h.cdi.push(l.cdi);
+        h.cy.push(l.cy);
+        h.cm.push(l.cm);
+        h.lift.push(l.lift);
+        h.induced_drag.push(l.induced_drag);
+        h.side_force.push(l.side_force);
+        h.pitching_moment.push(l.pitching_moment);
+        h.strips.push(l.strips.clone());
+        h.gamma.push(l.gamma.clone());
+        h.wake.extend(r.wake.iter().cloned());
+        h.final_nodes.clone_from(&r.nodes);
+        h.nodes.push(r.nodes.clone());
+        Ok(())
+    }
+}
+
+/// Run an aerodynamics-only plan and write its history, completed or not.
+fn run_prescribed_file(
+    plan: &Plan,
+    p: &PrescribedPlan,
+    path: &str,
+    opts: &RunOptions,
+) -> Result<Ended, String> {
+    let mut history = History(AeroHistory {
+        dt: p.dt,
+        dims: p.uvlm.dims().to_vec(),
+        ..Default::default()
+    });
+    let mut live = Live {
+        writer: &mut history,
+        bar: progress_bar(opts, plan.t_end()),
+        stop: opts.stop.clone(),
+    };
+    let (ended, stats) = run_prescribed(p, &mut live);
+    if let Some(b) = &live.bar {
+        b.finish_and_clear();
+    }
+    history.0.stats = stats;
+    write_history(path, &plan.text, &plan.name, &history.0, &ended.stop)
+        .map_err(|e| e.to_string())?;
+    Ok(ended)
+}

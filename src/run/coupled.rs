@@ -1,0 +1,397 @@
+//! The step strategy of a coupled run: the partitioned aeroelastic step.
+//!
+//! With the structure at `t_n`: move the lattice to the bodies, solve the
+//! circulations, shed and convect the wake (`UvlmSolver::step`), map the node forces
+//! to generalized forces `F_n`, and advance the structure to `t_n+1` with a load held
+//! over the step (the integrator stops exactly on every aero time and restarts there
+//! when its load changes, and on every break inside the step):
+//!
+//! - loose coupling holds `F_n` (or, extrapolated, `F_n + (F_n - F_n-1) / 2`, the
+//!   load's value at mid-step to second order);
+//! - strong coupling holds the trapezoidal mean `(F_n + F_n+1) / 2`, where `F_n+1`
+//!   are the loads of the lattice at the step's end (`UvlmSolver::trial_step`): a
+//!   fixed point, iterated from the extrapolated guess with Aitken's dynamic
+//!   relaxation until the relative change of the loads is below the tolerance
+//!   (non-convergence is [`RunError::Coupling`]).
+//!
+//! The air loads are constant over each step, so their work on the structure is
+//! exactly `F_hold . (q_n+1 - q_n)`; the run records it beside the mechanical energy,
+//! so that `E(t) + D(t) - E(0) = W(t)` can be checked (for a root at rest).
+use wingdyn_aero::{AeroError, StepLoads, UvlmSolver};
+use wingdyn_solver::{Stats, Stepper};
+
+use super::error::AeroFailure;
+use super::run_loop::Strategy;
+use super::structural::{advance_structure, StructureProbe};
+use super::{AeroRecord, AeroSample, Record, RunError};
+use crate::coupling::{CouplingConfig, LatticeMap, Scheme};
+use crate::formulation::Structural;
+
+/// The lattice on the structure at the last pose.
+struct Lattice<'a> {
+    map: &'a LatticeMap,
+    /// Natural coordinates of the structure.
+    n: usize,
+    nodes: Vec<[f64; 3]>,
+    vel: Vec<[f64; 3]>,
+}
+
+impl Lattice<'_> {
+    /// Carry the lattice with the natural coordinates `q` and velocities `qd`.
+    fn carry(&mut self, q: &[f64], qd: &[f64]) {
+        self.map.positions(q, &mut self.nodes);
+        self.map.positions(qd, &mut self.vel);
+    }
+
+    fn generalized(&self, t: f64, loads: &StepLoads) -> Result<Vec<f64>, RunError> {
+        if let Some(k) = loads
+            .node_forces
+            .iter()
+            .position(|f| f.iter().any(|v| !v.is_finite()))
+        {
+            return Err(RunError::Aero(AeroFailure {
+                t,
+                source: AeroError::NonFinite {
+                    field: format!("node_forces[{k}]"),
+                    time: t,
+                },
+            }));
+        }
+        let mut g = vec![0.0; self.n];
+        self.map.add_forces(&loads.node_forces, &mut g);
+        Ok(g)
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn aero_err(t: f64, source: AeroError) -> RunError {
+    RunError::Aero(AeroFailure { t, source })
+}
+
+/// The structure and the UVLM, stepped together by the aero step.
+pub(crate) struct CoupledStep<'a, P: Structural, S: Stepper<P>> {
+    stepper: S,
+    probe: StructureProbe,
+    lattice: Lattice<'a>,
+    aero: UvlmSolver,
+    cfg: &'a CouplingConfig,
+    /// Loads of the lattice at the current time.
+    loads: StepLoads,
+    /// Their generalized forces.
+    f_now: Vec<f64>,
+    /// The generalized forces at the previous aero time.
+    f_prev: Option<Vec<f64>>,
+    /// The load the structure holds.
+    held: Vec<f64>,
+    /// Work of the air loads on the structure since t = 0 (J).
+    work: f64,
+    /// Coupling iterations and relative residual of the step that ended here.
+    iterations: usize,
+    residual: f64,
+    /// Records made (for `coupling.wake_every`).
+    outputs: usize,
+    _problem: std::marker::PhantomData<P>,
+}
+
+impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
+    /// The coupled state at t = 0: the lattice on the structure, the spin-up steps
+    /// taken on it held still, and the loads at t = 0.
+    pub(crate) fn new(
+        mut stepper: S,
+        mut aero: UvlmSolver,
+        map: &'a LatticeMap,
+        cfg: &'a CouplingConfig,
+    ) -> Result<Self, RunError> {
+        let mut probe = StructureProbe::new(stepper.problem());
+        let n = probe.q.len();
+        let nn = map.nodes.len();
+        let mut lattice = Lattice {
+            map,
+            n,
+            nodes: vec![[0.0; 3]; nn],
+            vel: vec![[0.0; 3]; nn],
+        };
+        probe.pose(&mut stepper);
+        lattice.carry(&probe.q, &probe.qd);
+        let dt = aero.dt();
+        let still = vec![[0.0; 3]; nn];
+        for i in (1..=cfg.spin_up).rev() {
+            let t = -(i as f64) * dt;
+            aero.step(t, &lattice.nodes, &still)
+                .map_err(|e| aero_err(t, e))?;
+        }
+        let t0 = stepper.t();
+        let loads = aero
+            .step(t0, &lattice.nodes, &lattice.vel)
+            .map_err(|e| aero_err(t0, e))?;
+        let f_now = lattice.generalized(t0, &loads)?;
+        Ok(Self {
+            stepper,
+            probe,
+            lattice,
+            aero,
+            cfg,
+            loads,
+            f_now,
+            f_prev: None,
+            held: vec![0.0; n],
+            work: 0.0,
+            iterations: 1,
+            residual: 0.0,
+            outputs: 0,
+            _problem: std::marker::PhantomData,
+        })
+    }
+
+    /// Hold `hold` over `[t, t_next]` and integrate there from `y_start` (`first`:
+    /// the stepper is at `t` already; otherwise it is reset there), then carry the
+    /// lattice to the state reached.
+    fn hold_and_advance(
+        &mut self,
+        hold: &[f64],
+        (t, y_start): (f64, &[f64]),
+        t_next: f64,
+        breaks: &[f64],
+        first: bool,
+    ) -> Result<(), RunError> {
+        let changed = self.cfg.apply_loads && hold != &self.held[..];
+        if changed {
+            self.held.copy_from_slice(hold);
+            self.stepper
+                .problem_mut()
+                .model_mut()
+                .external
+                .copy_from_slice(&self.held);
+        }
+        if !first {
+            self.stepper.reset(t, y_start)?;
+        } else if changed {
+            self.stepper.restart()?;
+        }
+        advance_structure(&mut self.stepper, t_next, breaks)?;
+        self.probe.pose(&mut self.stepper);
+        self.lattice.carry(&self.probe.q, &self.probe.qd);
+        Ok(())
+    }
+
+    /// Loose coupling: hold the loads of the step's start (or their extrapolation to
+    /// mid-step).
+    fn loose(
+        &mut self,
+        t: f64,
+        y_start: &[f64],
+        t_next: f64,
+        breaks: &[f64],
+    ) -> Result<(), RunError> {
+        let hold: Vec<f64> = match (&self.f_prev, self.cfg.extrapolate) {
+            (Some(fp), true) => self
+                .f_now
+                .iter()
+                .zip(fp)
+                .map(|(a, b)| 1.5 * a - 0.5 * b)
+                .collect(),
+            _ => self.f_now.clone(),
+        };
+        self.hold_and_advance(&hold, (t, y_start), t_next, breaks, true)?;
+        (self.iterations, self.residual) = (1, 0.0);
+        Ok(())
+    }
+
+    /// Strong coupling: iterate the trapezoidal hold to a fixed point of the
+    /// end-of-step loads, with Aitken's dynamic relaxation.
+    fn strong(
+        &mut self,
+        t: f64,
+        y_start: &[f64],
+        t_next: f64,
+        breaks: &[f64],
+    ) -> Result<(), RunError> {
+        let cfg = self.cfg;
+        // First guess of the end-of-step loads: linear extrapolation.
+        let mut g: Vec<f64> = match &self.f_prev {
+            Some(fp) => self
+                .f_now
+                .iter()
+                .zip(fp)
+                .map(|(a, b)| 2.0 * a - b)
+                .collect(),
+            None => self.f_now.clone(),
+        };
+        let mut omega = cfg.relaxation;
+        let mut r_old: Option<Vec<f64>> = None;
+        let mut it = 0;
+        loop {
+            it += 1;
+            let hold: Vec<f64> = self
+                .f_now
+                .iter()
+                .zip(&g)
+                .map(|(a, b)| 0.5 * (a + b))
+                .collect();
+            self.hold_and_advance(&hold, (t, y_start), t_next, breaks, it == 1)?;
+            let trial = self
+                .aero
+                .trial_step(t_next, &self.lattice.nodes, &self.lattice.vel)
+                .map_err(|e| aero_err(t_next, e))?;
+            let f_new = self.lattice.generalized(t_next, &trial)?;
+            let r: Vec<f64> = f_new.iter().zip(&g).map(|(a, b)| a - b).collect();
+            let rel = norm(&r) / norm(&f_new).max(f64::MIN_POSITIVE);
+            if rel <= cfg.tolerance || !cfg.apply_loads {
+                (self.iterations, self.residual) = (it, rel);
+                return Ok(());
+            }
+            if it >= cfg.max_iterations || !rel.is_finite() {
+                return Err(RunError::Coupling {
+                    t,
+                    iterations: it,
+                    residual: rel,
+                    tolerance: cfg.tolerance,
+                });
+            }
+            if let Some(ro) = &r_old {
+                let dr: Vec<f64> = r.iter().zip(ro).map(|(a, b)| a - b).collect();
+                let den = dot(&dr, &dr);
+                if den > 0.0 {
+                    omega = -omega * dot(ro, &dr) / den;
+                }
+            }
+            for (gi, ri) in g.iter_mut().zip(&r) {
+                *gi += omega * ri;
+            }
+            r_old = Some(r);
+        }
+    }
+}
+
+impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
+    type Record = Record;
+
+    fn t(&self) -> f64 {
+        self.stepper.t()
+    }
+
+    fn advance(&mut self, t_next: f64, breaks: &[f64]) -> Result<(), RunError> {
+        let t = self.stepper.t();
+        let q_start = self.probe.q.clone();
+        let y_start = self.stepper.y().to_vec();
+        match self.cfg.scheme {
+            Scheme::Loose => self.loose(t, &y_start, t_next, breaks)?,
+            Scheme::Strong => self.strong(t, &y_start, t_next, breaks)?,
+        }
+        // Work of the held load over the step, exact for a constant force.
+        self.work += self
+            .held
+            .iter()
+            .zip(self.probe.q.iter().zip(&q_start))
+            .map(|(f, (a, b))| f * (a - b))
+            .sum::<f64>();
+        // The structure is at t_next: loads there, then shed and convect.
+        let loads = self
+            .aero
+            .step(t_next, &self.lattice.nodes, &self.lattice.vel)
+            .map_err(|e| aero_err(t_next, e))?;
+        let f_next = self.lattice.generalized(t_next, &loads)?;
+        self.f_prev = Some(std::mem::replace(&mut self.f_now, f_next));
+        self.loads = loads;
+        Ok(())
+    }
+
+    fn sample(&mut self) {
+        self.probe.sample(self.stepper.problem(), self.stepper.t());
+    }
+
+    fn record(&mut self, wall: f64) -> Record {
+        let (aero, cfg, loads) = (&self.aero, self.cfg, &self.loads);
+        let (body_forces, body_moments) =
+            self.lattice
+                .map
+                .body_loads(&self.probe.q, &self.lattice.nodes, &loads.node_forces);
+        let wake = if cfg.wake_every > 0 && self.outputs % cfg.wake_every == 0 {
+            (0..aero.dims().len())
+                .filter_map(|s| aero.wake_snapshot(s))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        self.outputs += 1;
+        let mut r = self
+            .probe
+            .record(self.stepper.problem(), self.stepper.t(), wall);
+        r.aero = Some(Box::new(AeroRecord {
+            sample: AeroSample {
+                lift: loads.lift,
+                induced_drag: loads.induced_drag,
+                pitching_moment: loads.pitching_moment,
+                cl: loads.cl,
+                cdi: loads.cdi,
+                cm: loads.cm,
+                work: self.work,
+                wake_rings: (0..aero.dims().len())
+                    .map(|s| aero.wake_rows(s) * aero.dims()[s].ns)
+                    .sum(),
+                iterations: self.iterations,
+                residual: self.residual,
+            },
+            gamma: loads.gamma.clone(),
+            delta_p: loads.delta_p.clone(),
+            nodes: self.lattice.nodes.clone(),
+            body_forces,
+            body_moments,
+            wake,
+        }));
+        r
+    }
+
+    fn stats(&self) -> Stats {
+        self.stepper.stats()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Dir;
+
+    /// A non-finite node force is a typed aero error naming the node and the time,
+    /// never a load handed to the structure.
+    #[test]
+    fn non_finite_load_is_a_typed_error() {
+        let map = LatticeMap {
+            nodes: vec![Dir::default(), Dir::default()],
+            owners: vec![vec![], vec![]],
+            body_origins: vec![],
+        };
+        let lp = Lattice {
+            map: &map,
+            n: 3,
+            nodes: vec![[0.0; 3]; 2],
+            vel: vec![[0.0; 3]; 2],
+        };
+        let loads = StepLoads {
+            node_forces: vec![[1.0, 2.0, 3.0], [0.0, f64::NAN, 0.0]],
+            ..StepLoads::default()
+        };
+        match lp.generalized(0.75, &loads) {
+            Err(RunError::Aero(AeroFailure {
+                t,
+                source: AeroError::NonFinite { field, time },
+            })) => {
+                assert_eq!((t, time), (0.75, 0.75));
+                assert_eq!(field, "node_forces[1]");
+            }
+            other => panic!("expected a non-finite error, got {other:?}"),
+        }
+        let fine = StepLoads {
+            node_forces: vec![[1.0, 2.0, 3.0], [0.0, 0.0, 0.0]],
+            ..StepLoads::default()
+        };
+        assert!(lp.generalized(0.75, &fine).is_ok());
+    }
+}
