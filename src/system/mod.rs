@@ -1,6 +1,7 @@
 //! The general multibody input, `[system]` in a case file: bodies with named basic
 //! points and unit vectors, joints between them or to the ground, point-to-point
-//! spring-dampers and time-dependent loads (docs/cases.md). SI units throughout.
+//! spring-dampers, time-dependent loads and prescribed point motions (docs/cases.md).
+//! SI units throughout.
 //!
 //! Each body becomes an origin (its first point, in alphabetical order) and three
 //! generators chosen among its other points and its vectors (points first, in
@@ -10,10 +11,11 @@
 //! prescribed massless body with the point `origin` and the vectors `x`, `y`, `z`,
 //! plus the points of `[system.ground]`; it follows the case's `[motion]`.
 //!
-//! [`SystemConfig::build`] runs in steps, each a file here: the bodies' slots and
-//! their ties (`bodies`), the ground's (`ground`), the bodies' mass and inertia
-//! (`inertia`), then the joints, springs, loads and drives, which refer to bodies,
-//! points and vectors by name (`context`). `initial` gives the initial state.
+//! [`SystemConfig::build`] runs in steps on one build context (`context`): the
+//! bodies' slots and ties (`bodies`), the ground's slots (`ground`), the bodies'
+//! mass and inertia (`inertia`), then `joints`, `springs`, `loads` and `drives`,
+//! which refer to bodies, points and vectors by name. The serde structures are in
+//! `schema`, the initial joint state in `initial`.
 mod bodies;
 mod context;
 mod drives;
@@ -37,7 +39,7 @@ use crate::model::{Model, ModelError, Motion, Root};
 /// The name of the ground in joints, springs and loads.
 pub const GROUND: &str = "ground";
 
-/// The model built from `[system]`, with the name -> index maps the case needs.
+/// The model built from `[system]`, with the joints' initial state.
 pub struct SystemModel {
     /// The model.
     pub model: Model,
@@ -53,8 +55,9 @@ impl SystemConfig {
         if self.bodies.is_empty() {
             return Err(ModelError::invalid("system.bodies", 0, ">= 1 body"));
         }
-        // Slots are created bodies first, then the ground, before any body is
-        // built: a body's reference pose reads its slots from the complete table.
+        // Every slot (the bodies' in input order, then the ground's) is created
+        // before any body is built: the slot numbering follows the input, and a
+        // slot error of any body or of the ground is reported before a mass error.
         let mut b = context::Builder::new(self);
         b.lay_out_bodies()?;
         let ground_layout = b.lay_out_ground()?;
