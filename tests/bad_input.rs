@@ -49,10 +49,17 @@ fn unknown_field_is_named() {
 fn nonpositive_end_time_and_tolerances() {
     let t = paper_text().replace("t_end = 10.0", "t_end = 0.0");
     assert_mentions(&error_of(&t), &["solver.t_end", "0", "> 0"]);
+    // The floor is the one the methods apply (`Tolerances::new`): 100 machine
+    // epsilons, so a case that validates also starts.
     let t = paper_text().replace("rtol = 1e-8", "rtol = -1e-8");
     assert_mentions(
         &error_of(&t),
-        &["solver.backend.rtol", "-0.00000001", "> 0"],
+        &["solver.backend.rtol", "-0.00000001", ">= 2.2e-14"],
+    );
+    let t = paper_text().replace("rtol = 1e-8", "rtol = 1e-15");
+    assert_mentions(
+        &error_of(&t),
+        &["solver.backend.rtol", "0.000000000000001", "100 machine epsilons"],
     );
 }
 
@@ -205,7 +212,7 @@ fn system_unknown_fields_and_wing_or_system() {
     let neither = format!("{}{}", &text[..start], &text[end..]);
     assert_mentions(
         &error_of(&neither),
-        &["wing / system", "neither", "exactly one of [wing]"],
+        &["wing / system / aero", "none of them", "[wing] or [system]"],
     );
     let t = pendulum_text().replace(
         "[solver]",

@@ -1,5 +1,5 @@
 //! Linear modes about the static equilibrium, from the joint-coordinate
-//! linearization `M_bar theta'' + K_bar theta = 0` (design.md), with faer's
+//! linearization `M_bar theta'' + K_bar theta = 0`, with faer's
 //! Cholesky factorization and self-adjoint eigensolver.
 use faer::Side;
 

@@ -23,7 +23,7 @@ pub struct Case {
     /// The wing (chain) generator; exactly one of `wing` and `system`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wing: Option<WingConfig>,
-    /// General bodies, joints, springs and loads (src/system.rs).
+    /// General bodies, joints, springs, loads and drives (`crate::system`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub system: Option<SystemConfig>,
     /// Prescribed root (fuselage) motion: vertical heave or a general rigid motion.

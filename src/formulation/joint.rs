@@ -8,7 +8,7 @@ use super::Structural;
 use crate::model::{Model, ModelError};
 
 /// The velocity transformation to joint coordinates: state `y = [theta, theta']`,
-/// `R^T M R theta'' = R^T (Q - M (R' theta' + s'))` (design.md; the seed's
+/// `R^T M R theta'' = R^T (Q - M (R' theta' + s'))` (the seed paper's
 /// equations 5-9). Positions follow from recursive kinematics, so there is no
 /// constraint drift.
 ///

@@ -223,82 +223,16 @@ pub fn xdmf_text(h5_path: &Path, h5_ref: &str) -> Result<String, XdmfError> {
             "   <Grid Name=\"step {k}\" GridType=\"Collection\" CollectionType=\"Spatial\">"
         );
         let _ = writeln!(w, "    <Time Value=\"{t:e}\"/>");
+        let size = LatticeSize {
+            n_out,
+            n_nodes,
+            n_panels,
+        };
         for (si, s) in surfaces.iter().enumerate() {
-            let nn = (s.nc + 1) * (s.ns + 1);
-            let _ = writeln!(w, "    <Grid Name=\"lattice {si}\" GridType=\"Uniform\">");
-            let _ = writeln!(
-                w,
-                "     <Topology TopologyType=\"2DSMesh\" Dimensions=\"{} {}\"/>",
-                s.nc + 1,
-                s.ns + 1
-            );
-            let _ = writeln!(w, "     <Geometry GeometryType=\"XYZ\">");
-            slab(
-                w,
-                &[1, nn, 3],
-                &[k as u64, s.node0, 0],
-                &[1, nn, 3],
-                &[n_out, n_nodes, 3],
-                &format!("{h5}:/aero/lattice/nodes"),
-            );
-            let _ = writeln!(w, "     </Geometry>");
-            if circulation {
-                let _ = writeln!(
-                    w,
-                    "     <Attribute Name=\"circulation\" AttributeType=\"Scalar\" Center=\"Cell\">"
-                );
-                slab(
-                    w,
-                    &[s.nc, s.ns],
-                    &[k as u64, s.panel0],
-                    &[1, s.nc * s.ns],
-                    &[n_out, n_panels],
-                    &format!("{h5}:/aero/circulation"),
-                );
-                let _ = writeln!(w, "     </Attribute>");
-            }
-            let _ = writeln!(w, "    </Grid>");
+            lattice_grid(w, (k, si, s), size, circulation, &h5);
         }
         for s in &at_step[k] {
-            if s.rows == 0 {
-                continue;
-            }
-            let nn = (s.rows + 1) * (s.ns + 1);
-            let _ = writeln!(
-                w,
-                "    <Grid Name=\"wake {}\" GridType=\"Uniform\">",
-                s.surface
-            );
-            let _ = writeln!(
-                w,
-                "     <Topology TopologyType=\"2DSMesh\" Dimensions=\"{} {}\"/>",
-                s.rows + 1,
-                s.ns + 1
-            );
-            let _ = writeln!(w, "     <Geometry GeometryType=\"XYZ\">");
-            slab(
-                w,
-                &[nn, 3],
-                &[s.node0, 0],
-                &[nn, 3],
-                &[wake_dims.0, 3],
-                &format!("{h5}:/wake/nodes"),
-            );
-            let _ = writeln!(w, "     </Geometry>");
-            let _ = writeln!(
-                w,
-                "     <Attribute Name=\"gamma\" AttributeType=\"Scalar\" Center=\"Cell\">"
-            );
-            slab(
-                w,
-                &[s.rows, s.ns],
-                &[s.ring0],
-                &[s.rows * s.ns],
-                &[wake_dims.1],
-                &format!("{h5}:/wake/gamma"),
-            );
-            let _ = writeln!(w, "     </Attribute>");
-            let _ = writeln!(w, "    </Grid>");
+            wake_grid(w, s, wake_dims, &h5);
         }
         let _ = writeln!(w, "   </Grid>");
     }
@@ -306,6 +240,107 @@ pub fn xdmf_text(h5_path: &Path, h5_ref: &str) -> Result<String, XdmfError> {
     let _ = writeln!(w, " </Domain>");
     let _ = writeln!(w, "</Xdmf>");
     Ok(x)
+}
+
+/// Sizes of the lattice datasets: output steps, nodes and panels of all surfaces.
+#[derive(Clone, Copy)]
+struct LatticeSize {
+    n_out: u64,
+    n_nodes: u64,
+    n_panels: u64,
+}
+
+/// The grid of surface `si` at output step `k`: its nodes, and its circulation if
+/// the file has it.
+fn lattice_grid(
+    w: &mut String,
+    (k, si, s): (usize, usize, &Surface),
+    size: LatticeSize,
+    circulation: bool,
+    h5: &str,
+) {
+    let LatticeSize {
+        n_out,
+        n_nodes,
+        n_panels,
+    } = size;
+    let nn = (s.nc + 1) * (s.ns + 1);
+    let _ = writeln!(w, "    <Grid Name=\"lattice {si}\" GridType=\"Uniform\">");
+    let _ = writeln!(
+        w,
+        "     <Topology TopologyType=\"2DSMesh\" Dimensions=\"{} {}\"/>",
+        s.nc + 1,
+        s.ns + 1
+    );
+    let _ = writeln!(w, "     <Geometry GeometryType=\"XYZ\">");
+    slab(
+        w,
+        &[1, nn, 3],
+        &[k as u64, s.node0, 0],
+        &[1, nn, 3],
+        &[n_out, n_nodes, 3],
+        &format!("{h5}:/aero/lattice/nodes"),
+    );
+    let _ = writeln!(w, "     </Geometry>");
+    if circulation {
+        let _ = writeln!(
+            w,
+            "     <Attribute Name=\"circulation\" AttributeType=\"Scalar\" Center=\"Cell\">"
+        );
+        slab(
+            w,
+            &[s.nc, s.ns],
+            &[k as u64, s.panel0],
+            &[1, s.nc * s.ns],
+            &[n_out, n_panels],
+            &format!("{h5}:/aero/circulation"),
+        );
+        let _ = writeln!(w, "     </Attribute>");
+    }
+    let _ = writeln!(w, "    </Grid>");
+}
+
+/// The grid of one wake snapshot.
+fn wake_grid(w: &mut String, s: &Snapshot, wake_dims: (u64, u64), h5: &str) {
+    if s.rows == 0 {
+        return;
+    }
+    let nn = (s.rows + 1) * (s.ns + 1);
+    let _ = writeln!(
+        w,
+        "    <Grid Name=\"wake {}\" GridType=\"Uniform\">",
+        s.surface
+    );
+    let _ = writeln!(
+        w,
+        "     <Topology TopologyType=\"2DSMesh\" Dimensions=\"{} {}\"/>",
+        s.rows + 1,
+        s.ns + 1
+    );
+    let _ = writeln!(w, "     <Geometry GeometryType=\"XYZ\">");
+    slab(
+        w,
+        &[nn, 3],
+        &[s.node0, 0],
+        &[nn, 3],
+        &[wake_dims.0, 3],
+        &format!("{h5}:/wake/nodes"),
+    );
+    let _ = writeln!(w, "     </Geometry>");
+    let _ = writeln!(
+        w,
+        "     <Attribute Name=\"gamma\" AttributeType=\"Scalar\" Center=\"Cell\">"
+    );
+    slab(
+        w,
+        &[s.rows, s.ns],
+        &[s.ring0],
+        &[s.rows * s.ns],
+        &[wake_dims.1],
+        &format!("{h5}:/wake/gamma"),
+    );
+    let _ = writeln!(w, "     </Attribute>");
+    let _ = writeln!(w, "    </Grid>");
 }
 
 /// A HyperSlab DataItem of shape `dims`: the `count` f64 values from `start` (with

@@ -3,14 +3,16 @@
 //! revolute, universal, prismatic) with spring-dampers on their degrees of freedom,
 //! point-to-point spring-dampers, gravity, constant and time-dependent loads.
 //!
-//! Equations (design.md): `M q'' + Phi_q^T lambda = Q(q, q', t)`, `Phi(q, t) = 0`,
+//! Equations: `M q'' + Phi_q^T lambda = Q(q, q', t)`, `Phi(q, t) = 0`,
 //! with `M` constant. All constraints here are bilinear in `q` (rigid-body dot
 //! products, joint axis conditions) or linear (shared joint points, extra slots of a
 //! body, the prescribed root, the driven point coordinates), so
 //! `Phi_q` is linear in `q` and `(Phi_q q')_q q'` is exact and cheap.
 mod angle;
 mod body;
+mod constraints;
 mod dir;
+mod energy;
 mod force;
 mod jacobian;
 mod joint;
@@ -22,6 +24,7 @@ pub use body::{Body, SlotKind};
 pub use dir::Dir;
 pub use force::{Load, LoadTarget, Spring, TimeFn};
 pub use joint::{build_joint, Joint, JointCoord, JointKind, JointSpec};
+pub use energy::Energy;
 pub use motion::{Motion, RootPose, Signal};
 
 use faer::Mat;
@@ -394,113 +397,6 @@ impl Model {
         }
     }
 
-    /// Constraint residuals `Phi(q, t)`.
-    pub fn phi(&self, q: &[f64], t: f64, out: &mut [f64]) {
-        let mut nb = self.bilinear.len();
-        for (r, c) in self.bilinear.iter().enumerate() {
-            out[r] = c.a.eval(q).dot(&c.b.eval(q)) - c.c;
-        }
-        for (i, l) in self.linear.iter().enumerate() {
-            let v = l.d.eval(q) - l.c;
-            out[nb + 3 * i..nb + 3 * i + 3].copy_from_slice(v.as_slice());
-        }
-        nb += 3 * self.linear.len();
-        let pose = self.root_pose(t);
-        for (i, &s) in self.root.slots.iter().enumerate() {
-            let x = self.root_slot(&pose, s).0;
-            for k in 0..3 {
-                out[nb + 3 * i + k] = q[3 * s + k] - x[k];
-            }
-        }
-        let nd = self.drive_row();
-        for (i, d) in self.drives.iter().enumerate() {
-            out[nd + i] = d.point.eval(q)[d.axis] - d.reference - d.signal.eval(t).0;
-        }
-    }
-
-    /// Constraint Jacobian `Phi_q` (dense, nc x nq), overwritten.
-    pub fn phi_q(&self, q: &[f64], out: &mut Mat<f64>) {
-        out.fill(0.0);
-        self.for_phi_q(q, |r, j, v| out[(r, j)] += v);
-    }
-
-    /// Call `f(row, column, value)` for the entries of `Phi_q` at `q`; entries of the
-    /// same position add up. The sequence of positions is the same for every `q` (a
-    /// bilinear row's gradient has a nonzero slot for each term of its two
-    /// directions, whatever their values; linear and prescribed rows are constant),
-    /// so a sparse pattern built from one call holds for all.
-    pub fn for_phi_q(&self, q: &[f64], mut f: impl FnMut(usize, usize, f64)) {
-        let mut nb = self.bilinear.len();
-        for (r, c) in self.bilinear.iter().enumerate() {
-            let (a, b) = (c.a.eval(q), c.b.eval(q));
-            c.a.for_grad(&b, |j, v| f(r, j, v));
-            c.b.for_grad(&a, |j, v| f(r, j, v));
-        }
-        for (i, l) in self.linear.iter().enumerate() {
-            for &(c, s) in &l.d.terms {
-                for k in 0..3 {
-                    f(nb + 3 * i + k, 3 * s + k, c);
-                }
-            }
-        }
-        nb += 3 * self.linear.len();
-        for (i, &s) in self.root.slots.iter().enumerate() {
-            for k in 0..3 {
-                f(nb + 3 * i + k, 3 * s + k, 1.0);
-            }
-        }
-        nb += 3 * self.root.slots.len();
-        for (i, d) in self.drives.iter().enumerate() {
-            for &(c, s) in &d.point.terms {
-                f(nb + i, 3 * s + d.axis, c);
-            }
-        }
-    }
-
-    /// The mass matrix as slot blocks `(row slot, column slot, value)`, each block
-    /// `value * I3`.
-    pub fn mass_blocks(&self) -> &[(usize, usize, f64)] {
-        &self.mass_blocks
-    }
-
-    /// `Phi_t`, the explicit time derivative of the constraints.
-    pub fn phi_t(&self, t: f64, out: &mut [f64]) {
-        let nb = self.bilinear.len() + 3 * self.linear.len();
-        out[..nb].fill(0.0);
-        let pose = self.root_pose(t);
-        for (i, &s) in self.root.slots.iter().enumerate() {
-            let v = self.root_slot(&pose, s).1;
-            for k in 0..3 {
-                out[nb + 3 * i + k] = -v[k];
-            }
-        }
-        let nd = self.drive_row();
-        for (i, d) in self.drives.iter().enumerate() {
-            out[nd + i] = -d.signal.eval(t).1;
-        }
-    }
-
-    /// `gamma = -(Phi_q q')_q q' - 2 Phi_qt q' - Phi_tt`, the right-hand side of the
-    /// acceleration constraints `Phi_q q'' = gamma`.
-    pub fn gamma(&self, _q: &[f64], qd: &[f64], t: f64, out: &mut [f64]) {
-        let nb = self.bilinear.len() + 3 * self.linear.len();
-        for (r, c) in self.bilinear.iter().enumerate() {
-            out[r] = -2.0 * c.a.eval(qd).dot(&c.b.eval(qd));
-        }
-        out[self.bilinear.len()..nb].fill(0.0);
-        let pose = self.root_pose(t);
-        for (i, &s) in self.root.slots.iter().enumerate() {
-            let a = self.root_slot(&pose, s).2;
-            for k in 0..3 {
-                out[nb + 3 * i + k] = a[k];
-            }
-        }
-        let nd = self.drive_row();
-        for (i, d) in self.drives.iter().enumerate() {
-            out[nd + i] = d.signal.eval(t).2;
-        }
-    }
-
     /// Generalized forces `Q(q, q', t)` in natural coordinates: gravity, point loads,
     /// joint spring-dampers `-(k (theta - theta_rest) + c theta') d theta/dq`,
     /// point-to-point spring-dampers, time-dependent loads and the external forces.
@@ -578,59 +474,6 @@ impl Model {
             .collect()
     }
 
-    /// Energies: kinetic `1/2 q'^T M q'`, gravitational potential `-q . Q_gravity`
-    /// (exact, since Q_gravity is constant), spring potential
-    /// `1/2 k (theta - theta_rest)^2` of the joints plus `1/2 k (L - L0)^2` of the
-    /// point-to-point springs, and the potential of the constant point loads (the
-    /// time-dependent loads have none).
-    pub fn energy(&self, q: &[f64], qd: &[f64]) -> Energy {
-        let n = self.nq();
-        let mut mqd = vec![0.0; n];
-        self.mass_mul(qd, &mut mqd);
-        let kinetic = 0.5 * qd.iter().zip(&mqd).map(|(a, b)| a * b).sum::<f64>();
-        let gravity: f64 = -q
-            .iter()
-            .zip(&self.q_gravity)
-            .map(|(a, b)| a * b)
-            .sum::<f64>();
-        let mut loads = vec![0.0; n];
-        self.add_point_loads(&mut loads);
-        let load: f64 = -q.iter().zip(&loads).map(|(a, b)| a * b).sum::<f64>();
-        let mut spring = 0.0;
-        for j in &self.joints {
-            for (a, coord) in j.coords.iter().enumerate() {
-                if j.stiffness[a] != 0.0 {
-                    let th = coord.value(q) - j.rest[a];
-                    spring += 0.5 * j.stiffness[a] * th * th;
-                }
-            }
-        }
-        spring += self.springs.iter().map(|s| s.energy(q)).sum::<f64>();
-        Energy {
-            kinetic,
-            gravity,
-            spring,
-            load,
-        }
-    }
-
-    /// Power dissipated by the joint and point-to-point dampers, `sum c theta'^2 +
-    /// sum c L'^2` (W).
-    pub fn damping_power(&self, q: &[f64], qd: &[f64]) -> f64 {
-        let joints: f64 = self
-            .joints
-            .iter()
-            .flat_map(|j| {
-                j.coords
-                    .iter()
-                    .zip(&j.damping)
-                    .filter(|(_, c)| **c != 0.0)
-                    .map(|(a, c)| c * a.rate(q, qd).powi(2))
-            })
-            .sum();
-        joints + self.springs.iter().map(|s| s.power(q, qd)).sum::<f64>()
-    }
-
     /// Position of a material point of body `b` with shape weights `w`.
     pub fn point(&self, b: usize, w: &nalgebra::Vector4<f64>, q: &[f64]) -> Vector3<f64> {
         let slots = self.bodies[b].slots();
@@ -639,25 +482,5 @@ impl Model {
             r += w[i] * Vector3::new(q[3 * slots[i]], q[3 * slots[i] + 1], q[3 * slots[i] + 2]);
         }
         r
-    }
-}
-
-/// Mechanical energy terms (J).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Energy {
-    /// Kinetic energy.
-    pub kinetic: f64,
-    /// Gravitational potential energy.
-    pub gravity: f64,
-    /// Strain energy of the joint springs.
-    pub spring: f64,
-    /// Potential of the constant point loads.
-    pub load: f64,
-}
-
-impl Energy {
-    /// Total mechanical energy.
-    pub fn total(&self) -> f64 {
-        self.kinetic + self.gravity + self.spring + self.load
     }
 }

@@ -169,33 +169,7 @@ pub struct ChainSlots {
 
 /// Build the chain model.
 pub fn build_chain(spec: &ChainSpec) -> Result<(Model, ChainSlots), ModelError> {
-    let nb = spec.lengths.len();
-    if nb == 0 {
-        return Err(ModelError::invalid("wing.bodies", 0, ">= 1 body"));
-    }
-    if spec.masses.len() != nb {
-        return Err(ModelError::invalid(
-            "wing.masses",
-            format!("{} entries", spec.masses.len()),
-            format!("one per body ({nb})"),
-        ));
-    }
-    for (i, &l) in spec.lengths.iter().enumerate() {
-        if !(l.is_finite() && l > 0.0) {
-            return Err(ModelError::invalid(
-                format!("wing.lengths[{i}]"),
-                l,
-                "> 0 m",
-            ));
-        }
-    }
-    if spec.root == RootKind::WeldedBody && nb < 2 {
-        return Err(ModelError::invalid(
-            "wing.bodies",
-            nb,
-            ">= 2 when the root body is welded (at least one flexible body)",
-        ));
-    }
+    let nb = check_spec(spec)?;
     let mut kinds = Vec::new();
     let mut names = Vec::new();
     let mut q = Vec::new();
@@ -250,7 +224,6 @@ pub fn build_chain(spec: &ChainSpec) -> Result<(Model, ChainSlots), ModelError> 
             inertia,
         )?);
     }
-    let span_dir = |i: usize| Dir::between(points[i], points[i + 1], 1.0 / spec.lengths[i]);
     let first_flexible = match spec.root {
         RootKind::WeldedBody => 1,
         RootKind::Ground => 0,
@@ -259,72 +232,16 @@ pub fn build_chain(spec: &ChainSpec) -> Result<(Model, ChainSlots), ModelError> 
         (RootKind::Ground, Some(g)) => (None, vec![points[0], g[0], g[1], g[2]]),
         _ => (Some(0), vec![points[0], points[1], chord[0], normal[0]]),
     };
-    let mut joints = Vec::new();
-    let ei_gj = |y: f64| spec.stiffness.at(y);
-    for c in first_flexible..nb {
-        let yj = y[c];
-        let h_in = if c == first_flexible {
-            0.0
-        } else {
-            0.5 * spec.lengths[c - 1]
-        };
-        let h_out = 0.5 * spec.lengths[c];
-        let ei = |s: f64| ei_gj(s).0;
-        let gj = |s: f64| ei_gj(s).1;
-        for (field, f) in [("EI", &ei as &dyn Fn(f64) -> f64), ("GJ", &gj)] {
-            let v = f(yj);
-            // Zero is allowed (a free joint: pendulums, mechanisms).
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ModelError::invalid(
-                    format!("wing.stiffness.{field}(y = {yj})"),
-                    v,
-                    ">= 0 N m^2",
-                ));
-            }
-        }
-        let kb = spring_over(yj - h_in, yj + h_out, &ei);
-        let kt = spring_over(yj - h_in, yj + h_out, &gj);
-        let (parent, parent_span, parent_chord) = if c == first_flexible {
-            match ground {
-                Some(g) => (ROOT, Dir::slot(g[0]), Dir::slot(g[1])),
-                None => (ROOT, span_dir(0), Dir::slot(chord[0])),
-            }
-        } else {
-            (c - 1, span_dir(c - 1), Dir::slot(chord[c - 1]))
-        };
-        let axis1 = parent_chord.clone();
-        let axis2 = span_dir(c);
-        joints.push(Joint {
-            name: format!("J{c}"),
-            kind: JointKind::Universal,
-            parent,
-            child: c,
-            point: Vector3::new(0.0, y[c], spec.z0),
-            axes: vec![Vector3::x(), Vector3::y()],
-            coords: vec![
-                JointCoord::Angle(JointAngle {
-                    a: parent_span,
-                    b: span_dir(c),
-                    axis: axis1.clone(),
-                }),
-                JointCoord::Angle(JointAngle {
-                    a: parent_chord,
-                    b: Dir::slot(chord[c]),
-                    axis: axis2.clone(),
-                }),
-            ],
-            // The joint point is a slot of both bodies: only the axis row.
-            bilinear: vec![Bilinear {
-                a: axis1,
-                b: axis2,
-                c: 0.0,
-            }],
-            linear: vec![],
-            stiffness: vec![kb, kt],
-            damping: vec![spec.stiffness_damping * kb, spec.stiffness_damping * kt],
-            rest: vec![0.0, 0.0],
-        });
-    }
+    let chain = Chain {
+        y: &y,
+        points: &points,
+        chord: &chord,
+        ground,
+        first_flexible,
+    };
+    let joints = (first_flexible..nb)
+        .map(|c| chain_joint(spec, &chain, c))
+        .collect::<Result<Vec<_>, _>>()?;
     let root = Root {
         slots: root_slots,
         motion: spec.motion.clone(),
@@ -349,6 +266,126 @@ pub fn build_chain(spec: &ChainSpec) -> Result<(Model, ChainSlots), ModelError> 
             first_flexible,
         },
     ))
+}
+
+/// Check the chain specification; returns the number of bodies.
+fn check_spec(spec: &ChainSpec) -> Result<usize, ModelError> {
+    let nb = spec.lengths.len();
+    if nb == 0 {
+        return Err(ModelError::invalid("wing.bodies", 0, ">= 1 body"));
+    }
+    if spec.masses.len() != nb {
+        return Err(ModelError::invalid(
+            "wing.masses",
+            format!("{} entries", spec.masses.len()),
+            format!("one per body ({nb})"),
+        ));
+    }
+    for (i, &l) in spec.lengths.iter().enumerate() {
+        if !(l.is_finite() && l > 0.0) {
+            return Err(ModelError::invalid(
+                format!("wing.lengths[{i}]"),
+                l,
+                "> 0 m",
+            ));
+        }
+    }
+    if spec.root == RootKind::WeldedBody && nb < 2 {
+        return Err(ModelError::invalid(
+            "wing.bodies",
+            nb,
+            ">= 2 when the root body is welded (at least one flexible body)",
+        ));
+    }
+    Ok(nb)
+}
+
+/// The slots of the chain a joint is built from.
+struct Chain<'a> {
+    /// Span stations of the joint/end points (m).
+    y: &'a [f64],
+    points: &'a [usize],
+    chord: &'a [usize],
+    /// The ground's span, chord and normal vectors of a clamped chain.
+    ground: Option<[usize; 3]>,
+    first_flexible: usize,
+}
+
+/// The universal joint at the inboard end of body `c`: bending about the parent's
+/// chord, torsion about the body's span, springs from the section stiffness over
+/// the half bodies on either side of the joint.
+fn chain_joint(spec: &ChainSpec, chain: &Chain, c: usize) -> Result<Joint, ModelError> {
+    let Chain {
+        y,
+        points,
+        chord,
+        ground,
+        first_flexible,
+    } = *chain;
+    let span_dir = |i: usize| Dir::between(points[i], points[i + 1], 1.0 / spec.lengths[i]);
+    let ei_gj = |y: f64| spec.stiffness.at(y);
+    let yj = y[c];
+    let h_in = if c == first_flexible {
+        0.0
+    } else {
+        0.5 * spec.lengths[c - 1]
+    };
+    let h_out = 0.5 * spec.lengths[c];
+    let ei = |s: f64| ei_gj(s).0;
+    let gj = |s: f64| ei_gj(s).1;
+    for (field, f) in [("EI", &ei as &dyn Fn(f64) -> f64), ("GJ", &gj)] {
+        let v = f(yj);
+        // Zero is allowed (a free joint: pendulums, mechanisms).
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(ModelError::invalid(
+                format!("wing.stiffness.{field}(y = {yj})"),
+                v,
+                ">= 0 N m^2",
+            ));
+        }
+    }
+    let kb = spring_over(yj - h_in, yj + h_out, &ei);
+    let kt = spring_over(yj - h_in, yj + h_out, &gj);
+    let (parent, parent_span, parent_chord) = if c == first_flexible {
+        match ground {
+            Some(g) => (ROOT, Dir::slot(g[0]), Dir::slot(g[1])),
+            None => (ROOT, span_dir(0), Dir::slot(chord[0])),
+        }
+    } else {
+        (c - 1, span_dir(c - 1), Dir::slot(chord[c - 1]))
+    };
+    let axis1 = parent_chord.clone();
+    let axis2 = span_dir(c);
+    Ok(Joint {
+        name: format!("J{c}"),
+        kind: JointKind::Universal,
+        parent,
+        child: c,
+        point: Vector3::new(0.0, y[c], spec.z0),
+        axes: vec![Vector3::x(), Vector3::y()],
+        coords: vec![
+            JointCoord::Angle(JointAngle {
+                a: parent_span,
+                b: span_dir(c),
+                axis: axis1.clone(),
+            }),
+            JointCoord::Angle(JointAngle {
+                a: parent_chord,
+                b: Dir::slot(chord[c]),
+                axis: axis2.clone(),
+            }),
+        ],
+        // The joint point is a slot of both bodies: only the axis row.
+        bilinear: vec![Bilinear {
+            a: axis1,
+            b: axis2,
+            c: 0.0,
+        }],
+        linear: vec![],
+        stiffness: vec![kb, kt],
+        damping: vec![spec.stiffness_damping * kb, spec.stiffness_damping * kt],
+        rest: vec![0.0, 0.0],
+    })
 }
 
 /// A uniform straight cantilever of length `length` clamped to ground at `y = 0`,

@@ -19,7 +19,7 @@ use std::time::Instant;
 
 use wingdyn_solver::{Method, Stepper};
 
-use crate::case::{Case, CaseError, Plan, PlanKind, PrescribedPlan, StructurePlan};
+use crate::case::{Case, CaseError, CoupledAeroPlan, Plan, PlanKind, PrescribedPlan, StructurePlan};
 use crate::coupling::CouplingConfig;
 use crate::formulation::Structural;
 use coupled::CoupledStep;
@@ -114,34 +114,46 @@ fn increasing(t0: f64, t: &[f64]) -> Vec<f64> {
 /// A structure loaded by the UVLM: a step per aero step.
 struct WithAir<'a> {
     plan: &'a StructurePlan,
-    aero: &'a crate::case::CoupledAeroPlan,
+    aero: &'a CoupledAeroPlan,
     config: &'a CouplingConfig,
     sink: &'a mut dyn Sink,
 }
 
 impl ProblemJob for WithAir<'_> {
     fn with<P: Structural, M: Method>(self, method: &M, problem: P, y0: Vec<f64>) -> Ended {
-        let start = Instant::now();
-        let a = self.aero;
-        let stepper = match method.init(problem, 0.0, &y0) {
-            Ok(s) => s,
-            Err(e) => return e.into(),
-        };
-        let breaks = stepper.problem().model().breaks();
         let t_end = self.plan.case.solver.t_end;
-        let schedule = Schedule {
-            times: (1..=a.steps)
-                .map(|k| if k == a.steps { t_end } else { k as f64 * a.dt })
-                .collect(),
-            record_every: a.output_every,
-        };
-        match CoupledStep::new(stepper, a.uvlm.clone(), &a.map, self.config) {
-            Ok(mut step) => drive(&mut step, &schedule, &breaks, self.sink, start),
-            Err(error) => Ended {
-                stop: StopReason::Failed { t: 0.0, error },
-                summary: Summary::default(),
-            },
-        }
+        run_coupled_problem(method, problem, &y0, (self.aero, self.config, t_end), self.sink)
+    }
+}
+
+/// Integrate `problem` with `method` from `y0` at t = 0 coupled to the UVLM of
+/// `aero` with the options `config`, to `t_end` (a whole number of aero steps),
+/// through the run loop: a record at t = 0 and every `aero.output_every` aero steps.
+pub fn run_coupled_problem<P: Structural, M: Method>(
+    method: &M,
+    problem: P,
+    y0: &[f64],
+    (aero, config, t_end): (&CoupledAeroPlan, &CouplingConfig, f64),
+    sink: &mut dyn Sink,
+) -> Ended {
+    let start = Instant::now();
+    let stepper = match method.init(problem, 0.0, y0) {
+        Ok(s) => s,
+        Err(e) => return e.into(),
+    };
+    let breaks = stepper.problem().model().breaks();
+    let schedule = Schedule {
+        times: (1..=aero.steps)
+            .map(|k| if k == aero.steps { t_end } else { k as f64 * aero.dt })
+            .collect(),
+        record_every: aero.output_every,
+    };
+    match CoupledStep::new(stepper, aero.uvlm.clone(), &aero.map, config) {
+        Ok(mut step) => drive(&mut step, &schedule, &breaks, sink, start),
+        Err(error) => Ended {
+            stop: StopReason::Failed { t: 0.0, error },
+            summary: Summary::default(),
+        },
     }
 }
 

@@ -1,0 +1,233 @@
+//! `wingdyn check` builds the plan `wingdyn run` builds: whatever `check` accepts,
+//! `run` starts, and whatever it refuses, `run` refuses with the same message. The
+//! case kind is decided by one rule with a message for each wrong combination, and a
+//! command-line flag that does not apply to a case's kind is refused.
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use wingdyn::case::{CaseFile, Overrides, Plan, PlanKind};
+use wingdyn::run::{PrescribedRecord, Record, Sink};
+
+fn wingdyn(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wingdyn"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run wingdyn")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wingdyn-plan-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir.join(name)
+}
+
+fn bundled() -> Vec<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .expect("cases/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// Takes the first record, then asks to stop: the run has started.
+#[derive(Default)]
+struct FirstStep(usize);
+
+impl Sink for FirstStep {
+    fn record(&mut self, _r: &Record) -> Result<(), String> {
+        self.0 += 1;
+        Ok(())
+    }
+    fn stop_requested(&self) -> bool {
+        true
+    }
+}
+
+impl Sink<PrescribedRecord> for FirstStep {
+    fn record(&mut self, _r: &PrescribedRecord) -> Result<(), String> {
+        self.0 += 1;
+        Ok(())
+    }
+    fn stop_requested(&self) -> bool {
+        true
+    }
+}
+
+/// Every bundled case: `check` accepts it, and its plan runs its first step (the
+/// run is interrupted after it, not failed).
+#[test]
+fn check_accepts_and_run_starts_every_bundled_case() {
+    let cases = bundled();
+    assert!(cases.len() >= 18, "{} bundled cases", cases.len());
+    for path in cases {
+        let p = path.to_str().expect("utf-8");
+        let o = wingdyn(&["check", p]);
+        assert!(o.status.success(), "check {p}: {}", stderr(&o));
+        let (file, text) = CaseFile::read(p).expect("parses");
+        let plan = Plan::build(file, &text, "test").expect("plan");
+        let mut sink = FirstStep::default();
+        let ended = match &plan.kind {
+            PlanKind::Prescribed(pp) => wingdyn::run::run_prescribed(pp, &mut sink).0,
+            _ => wingdyn::run::run(&plan, &mut sink),
+        };
+        assert_eq!(ended.stop.status(), "interrupted", "{p}: {}", ended.stop);
+        assert_eq!(sink.0, 1, "{p}");
+    }
+}
+
+/// Invalid variants of bundled cases: `check` and `run` both refuse them, before any
+/// step, with the same message, which names the field.
+#[test]
+fn check_and_run_refuse_the_same_cases_with_the_same_message() {
+    let read = |n: &str| {
+        std::fs::read_to_string(format!("{}/cases/{n}.toml", env!("CARGO_MANIFEST_DIR")))
+            .expect("bundled")
+    };
+    let wing = read("paper-wing");
+    let coupled = read("paper-wing-heave-ground");
+    let cart = read("driven-cart-pendulum");
+    let variants: Vec<(&str, String, &str)> = vec![
+        // Below the tolerance floor the methods apply (100 machine epsilons).
+        (
+            "rtol",
+            wing.replace("rtol = 1e-8", "rtol = 1e-15"),
+            "solver.backend.rtol",
+        ),
+        (
+            "pair",
+            wing.replace(
+                "formulation = { kind = \"joint-coordinates\" }",
+                "formulation = { kind = \"ggl\" }",
+            )
+            .replace("kind = \"dopri5\"", "kind = \"diffsol-bdf\""),
+            "solver.backend.kind",
+        ),
+        (
+            "output-dt",
+            coupled.replace("output_dt = 0.025", "output_dt = 0.03"),
+            "solver.output_dt",
+        ),
+        (
+            "t-end",
+            coupled.replace("t_end = 4.0", "t_end = 4.01"),
+            "solver.t_end",
+        ),
+        (
+            "joint-coordinates-with-drives",
+            cart.replace("kind = \"index-1\"", "kind = \"joint-coordinates\""),
+            "drives",
+        ),
+        (
+            "unknown-field",
+            wing.replace("[wing]\n", "[wing]\nspan_typo = 3\n"),
+            "span_typo",
+        ),
+    ];
+    for (name, text, field) in variants {
+        let path = tmp(&format!("{name}.toml"));
+        std::fs::write(&path, &text).expect("write");
+        let p = path.to_str().expect("utf-8");
+        let check = wingdyn(&["check", p]);
+        let out = tmp(&format!("{name}.h5"));
+        let run = wingdyn(&["run", p, "--quiet", "-o", out.to_str().expect("utf-8")]);
+        assert!(!check.status.success(), "check accepted {name}");
+        assert!(!run.status.success(), "run accepted {name}");
+        assert_eq!(stderr(&check), stderr(&run), "{name}");
+        assert!(stderr(&check).contains(field), "{name}: {}", stderr(&check));
+        assert!(!out.exists(), "{name}: run wrote a file before refusing");
+    }
+}
+
+/// Each wrong combination of tables has its own message.
+#[test]
+fn wrong_table_combinations_say_what_they_found() {
+    let read = |n: &str| {
+        std::fs::read_to_string(format!("{}/cases/{n}.toml", env!("CARGO_MANIFEST_DIR")))
+            .expect("bundled")
+    };
+    let coupled = read("paper-wing-heave-ground");
+    let system = read("shaken-pendulum");
+    // The coupled case without its [wing] (and its subtables).
+    let no_wing: String = {
+        let start = coupled.find("[wing]").expect("wing");
+        let end = coupled.find("[motion]").expect("motion");
+        format!("{}{}", &coupled[..start], &coupled[end..])
+    };
+    let aero: String = coupled[coupled.find("[aero").expect("aero")..].to_string();
+    let with_system = format!("{system}\n{aero}");
+    let both = format!(
+        "{system}\n{}",
+        &coupled[coupled.find("[wing]").expect("wing")..coupled.find("[motion]").expect("m")]
+    );
+    let cases: Vec<(&str, String, &[&str])> = vec![
+        ("aero-without-wing", no_wing, &["wing", "[solver]", "aerodynamics-only"]),
+        ("wing-and-system", both, &["wing / system", "both"]),
+        ("aero-with-system", with_system, &["aero", "[wing] generator only"]),
+        ("nothing", "name = \"x\"\n".to_string(), &["none of them", "[aero] alone"]),
+    ];
+    for (name, text, words) in cases {
+        let err = match CaseFile::parse(&text) {
+            Err(e) => e.to_string(),
+            Ok(file) => Plan::build(file, &text, name)
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_else(|| panic!("{name} accepted")),
+        };
+        for w in words {
+            assert!(err.contains(w), "{name}: {err}");
+        }
+    }
+}
+
+/// Flags a case's kind does not take are refused with the reason; those it takes
+/// change the case before it is validated (--t-end on an aerodynamics-only case
+/// sets its length, --free-air removes its ground plane).
+#[test]
+fn flags_apply_to_the_case_kind_or_are_refused() {
+    for (case, flag, words) in [
+        ("aero-ar4-impulsive", &["--formulation", "ggl"][..], &["--formulation", "aerodynamics-only"][..]),
+        ("aero-ar4-impulsive", &["--backend", "ida"], &["--backend", "aerodynamics-only"]),
+        ("aero-ar4-impulsive", &["--coupling", "strong"], &["--coupling", "coupled"]),
+        ("paper-wing", &["--free-air"], &["--free-air", "no air loads"]),
+        ("paper-wing", &["--coupling", "strong"], &["--coupling", "no air loads"]),
+    ] {
+        let mut args = vec!["run", &format!("cases/{case}.toml")].iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        args.extend(flag.iter().map(|s| s.to_string()));
+        args.push("--quiet".into());
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = wingdyn(&refs);
+        assert!(!o.status.success(), "{case} {flag:?} accepted");
+        for w in words {
+            assert!(stderr(&o).contains(w), "{case} {flag:?}: {}", stderr(&o));
+        }
+    }
+    let text = std::fs::read_to_string(format!(
+        "{}/cases/aero-ar4-heave-k0.3-h0.25.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("bundled");
+    let mut file = CaseFile::parse(&text).expect("parses");
+    Overrides {
+        t_end: Some(0.5),
+        free_air: true,
+        ..Overrides::default()
+    }
+    .apply(&mut file)
+    .expect("applies");
+    let plan = Plan::build(file, &text, "t").expect("plan");
+    let PlanKind::Prescribed(p) = &plan.kind else {
+        panic!("aerodynamics-only");
+    };
+    assert!(p.case.aero.ground.is_none());
+    // Steps of dt to cover 0.5 s: the first at t = 0.
+    assert_eq!(p.steps, (0.5 / p.dt - 1e-9).ceil() as usize);
+    assert!(plan.name.ends_with("(free air)"), "{}", plan.name);
+}

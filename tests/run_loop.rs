@@ -1,0 +1,161 @@
+//! The one run loop: breaks honoured in coupled runs, typed stop reasons.
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use wingdyn::case::{Case, Plan};
+use wingdyn::formulation::Structural;
+use wingdyn::model::{Model, Motion};
+use wingdyn::run::{run_coupled_problem, Record, Sink, StopReason};
+use wingdyn::solver::{DenseMatrix, Form, Problem, ProblemError};
+
+fn case(name: &str) -> Case {
+    let path = format!("{}/cases/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    Case::from_toml(&std::fs::read_to_string(path).expect("bundled case")).expect("valid")
+}
+
+/// A structural problem that notes the time of every right-hand-side evaluation.
+struct Watched<P> {
+    inner: P,
+    times: Rc<RefCell<Vec<f64>>>,
+}
+
+impl<P: Problem> Problem for Watched<P> {
+    fn dim(&self) -> usize {
+        self.inner.dim()
+    }
+    fn form(&self) -> Form {
+        self.inner.form()
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        self.times.borrow_mut().push(t);
+        self.inner.rhs(t, y, f)
+    }
+    fn rhs_jacobian(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        jac: &mut DenseMatrix,
+    ) -> Result<(), ProblemError> {
+        self.inner.rhs_jacobian(t, y, jac)
+    }
+}
+
+impl<P: Structural> Structural for Watched<P> {
+    fn model(&self) -> &Model {
+        self.inner.model()
+    }
+    fn model_mut(&mut self) -> &mut Model {
+        self.inner.model_mut()
+    }
+    fn natural(&mut self, t: f64, y: &[f64], q: &mut [f64], qd: &mut [f64]) {
+        self.inner.natural(t, y, q, qd)
+    }
+    fn state_from(&mut self, t: f64, th: &[f64], thd: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64> {
+        self.inner.state_from(t, th, thd, q, qd)
+    }
+    fn project(&mut self, t: f64, y: &mut [f64]) -> bool {
+        self.inner.project(t, y)
+    }
+}
+
+/// A coupled run whose fuselage heave is a table with knots in the middle of aero
+/// steps (aero step 0.025 s, knots at 0.0125, 0.0375 and 0.0625 s): the structural
+/// integration runs up to each knot (within the 1e-12 s gap the loop leaves before a
+/// break) and restarts exactly on it, so no Dopri5 step straddles a knot. An
+/// integration that stepped across would evaluate the right-hand side at the knot
+/// itself only by coincidence (its step ends are sums of adaptive step sizes).
+#[test]
+fn coupled_run_stops_on_the_knots_of_a_motion_table() {
+    let mut c = case("paper-wing-heave-ground");
+    c.solver.t_end = 0.1;
+    let knots = [0.0125, 0.0375, 0.0625];
+    c.motion = Motion::Table {
+        t: vec![0.0, knots[0], knots[1], knots[2], 0.1],
+        s: vec![0.0, 0.01, -0.01, 0.005, 0.0],
+    };
+    let plan = Plan::from_case(&c).expect("plan");
+    let s = plan.structure().expect("structure");
+    let aero = plan.coupled_aero().expect("coupled");
+    let times = Rc::new(RefCell::new(Vec::new()));
+    let mut p = Watched {
+        inner: s.start.joint.clone().expect("joint coordinates"),
+        times: times.clone(),
+    };
+    let st = &s.start;
+    let y0 = p.state_from(0.0, &st.theta, &st.rates, &st.q, &st.qd);
+    let mut recs: Vec<Record> = Vec::new();
+    let ended = run_coupled_problem(
+        &wingdyn::rk::Dopri5::new(1e-8, 1e-10),
+        p,
+        &y0,
+        (aero, &c.coupling, c.solver.t_end),
+        &mut recs,
+    );
+    assert!(ended.stop.completed(), "{}", ended.stop);
+    assert_eq!(recs.len(), 5, "t = 0 and four aero steps");
+    let times = times.borrow();
+    for tb in knots {
+        assert!(
+            times.iter().any(|&t| t == tb),
+            "no restart on the knot {tb}"
+        );
+        let below = times.iter().copied().filter(|&t| t < tb).fold(0.0, f64::max);
+        assert!(
+            tb - below <= 2e-12,
+            "the integration below {tb} stopped at {below}"
+        );
+    }
+}
+
+/// Asks to stop after the first record.
+struct StopAtOnce(Vec<Record>);
+
+impl Sink for StopAtOnce {
+    fn record(&mut self, r: &Record) -> Result<(), String> {
+        self.0.push(r.clone());
+        Ok(())
+    }
+    fn stop_requested(&self) -> bool {
+        true
+    }
+}
+
+/// Refuses every record.
+struct Full;
+
+impl Sink for Full {
+    fn record(&mut self, _r: &Record) -> Result<(), String> {
+        Err("disk full".into())
+    }
+}
+
+/// How a run ends is a typed reason with its time: completed at t_end, interrupted
+/// after the first step, failed with the sink's error at t = 0; the exit codes
+/// the command line gives each.
+#[test]
+fn stop_reasons_are_typed() {
+    let mut c = case("shaken-pendulum");
+    c.solver.t_end = 0.05;
+    let plan = Plan::from_case(&c).expect("plan");
+    let mut recs: Vec<Record> = Vec::new();
+    let ended = wingdyn::run::run(&plan, &mut recs);
+    assert!(matches!(ended.stop, StopReason::Completed { t_end } if t_end == 0.05));
+    assert_eq!((ended.stop.status(), ended.stop.exit_code()), ("completed", 0));
+    assert_eq!(ended.summary.records, recs.len());
+
+    let mut sink = StopAtOnce(Vec::new());
+    let ended = wingdyn::run::run(&plan, &mut sink);
+    assert!(matches!(ended.stop, StopReason::Interrupted { t } if t == 0.0), "{}", ended.stop);
+    assert_eq!((ended.stop.status(), ended.stop.exit_code()), ("interrupted", 130));
+    assert_eq!(sink.0.len(), 1);
+
+    let ended = wingdyn::run::run(&plan, &mut Full);
+    match &ended.stop {
+        StopReason::Failed { t, error } => {
+            assert_eq!(*t, 0.0);
+            assert!(error.to_string().contains("disk full"), "{error}");
+        }
+        other => panic!("expected a failure, got {other}"),
+    }
+    assert_eq!((ended.stop.status(), ended.stop.exit_code()), ("failed", 1));
+}
