@@ -6,7 +6,8 @@
 //! `i * (ns + 1) + j`. Panel (i, j), i < nc, j < ns, has index `i * ns + j` and the
 //! corners (i, j), (i, j+1), (i+1, j+1), (i+1, j).
 
-use crate::config::{AeroConfig, CamberConfig, ChordConfig, Spacing};
+pub use crate::config::chord_at;
+use crate::config::{AeroConfig, CamberConfig, Spacing};
 use crate::error::AeroError;
 
 /// Lattice of one surface: (nc + 1) x (ns + 1) nodes, chordwise-major (see module docs).
@@ -25,31 +26,6 @@ impl Mesh {
     pub fn node_index(&self, i: usize, j: usize) -> usize {
         i * (self.ns + 1) + j
     }
-}
-
-/// Chord at eta = |y| / (b/2) in [0, 1], m.
-pub fn chord_at(chord: &ChordConfig, eta: f64) -> f64 {
-    match chord {
-        ChordConfig::Linear { root, tip } => root + (tip - root) * eta,
-        ChordConfig::Table { eta: e, chord: c } => interp(e, c, eta),
-    }
-}
-
-/// Linear interpolation in a table (held constant outside; empty table gives 0).
-pub(crate) fn interp(x: &[f64], y: &[f64], t: f64) -> f64 {
-    let n = x.len().min(y.len());
-    if n == 0 {
-        return 0.0;
-    }
-    if t <= x[0] {
-        return y[0];
-    }
-    if t >= x[n - 1] {
-        return y[n - 1];
-    }
-    let k = x[..n].partition_point(|&v| v <= t).clamp(1, n - 1);
-    let (x0, x1) = (x[k - 1], x[k]);
-    y[k - 1] + (y[k] - y[k - 1]) * (t - x0) / (x1 - x0)
 }
 
 /// NACA 4-digit mean line z_c / c at xi = x / c (Abbott & von Doenhoff, sec. 6.4).

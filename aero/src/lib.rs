@@ -22,7 +22,9 @@ pub mod loads;
 pub mod motion;
 pub mod runner;
 pub mod solver;
+mod table;
 pub mod theory;
+mod validate;
 pub mod wake;
 
 pub use config::{

@@ -2,7 +2,7 @@
 //! spanwise axis through a pivot.
 
 use crate::config::MotionConfig;
-use crate::geometry::interp;
+use crate::table::interp;
 
 /// Heave and pitch and their rates at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
