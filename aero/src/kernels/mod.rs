@@ -1,0 +1,236 @@
+//! Biot-Savart kernels of straight vortex segments, as pure functions over flat
+//! structure-of-arrays slices.
+//!
+//! Velocity induced at P by a segment A -> B of circulation Gamma
+//! (Katz & Plotkin, Low-Speed Aerodynamics, eq. 10.115 / 2.68):
+//!
+//! ```text
+//! r0 = B - A, r1 = P - A, r2 = P - B, c = r1 x r2
+//! v  = Gamma / (4 pi) * c / |c|^2 * r0 . (r1/|r1| - r2/|r2|)
+//! ```
+//!
+//! The factor 1/|c|^2 = 1 / (h^2 |r0|^2) (h the distance from the segment's line) is
+//! replaced by a branch-free core factor K(|c|^2, |r0|^2):
+//! - Vatistas n = 2: K = 1 / sqrt(|c|^4 + (r_c |r0|)^4)  (v_theta ~ h / sqrt(h^4 + r_c^4));
+//! - Lamb-Oseen: K = (1 - exp(-1.25643 h^2 / r_c^2)) / |c|^2;
+//! - cut-off: K = [h > r_c] / |c|^2 (a select, no branch).
+//!
+//! Two forms: [`velocity_sum`] (velocity at many points from many segments, summed)
+//! and [`velocity_matrix`] / [`normal_influence`] (one column per segment, unit
+//! circulation, for influence matrices). Points are the inner loop so the compiler
+//! vectorizes across points; the work is split over points (or segments) with rayon.
+//! On x86-64 an AVX2 copy of each loop is selected at run time.
+//!
+//! Layout: `soa` (the structure-of-arrays [`Segments`], [`Points`], [`Velocities`]),
+//! `cores` (the [`Core`] models and their factors K), `portable` (the scalar loop),
+//! `x86` (the AVX2 and AVX-512 loops), `isa` (the run-time choice, [`kernel_isa`]);
+//! this file holds the public entry points and their blocking over points or segments.
+
+mod cores;
+mod isa;
+mod portable;
+mod soa;
+#[cfg(target_arch = "x86_64")]
+mod x86;
+
+use rayon::prelude::*;
+
+pub use cores::Core;
+pub use isa::kernel_isa;
+pub use soa::{Points, Segments, Velocities};
+
+use isa::{isa, Isa};
+use portable::seg_block_portable;
+
+const FOUR_PI_INV: f64 = 1.0 / (4.0 * std::f64::consts::PI);
+/// Points per block of the summed kernel (outputs stay in L1).
+const BLOCK: usize = 128;
+/// Below this many segment-point pairs the kernels run on the calling thread.
+const PAR_THRESHOLD: usize = 1 << 15;
+
+type Out<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [f64]);
+
+fn seg_of(seg: &Segments, s: usize) -> ([f64; 3], [f64; 3]) {
+    (
+        [seg.ax[s], seg.ay[s], seg.az[s]],
+        [seg.bx[s], seg.by[s], seg.bz[s]],
+    )
+}
+
+fn sum_block(core: Core, seg: &Segments, px: &[f64], py: &[f64], pz: &[f64], out: Out) {
+    match isa() {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => {
+            // SAFETY: the CPU supports AVX-512F (checked by `isa`).
+            unsafe { x86::sum_block_avx512(core, seg, px, py, pz, out) };
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => {
+            // SAFETY: the CPU supports AVX2 and FMA (checked by `isa`).
+            unsafe { x86::sum_block_avx2(core, seg, px, py, pz, out) };
+            return;
+        }
+        Isa::Portable => {}
+    }
+    let (u, v, w) = out;
+    for s in 0..seg.len() {
+        let (a, b) = seg_of(seg, s);
+        seg_block_portable(core, a, b, seg.gamma[s] * FOUR_PI_INV, px, py, pz, u, v, w);
+    }
+}
+
+fn velocity_sum_core(core: Core, seg: &Segments, pts: &Points, out: &mut Velocities) {
+    let n = pts.len();
+    let work = n.saturating_mul(seg.len());
+    let (u, v, w) = (&mut out.u[..n], &mut out.v[..n], &mut out.w[..n]);
+    let run = |k: usize, (u, v, w): Out| {
+        let r = k * BLOCK..(k * BLOCK + u.len());
+        sum_block(
+            core,
+            seg,
+            &pts.x[r.clone()],
+            &pts.y[r.clone()],
+            &pts.z[r],
+            (u, v, w),
+        );
+    };
+    if work < PAR_THRESHOLD {
+        for (k, ((u, v), w)) in u
+            .chunks_mut(BLOCK)
+            .zip(v.chunks_mut(BLOCK))
+            .zip(w.chunks_mut(BLOCK))
+            .enumerate()
+        {
+            run(k, (u, v, w));
+        }
+    } else {
+        u.par_chunks_mut(BLOCK)
+            .zip(v.par_chunks_mut(BLOCK))
+            .zip(w.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each(|(k, ((u, v), w))| run(k, (u, v, w)));
+    }
+}
+
+/// Add to `out` the velocity induced at every point by all segments (summed form).
+///
+/// `out` must hold at least `pts.len()` entries per component; velocities are added.
+pub fn velocity_sum(core: Core, seg: &Segments, pts: &Points, out: &mut Velocities) {
+    if seg.is_empty() || pts.is_empty() {
+        return;
+    }
+    velocity_sum_core(core, seg, pts, out);
+}
+
+/// Add segment s's unit-strength velocity at every point to `out` (which the caller
+/// provides zeroed).
+fn matrix_col(core: Core, seg: &Segments, s: usize, pts: &Points, out: Out) {
+    let (u, v, w) = out;
+    let (a, b) = seg_of(seg, s);
+    match isa() {
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx512 => {
+            // SAFETY: the CPU supports AVX-512F (checked by `isa`).
+            unsafe { x86::matrix_col_avx512(core, a, b, pts, (u, v, w)) };
+            return;
+        }
+        #[cfg(target_arch = "x86_64")]
+        Isa::Avx2 => {
+            // SAFETY: the CPU supports AVX2 and FMA (checked by `isa`).
+            unsafe { x86::matrix_col_avx2(core, a, b, pts, (u, v, w)) };
+            return;
+        }
+        Isa::Portable => {}
+    }
+    seg_block_portable(core, a, b, FOUR_PI_INV, &pts.x, &pts.y, &pts.z, u, v, w);
+}
+
+fn velocity_matrix_core(core: Core, seg: &Segments, pts: &Points, out: &mut Velocities) {
+    let n = pts.len();
+    let ns = seg.len();
+    let run = |s: usize, o: Out| matrix_col(core, seg, s, pts, o);
+    let (u, v, w) = (
+        &mut out.u[..n * ns],
+        &mut out.v[..n * ns],
+        &mut out.w[..n * ns],
+    );
+    if n * ns < PAR_THRESHOLD {
+        for (s, ((u, v), w)) in u
+            .chunks_mut(n)
+            .zip(v.chunks_mut(n))
+            .zip(w.chunks_mut(n))
+            .enumerate()
+        {
+            run(s, (u, v, w));
+        }
+    } else {
+        u.par_chunks_mut(n)
+            .zip(v.par_chunks_mut(n))
+            .zip(w.par_chunks_mut(n))
+            .enumerate()
+            .for_each(|(s, ((u, v), w))| run(s, (u, v, w)));
+    }
+}
+
+/// Velocity of every segment with unit circulation at every point (matrix form).
+///
+/// Returns segment-major arrays: entry `s * pts.len() + p` is the velocity of segment s
+/// at point p (the segments' `gamma` is ignored).
+pub fn velocity_matrix(core: Core, seg: &Segments, pts: &Points) -> Velocities {
+    let mut out = Velocities::default();
+    velocity_matrix_into(core, seg, pts, &mut out);
+    out
+}
+
+/// [`velocity_matrix`] into a reused buffer (resized and overwritten): avoids the page
+/// faults of a fresh allocation when called repeatedly.
+pub fn velocity_matrix_into(core: Core, seg: &Segments, pts: &Points, out: &mut Velocities) {
+    let len = seg.len() * pts.len();
+    for c in [&mut out.u, &mut out.v, &mut out.w] {
+        c.clear();
+        c.resize(len, 0.0);
+    }
+    if len == 0 {
+        return;
+    }
+    velocity_matrix_core(core, seg, pts, out);
+}
+
+/// Normal component of [`velocity_matrix`]: entry `s * pts.len() + p` is
+/// v_s(x_p) . n_p for unit circulation. `normals` are SoA unit vectors per point.
+pub fn normal_influence(core: Core, seg: &Segments, pts: &Points, normals: &Points) -> Vec<f64> {
+    let n = pts.len();
+    let vm = velocity_matrix(core, seg, pts);
+    let mut out = vec![0.0; seg.len() * n];
+    for (s, o) in out.chunks_mut(n.max(1)).enumerate().take(seg.len()) {
+        let b = s * n;
+        for p in 0..n {
+            o[p] = vm.u[b + p] * normals.x[p]
+                + vm.v[b + p] * normals.y[p]
+                + vm.w[b + p] * normals.z[p];
+        }
+    }
+    out
+}
+
+/// Portable (scalar-vectorizable) kernel for one segment and one point, the reference the
+/// AVX2 loop is tested against.
+pub fn segment_velocity(core: Core, a: [f64; 3], b: [f64; 3], gamma: f64, p: [f64; 3]) -> [f64; 3] {
+    let mut u = [0.0];
+    let mut v = [0.0];
+    let mut w = [0.0];
+    seg_block_portable(
+        core,
+        a,
+        b,
+        gamma * FOUR_PI_INV,
+        &[p[0]],
+        &[p[1]],
+        &[p[2]],
+        &mut u,
+        &mut v,
+        &mut w,
+    );
+    [u[0], v[0], w[0]]
+}

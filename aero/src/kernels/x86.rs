@@ -1,0 +1,313 @@
+//! The x86-64 inner loops: AVX2 + FMA and AVX-512 copies of the portable loop for the
+//! Vatistas and cut-off cores (Lamb-Oseen and the remainder points use the portable
+//! loop), and the per-segment drivers compiled with those features.
+
+use super::cores::Lamb;
+use super::portable::{seg_block, seg_block_portable};
+use super::{seg_of, Core, Out, Points, Segments, FOUR_PI_INV};
+
+/// AVX2 + FMA version of [`seg_block`] for the Vatistas and cut-off cores: the square
+/// roots and the division are replaced by a single-precision reciprocal square root
+/// refined by three Newton steps (12 -> 24 -> 48 -> full double precision bits), so the
+/// loop has no sqrt or div instructions.
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+fn seg_block_avx2(
+    core: Core,
+    a: [f64; 3],
+    b: [f64; 3],
+    scale: f64,
+    px: &[f64],
+    py: &[f64],
+    pz: &[f64],
+    u: &mut [f64],
+    v: &mut [f64],
+    w: &mut [f64],
+) {
+    use std::arch::x86_64::*;
+    let n = px
+        .len()
+        .min(py.len())
+        .min(pz.len())
+        .min(u.len())
+        .min(v.len())
+        .min(w.len());
+    let (r0x, r0y, r0z) = (b[0] - a[0], b[1] - a[1], b[2] - a[2]);
+    let l2 = r0x * r0x + r0y * r0y + r0z * r0z;
+    let (vat, k4, rc2l2) = match core {
+        Core::Vatistas { rc4 } => (true, rc4 * l2 * l2, 0.0),
+        Core::CutOff { rc2 } => (false, 0.0, rc2 * l2),
+        Core::LambOseen { a: k } => {
+            // exp() has no vector form here: the portable loop.
+            seg_block(Lamb(k), a, b, scale, px, py, pz, u, v, w);
+            return;
+        }
+    };
+    #[inline]
+    #[target_feature(enable = "avx2,fma")]
+    fn rsqrt(x: __m256d) -> __m256d {
+        let y0 = _mm256_cvtps_pd(_mm_rsqrt_ps(_mm256_cvtpd_ps(x)));
+        let hx = _mm256_mul_pd(_mm256_set1_pd(0.5), x);
+        let th = _mm256_set1_pd(1.5);
+        let y1 = _mm256_mul_pd(y0, _mm256_fnmadd_pd(hx, _mm256_mul_pd(y0, y0), th));
+        let y2 = _mm256_mul_pd(y1, _mm256_fnmadd_pd(hx, _mm256_mul_pd(y1, y1), th));
+        _mm256_mul_pd(y2, _mm256_fnmadd_pd(hx, _mm256_mul_pd(y2, y2), th))
+    }
+    let floor = _mm256_set1_pd(1e-30);
+    let (ax, ay, az) = (
+        _mm256_set1_pd(a[0]),
+        _mm256_set1_pd(a[1]),
+        _mm256_set1_pd(a[2]),
+    );
+    let (bx, by, bz) = (
+        _mm256_set1_pd(b[0]),
+        _mm256_set1_pd(b[1]),
+        _mm256_set1_pd(b[2]),
+    );
+    let (ox, oy, oz) = (
+        _mm256_set1_pd(r0x),
+        _mm256_set1_pd(r0y),
+        _mm256_set1_pd(r0z),
+    );
+    let vk4 = _mm256_set1_pd(k4);
+    let vrc = _mm256_set1_pd(rc2l2);
+    let vs = _mm256_set1_pd(scale);
+    let mut p = 0;
+    while p + 4 <= n {
+        // SAFETY: p + 4 <= n and every slice holds at least n elements.
+        let (x, y, z) = unsafe {
+            (
+                _mm256_loadu_pd(px.as_ptr().add(p)),
+                _mm256_loadu_pd(py.as_ptr().add(p)),
+                _mm256_loadu_pd(pz.as_ptr().add(p)),
+            )
+        };
+        let (r1x, r1y, r1z) = (
+            _mm256_sub_pd(x, ax),
+            _mm256_sub_pd(y, ay),
+            _mm256_sub_pd(z, az),
+        );
+        let (r2x, r2y, r2z) = (
+            _mm256_sub_pd(x, bx),
+            _mm256_sub_pd(y, by),
+            _mm256_sub_pd(z, bz),
+        );
+        let cx = _mm256_fmsub_pd(r1y, r2z, _mm256_mul_pd(r1z, r2y));
+        let cy = _mm256_fmsub_pd(r1z, r2x, _mm256_mul_pd(r1x, r2z));
+        let cz = _mm256_fmsub_pd(r1x, r2y, _mm256_mul_pd(r1y, r2x));
+        let c2 = _mm256_fmadd_pd(cx, cx, _mm256_fmadd_pd(cy, cy, _mm256_mul_pd(cz, cz)));
+        let q1 = _mm256_fmadd_pd(r1x, r1x, _mm256_fmadd_pd(r1y, r1y, _mm256_mul_pd(r1z, r1z)));
+        let q2 = _mm256_fmadd_pd(r2x, r2x, _mm256_fmadd_pd(r2y, r2y, _mm256_mul_pd(r2z, r2z)));
+        let y1 = rsqrt(_mm256_max_pd(q1, floor));
+        let y2 = rsqrt(_mm256_max_pd(q2, floor));
+        let d1 = _mm256_fmadd_pd(ox, r1x, _mm256_fmadd_pd(oy, r1y, _mm256_mul_pd(oz, r1z)));
+        let d2 = _mm256_fmadd_pd(ox, r2x, _mm256_fmadd_pd(oy, r2y, _mm256_mul_pd(oz, r2z)));
+        let num = _mm256_fmsub_pd(d1, y1, _mm256_mul_pd(d2, y2));
+        let kf = if vat {
+            rsqrt(_mm256_max_pd(_mm256_fmadd_pd(c2, c2, vk4), floor))
+        } else {
+            let y3 = rsqrt(_mm256_max_pd(c2, floor));
+            let keep = _mm256_cmp_pd::<_CMP_GT_OQ>(c2, vrc);
+            _mm256_and_pd(keep, _mm256_mul_pd(y3, y3))
+        };
+        let f = _mm256_mul_pd(vs, _mm256_mul_pd(num, kf));
+        // SAFETY: as for the loads.
+        unsafe {
+            let pu = u.as_mut_ptr().add(p);
+            let pv = v.as_mut_ptr().add(p);
+            let pw = w.as_mut_ptr().add(p);
+            _mm256_storeu_pd(pu, _mm256_fmadd_pd(f, cx, _mm256_loadu_pd(pu)));
+            _mm256_storeu_pd(pv, _mm256_fmadd_pd(f, cy, _mm256_loadu_pd(pv)));
+            _mm256_storeu_pd(pw, _mm256_fmadd_pd(f, cz, _mm256_loadu_pd(pw)));
+        }
+        p += 4;
+    }
+    if p < n {
+        let (tu, tv, tw) = (&mut u[p..n], &mut v[p..n], &mut w[p..n]);
+        seg_block_portable(
+            core,
+            a,
+            b,
+            scale,
+            &px[p..n],
+            &py[p..n],
+            &pz[p..n],
+            tu,
+            tv,
+            tw,
+        );
+    }
+}
+
+/// AVX-512 version of [`seg_block_avx2`]: eight lanes, `vrsqrt14pd` (14 bits) refined by
+/// two Newton steps (28 -> 56 bits, i.e. full double precision), 32 vector registers.
+#[target_feature(enable = "avx512f")]
+#[allow(clippy::too_many_arguments)]
+fn seg_block_avx512(
+    core: Core,
+    a: [f64; 3],
+    b: [f64; 3],
+    scale: f64,
+    px: &[f64],
+    py: &[f64],
+    pz: &[f64],
+    u: &mut [f64],
+    v: &mut [f64],
+    w: &mut [f64],
+) {
+    use std::arch::x86_64::*;
+    let n = px
+        .len()
+        .min(py.len())
+        .min(pz.len())
+        .min(u.len())
+        .min(v.len())
+        .min(w.len());
+    let (r0x, r0y, r0z) = (b[0] - a[0], b[1] - a[1], b[2] - a[2]);
+    let l2 = r0x * r0x + r0y * r0y + r0z * r0z;
+    let (vat, k4, rc2l2) = match core {
+        Core::Vatistas { rc4 } => (true, rc4 * l2 * l2, 0.0),
+        Core::CutOff { rc2 } => (false, 0.0, rc2 * l2),
+        Core::LambOseen { a: k } => {
+            seg_block(Lamb(k), a, b, scale, px, py, pz, u, v, w);
+            return;
+        }
+    };
+    #[inline]
+    #[target_feature(enable = "avx512f")]
+    fn rsqrt(x: __m512d) -> __m512d {
+        let y0 = _mm512_rsqrt14_pd(x);
+        let hx = _mm512_mul_pd(_mm512_set1_pd(0.5), x);
+        let th = _mm512_set1_pd(1.5);
+        let y1 = _mm512_mul_pd(y0, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y0, y0), th));
+        _mm512_mul_pd(y1, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y1, y1), th))
+    }
+    let floor = _mm512_set1_pd(1e-30);
+    let (ax, ay, az) = (
+        _mm512_set1_pd(a[0]),
+        _mm512_set1_pd(a[1]),
+        _mm512_set1_pd(a[2]),
+    );
+    let (bx, by, bz) = (
+        _mm512_set1_pd(b[0]),
+        _mm512_set1_pd(b[1]),
+        _mm512_set1_pd(b[2]),
+    );
+    let (ox, oy, oz) = (
+        _mm512_set1_pd(r0x),
+        _mm512_set1_pd(r0y),
+        _mm512_set1_pd(r0z),
+    );
+    let vk4 = _mm512_set1_pd(k4);
+    let vrc = _mm512_set1_pd(rc2l2);
+    let vs = _mm512_set1_pd(scale);
+    let mut p = 0;
+    while p + 8 <= n {
+        // SAFETY: p + 8 <= n and every slice holds at least n elements.
+        let (x, y, z) = unsafe {
+            (
+                _mm512_loadu_pd(px.as_ptr().add(p)),
+                _mm512_loadu_pd(py.as_ptr().add(p)),
+                _mm512_loadu_pd(pz.as_ptr().add(p)),
+            )
+        };
+        let (r1x, r1y, r1z) = (
+            _mm512_sub_pd(x, ax),
+            _mm512_sub_pd(y, ay),
+            _mm512_sub_pd(z, az),
+        );
+        let (r2x, r2y, r2z) = (
+            _mm512_sub_pd(x, bx),
+            _mm512_sub_pd(y, by),
+            _mm512_sub_pd(z, bz),
+        );
+        let cx = _mm512_fmsub_pd(r1y, r2z, _mm512_mul_pd(r1z, r2y));
+        let cy = _mm512_fmsub_pd(r1z, r2x, _mm512_mul_pd(r1x, r2z));
+        let cz = _mm512_fmsub_pd(r1x, r2y, _mm512_mul_pd(r1y, r2x));
+        let c2 = _mm512_fmadd_pd(cx, cx, _mm512_fmadd_pd(cy, cy, _mm512_mul_pd(cz, cz)));
+        let q1 = _mm512_fmadd_pd(r1x, r1x, _mm512_fmadd_pd(r1y, r1y, _mm512_mul_pd(r1z, r1z)));
+        let q2 = _mm512_fmadd_pd(r2x, r2x, _mm512_fmadd_pd(r2y, r2y, _mm512_mul_pd(r2z, r2z)));
+        let y1 = rsqrt(_mm512_max_pd(q1, floor));
+        let y2 = rsqrt(_mm512_max_pd(q2, floor));
+        let d1 = _mm512_fmadd_pd(ox, r1x, _mm512_fmadd_pd(oy, r1y, _mm512_mul_pd(oz, r1z)));
+        let d2 = _mm512_fmadd_pd(ox, r2x, _mm512_fmadd_pd(oy, r2y, _mm512_mul_pd(oz, r2z)));
+        let num = _mm512_fmsub_pd(d1, y1, _mm512_mul_pd(d2, y2));
+        let kf = if vat {
+            rsqrt(_mm512_max_pd(_mm512_fmadd_pd(c2, c2, vk4), floor))
+        } else {
+            let y3 = rsqrt(_mm512_max_pd(c2, floor));
+            let keep = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(c2, vrc);
+            _mm512_maskz_mul_pd(keep, y3, y3)
+        };
+        let f = _mm512_mul_pd(vs, _mm512_mul_pd(num, kf));
+        // SAFETY: as for the loads.
+        unsafe {
+            let pu = u.as_mut_ptr().add(p);
+            let pv = v.as_mut_ptr().add(p);
+            let pw = w.as_mut_ptr().add(p);
+            _mm512_storeu_pd(pu, _mm512_fmadd_pd(f, cx, _mm512_loadu_pd(pu)));
+            _mm512_storeu_pd(pv, _mm512_fmadd_pd(f, cy, _mm512_loadu_pd(pv)));
+            _mm512_storeu_pd(pw, _mm512_fmadd_pd(f, cz, _mm512_loadu_pd(pw)));
+        }
+        p += 8;
+    }
+    if p < n {
+        let (tu, tv, tw) = (&mut u[p..n], &mut v[p..n], &mut w[p..n]);
+        seg_block_portable(
+            core,
+            a,
+            b,
+            scale,
+            &px[p..n],
+            &py[p..n],
+            &pz[p..n],
+            tu,
+            tv,
+            tw,
+        );
+    }
+}
+
+#[target_feature(enable = "avx2,fma")]
+pub(super) fn sum_block_avx2(
+    core: Core,
+    seg: &Segments,
+    px: &[f64],
+    py: &[f64],
+    pz: &[f64],
+    out: Out,
+) {
+    let (u, v, w) = out;
+    for s in 0..seg.len() {
+        let (a, b) = seg_of(seg, s);
+        seg_block_avx2(core, a, b, seg.gamma[s] * FOUR_PI_INV, px, py, pz, u, v, w);
+    }
+}
+
+#[target_feature(enable = "avx2,fma")]
+pub(super) fn matrix_col_avx2(core: Core, a: [f64; 3], b: [f64; 3], pts: &Points, out: Out) {
+    let (u, v, w) = out;
+    seg_block_avx2(core, a, b, FOUR_PI_INV, &pts.x, &pts.y, &pts.z, u, v, w);
+}
+
+#[target_feature(enable = "avx512f")]
+pub(super) fn sum_block_avx512(
+    core: Core,
+    seg: &Segments,
+    px: &[f64],
+    py: &[f64],
+    pz: &[f64],
+    out: Out,
+) {
+    let (u, v, w) = out;
+    for s in 0..seg.len() {
+        let (a, b) = seg_of(seg, s);
+        seg_block_avx512(core, a, b, seg.gamma[s] * FOUR_PI_INV, px, py, pz, u, v, w);
+    }
+}
+
+#[target_feature(enable = "avx512f")]
+pub(super) fn matrix_col_avx512(core: Core, a: [f64; 3], b: [f64; 3], pts: &Points, out: Out) {
+    let (u, v, w) = out;
+    seg_block_avx512(core, a, b, FOUR_PI_INV, &pts.x, &pts.y, &pts.z, u, v, w);
+}
