@@ -40,22 +40,13 @@ pub use isa::kernel_isa;
 pub use soa::{Points, Segments, Velocities};
 
 use isa::{isa, Isa};
-use portable::seg_block_portable;
+use portable::{seg_block_portable, FOUR_PI_INV};
+use soa::{seg_of, Out};
 
-const FOUR_PI_INV: f64 = 1.0 / (4.0 * std::f64::consts::PI);
 /// Points per block of the summed kernel (outputs stay in L1).
 const BLOCK: usize = 128;
 /// Below this many segment-point pairs the kernels run on the calling thread.
 const PAR_THRESHOLD: usize = 1 << 15;
-
-type Out<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [f64]);
-
-fn seg_of(seg: &Segments, s: usize) -> ([f64; 3], [f64; 3]) {
-    (
-        [seg.ax[s], seg.ay[s], seg.az[s]],
-        [seg.bx[s], seg.by[s], seg.bz[s]],
-    )
-}
 
 fn sum_block(core: Core, seg: &Segments, px: &[f64], py: &[f64], pz: &[f64], out: Out) {
     match isa() {

@@ -1,8 +1,10 @@
 //! The portable inner loop: one segment at a block of points, written so the compiler
 //! vectorizes across points, generic over the core factor.
 
-use super::cores::{CoreFactor, Cut, Lamb, Vat, TINY};
-use super::Core;
+use super::cores::{Core, CoreFactor, Cut, Lamb, Vat, TINY};
+
+/// 1 / (4 pi), the Biot-Savart prefactor.
+pub(super) const FOUR_PI_INV: f64 = 1.0 / (4.0 * std::f64::consts::PI);
 
 /// One segment's velocity at a block of points, accumulated (the inner loop).
 #[inline(always)]

@@ -115,3 +115,14 @@ impl Velocities {
         [self.u[i], self.v[i], self.w[i]]
     }
 }
+
+/// Mutable u, v, w output slices of one block.
+pub(super) type Out<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [f64]);
+
+/// End points A and B of segment `s`.
+pub(super) fn seg_of(seg: &Segments, s: usize) -> ([f64; 3], [f64; 3]) {
+    (
+        [seg.ax[s], seg.ay[s], seg.az[s]],
+        [seg.bx[s], seg.by[s], seg.bz[s]],
+    )
+}

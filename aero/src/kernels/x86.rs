@@ -2,9 +2,9 @@
 //! Vatistas and cut-off cores (Lamb-Oseen and the remainder points use the portable
 //! loop), and the per-segment drivers compiled with those features.
 
-use super::cores::Lamb;
-use super::portable::{seg_block, seg_block_portable};
-use super::{seg_of, Core, Out, Points, Segments, FOUR_PI_INV};
+use super::cores::{Core, Lamb};
+use super::portable::{seg_block, seg_block_portable, FOUR_PI_INV};
+use super::soa::{seg_of, Out, Points, Segments};
 
 /// AVX2 + FMA version of [`seg_block`] for the Vatistas and cut-off cores: the square
 /// roots and the division are replaced by a single-precision reciprocal square root

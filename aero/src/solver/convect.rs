@@ -7,7 +7,7 @@ use crate::gust::gust_velocity;
 use crate::kernels::Points;
 use crate::lattice::{build_geometry, velocity_with_images, PanelGeometry};
 
-use super::UvlmSolver;
+use super::state::UvlmSolver;
 
 impl UvlmSolver {
     /// Shed the trailing-edge rings and convect the wake from t to t + dt.

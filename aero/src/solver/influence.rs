@@ -8,14 +8,7 @@ use crate::error::AeroError;
 use crate::kernels::{velocity_matrix, Segments};
 use crate::lattice::{grid_segments, Incidence, PanelGeometry};
 
-use super::UvlmSolver;
-
-/// LU factors of the influence matrix and the geometry key they were built for.
-#[derive(Debug, Clone)]
-pub(super) struct LuCache {
-    pub(super) key: Vec<[f64; 3]>,
-    pub(super) lu: PartialPivLu<f64>,
-}
+use super::state::UvlmSolver;
 
 impl UvlmSolver {
     /// Build and factor the influence matrix (wing rings and their images).

@@ -6,222 +6,27 @@
 //! and gust-induced normal velocity, solve for the ring circulations, compute loads,
 //! then shed the trailing-edge rings into the wake and convect the wake.
 //!
-//! [`UvlmSolver`] and its state are defined here; its work is spread over the
-//! submodules: `settings` ([`SolverSettings`], [`SolverStats`]), `segments` (wing and
-//! wake vortex segments with their circulations), `influence` (influence matrix and its
-//! LU reuse), `wash` (the wake's induced velocity on the wing, with the age cache),
-//! `step` ([`UvlmSolver::step`], [`UvlmSolver::trial_step`]: circulations and loads),
-//! `convect` (shedding and wake convection, [`UvlmSolver::velocity_at`]) and `steady`
-//! ([`UvlmSolver::solve_steady`]).
+//! Submodules, one stage each:
+//! - `state`: [`UvlmSolver`] (wakes, previous circulations, caches), constructors,
+//!   accessors and input checks;
+//! - `settings`: [`SolverSettings`] and the work counters [`SolverStats`];
+//! - `caches`: the LU of the influence matrix, the age cache and the wash type;
+//! - `segments`: wing and wake vortex segments with their circulations;
+//! - `influence`: the influence matrix, its factorization and when the LU is reused;
+//! - `wash`: the wake's induced velocity on the wing (age-cached or direct);
+//! - `step`: [`UvlmSolver::step`] and [`UvlmSolver::trial_step`] (circulations, loads);
+//! - `convect`: shedding, wake convection and [`UvlmSolver::velocity_at`];
+//! - `steady`: [`UvlmSolver::solve_steady`].
 
+mod caches;
 mod convect;
 mod influence;
 mod segments;
 mod settings;
+mod state;
 mod steady;
 mod step;
 mod wash;
 
 pub use settings::{SolverSettings, SolverStats};
-
-use crate::error::AeroError;
-use crate::kernels::Core;
-use crate::lattice::{Mirrors, SurfaceDims};
-use crate::loads::LoadRefs;
-use crate::validate::check_pos;
-use crate::wake::{Wake, WakeSnapshot};
-
-use influence::LuCache;
-use wash::AgeCache;
-
-/// Unsteady vortex-lattice solver holding the wake and the previous circulations.
-///
-/// Lattice nodes of surface s are `(nc + 1)(ns + 1)` entries, node (i, j) at
-/// `i * (ns + 1) + j` (i chordwise from the leading edge, j spanwise with increasing y),
-/// the surfaces one after another. Panels are numbered `i * ns + j` likewise.
-///
-/// # Example
-/// ```
-/// use wingdyn_aero::{AeroConfig, UvlmSolver, build_mesh};
-/// let mut cfg = AeroConfig::default();
-/// cfg.surface.incidence_deg = 5.0;
-/// cfg.surface.ns = 8;
-/// let mesh = build_mesh(&cfg).unwrap();
-/// let mut solver = UvlmSolver::from_config(&cfg).unwrap();
-/// let vel = vec![[0.0; 3]; mesh.nodes.len()];
-/// let dt = solver.dt();
-/// for n in 0..5 {
-///     let loads = solver.step(n as f64 * dt, &mesh.nodes, &vel).unwrap();
-///     assert!(loads.lift > 0.0);
-/// }
-/// ```
-#[derive(Debug, Clone)]
-pub struct UvlmSolver {
-    settings: SolverSettings,
-    dims: Vec<SurfaceDims>,
-    core: Core,
-    mirrors: Mirrors,
-    n_panels: usize,
-    n_nodes: usize,
-    wakes: Vec<Wake>,
-    gamma_prev: Option<Vec<f64>>,
-    gamma_prev2: Option<Vec<f64>>,
-    t_prev: Option<f64>,
-    lu: Option<LuCache>,
-    age: AgeCache,
-    stats: SolverStats,
-}
-
-impl UvlmSolver {
-    /// A solver for surfaces of the given sizes.
-    pub fn new(settings: SolverSettings, dims: Vec<SurfaceDims>) -> Result<Self, AeroError> {
-        check_pos("flow.speed", settings.speed)?;
-        check_pos("flow.density", settings.density)?;
-        check_pos("time.dt", settings.dt)?;
-        check_pos("core.radius", settings.core.radius())?;
-        check_pos("loads.ref_area", settings.ref_area)?;
-        check_pos("loads.ref_chord", settings.ref_chord)?;
-        if dims.is_empty() {
-            return Err(AeroError::invalid("surfaces", 0, ">= 1 surface"));
-        }
-        for d in &dims {
-            if d.nc < 1 {
-                return Err(AeroError::invalid("surface.nc", d.nc, ">= 1"));
-            }
-            if d.ns < 1 {
-                return Err(AeroError::invalid("surface.ns", d.ns, ">= 1"));
-            }
-        }
-        let n_panels = dims.iter().map(|d| d.panels()).sum();
-        let n_nodes = dims.iter().map(|d| d.nodes()).sum();
-        Ok(UvlmSolver {
-            core: Core::from(settings.core),
-            mirrors: Mirrors::new(settings.ground, settings.symmetry),
-            wakes: dims.iter().map(|d| Wake::new(d.ns)).collect(),
-            age: AgeCache {
-                rows: vec![Vec::new(); dims.len()],
-                ..Default::default()
-            },
-            settings,
-            dims,
-            n_panels,
-            n_nodes,
-            gamma_prev: None,
-            gamma_prev2: None,
-            t_prev: None,
-            lu: None,
-            stats: SolverStats::default(),
-        })
-    }
-
-    /// A one-surface solver from a configuration (validated here).
-    pub fn from_config(cfg: &crate::config::AeroConfig) -> Result<Self, AeroError> {
-        UvlmSolver::new(
-            SolverSettings::from_config(cfg)?,
-            vec![SurfaceDims {
-                nc: cfg.surface.nc,
-                ns: cfg.surface.ns,
-            }],
-        )
-    }
-
-    /// Time step, s.
-    pub fn dt(&self) -> f64 {
-        self.settings.dt
-    }
-    /// Settings.
-    pub fn settings(&self) -> &SolverSettings {
-        &self.settings
-    }
-    /// Surface sizes.
-    pub fn dims(&self) -> &[SurfaceDims] {
-        &self.dims
-    }
-    /// Work counters.
-    pub fn stats(&self) -> SolverStats {
-        self.stats
-    }
-    /// Number of wake rows of surface `s` (0 if no such surface).
-    pub fn wake_rows(&self, s: usize) -> usize {
-        self.wakes.get(s).map_or(0, |w| w.rows())
-    }
-
-    /// Wake of surface `s` after the last step (see [`WakeSnapshot`]).
-    pub fn wake_snapshot(&self, s: usize) -> Option<WakeSnapshot> {
-        let w = self.wakes.get(s)?;
-        Some(WakeSnapshot {
-            time: self.t_prev.unwrap_or(0.0),
-            surface: s,
-            ns: w.ns,
-            rows: w.rows(),
-            nodes: w.grid_with(&w.last_te_line),
-            gamma: w.gamma.clone(),
-        })
-    }
-
-    pub(super) fn v_inf(&self) -> [f64; 3] {
-        [self.settings.speed, 0.0, 0.0]
-    }
-
-    pub(super) fn load_refs(&self) -> LoadRefs {
-        LoadRefs {
-            density: self.settings.density,
-            speed: self.settings.speed,
-            area: self.settings.ref_area,
-            chord: self.settings.ref_chord,
-            moment_ref: self.settings.moment_ref,
-            symmetry: self.settings.symmetry,
-        }
-    }
-
-    pub(super) fn check_inputs(
-        &self,
-        t: f64,
-        nodes: &[[f64; 3]],
-        node_vel: &[[f64; 3]],
-    ) -> Result<(), AeroError> {
-        if nodes.len() != self.n_nodes {
-            return Err(AeroError::WrongLength {
-                field: "nodes".into(),
-                expected: self.n_nodes,
-                found: nodes.len(),
-            });
-        }
-        if node_vel.len() != self.n_nodes {
-            return Err(AeroError::WrongLength {
-                field: "node_vel".into(),
-                expected: self.n_nodes,
-                found: node_vel.len(),
-            });
-        }
-        if !t.is_finite() {
-            return Err(AeroError::NonFinite {
-                field: "t".into(),
-                time: t,
-            });
-        }
-        if nodes.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(AeroError::NonFinite {
-                field: "nodes".into(),
-                time: t,
-            });
-        }
-        if node_vel.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(AeroError::NonFinite {
-                field: "node_vel".into(),
-                time: t,
-            });
-        }
-        if self.settings.ground {
-            if let Some((index, p)) = nodes.iter().enumerate().find(|(_, p)| p[2] <= 0.0) {
-                return Err(AeroError::GroundCrossing {
-                    what: "wing",
-                    index,
-                    z: p[2],
-                    time: t,
-                });
-            }
-        }
-        Ok(())
-    }
-}
+pub use state::UvlmSolver;

@@ -4,7 +4,7 @@
 use crate::kernels::Segments;
 use crate::lattice::{grid_segments, PanelGeometry};
 
-use super::UvlmSolver;
+use super::state::UvlmSolver;
 
 impl UvlmSolver {
     /// Wing segments with circulations: (all, trailing system = chordwise segments and

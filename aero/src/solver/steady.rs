@@ -9,8 +9,8 @@ use crate::lattice::{build_geometry, dot, grid_segments, velocity_with_images, I
 use crate::loads::StepLoads;
 use crate::validate::check_pos;
 
-use super::wash::Wash;
-use super::UvlmSolver;
+use super::caches::Wash;
+use super::state::UvlmSolver;
 
 impl UvlmSolver {
     /// Steady solution with a flat wake of length `wake_length` (m) trailing from the

@@ -12,9 +12,9 @@ use crate::kernels::{Points, Velocities};
 use crate::lattice::{build_geometry, dot, velocity_with_images, Mirrors, PanelGeometry};
 use crate::loads::{compute_loads, StepLoads};
 
-use super::influence::LuCache;
-use super::wash::Wash;
-use super::UvlmSolver;
+use super::caches::LuCache;
+use super::caches::Wash;
+use super::state::UvlmSolver;
 
 impl UvlmSolver {
     /// Advance one step at time `t`: the lattice is at `nodes` moving with `node_vel`
