@@ -8,6 +8,16 @@
 //! Entry points: [`AeroConfig`] (the `[aero]` table, with [`AeroConfig::validate`]),
 //! [`UvlmSolver::step`] (lattice nodes driven from outside, for the structural coupling)
 //! and [`run_prescribed`] (prescribed rigid motion, giving an [`AeroHistory`]).
+//!
+//! Modules, each depending only on those listed before it:
+//! - [`error`], [`theory`] (closed-form references), [`wake`] (wake storage) and the
+//!   private `table` (linear interpolation);
+//! - [`config`] (the serde tables), [`geometry`] (meshing of the configured planform),
+//!   the private `validate` ([`AeroConfig::validate`], which needs the mesh);
+//! - [`gust`] and [`motion`] (prescribed fields and rigid motion);
+//! - [`kernels`] (Biot-Savart), [`lattice`] (rings, segments, images), [`loads`]
+//!   (unsteady Bernoulli loads);
+//! - [`solver`] ([`UvlmSolver`]) and [`runner`] ([`run_prescribed`]).
 #![warn(missing_docs)]
 // Index loops mirror the equations (panel i, j; component k) and stay as they are.
 #![allow(clippy::needless_range_loop)]

@@ -3,20 +3,20 @@
 //! Every field is in SI units (angles in degrees where the name ends in `_deg`).
 //! [`AeroConfig::validate`] checks ranges and names the offending field.
 //!
-//! The tables live in submodules, every type re-exported here: [`surface`] (planform
-//! and lattice), [`flow`] (free stream, prescribed motion, time stepping), [`wake`]
-//! (wake and vortex core), [`environment`] (ground and gust) and [`output`] (load
+//! The tables live in submodules, every type re-exported here: `surface` (planform
+//! and lattice), `flow` (free stream, prescribed motion, time stepping), `wake`
+//! (wake and vortex core), `environment` (ground and gust) and `output` (load
 //! references and recording).
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::AeroError;
 
-pub mod environment;
-pub mod flow;
-pub mod output;
-pub mod surface;
-pub mod wake;
+mod environment;
+mod flow;
+mod output;
+mod surface;
+mod wake;
 
 pub use environment::{GroundConfig, GustConfig};
 pub use flow::{FlowConfig, MotionConfig, TimeConfig};

@@ -13,7 +13,7 @@
 //! replaced by a branch-free core factor K(|c|^2, |r0|^2):
 //! - Vatistas n = 2: K = 1 / sqrt(|c|^4 + (r_c |r0|)^4)  (v_theta ~ h / sqrt(h^4 + r_c^4));
 //! - Lamb-Oseen: K = (1 - exp(-1.25643 h^2 / r_c^2)) / |c|^2;
-//! - cut-off: K = [h > r_c] / |c|^2 (a select, no branch).
+//! - cut-off: K = \[h > r_c\] / |c|^2 (a select, no branch).
 //!
 //! Two forms: [`velocity_sum`] (velocity at many points from many segments, summed)
 //! and [`velocity_matrix`] / [`normal_influence`] (one column per segment, unit
