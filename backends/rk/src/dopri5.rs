@@ -1,10 +1,11 @@
 //! Dormand-Prince 5(4) (Dormand & Prince 1980), with the PI step-size controller and
 //! the continuous extension of Hairer, Norsett & Wanner (Solving ODEs I, II.4-II.6).
 use wingdyn_solver::{
-    check_finite, weighted_rms_norm, Form, Method, Problem, SolverError, Stats, Stepper, Tolerances,
+    check_finite, check_in_step, check_initial, check_stop, check_time, replace_state,
+    weighted_rms_norm, Form, Method, Problem, SolverError, Stats, Stepper, Tolerances,
 };
 
-use crate::{check_explicit, check_in_step, check_stop, STOP_SLACK};
+use crate::{check_explicit, STOP_SLACK};
 
 // Butcher tableau.
 const C2: f64 = 1.0 / 5.0;
@@ -158,14 +159,7 @@ impl Method for Dopri5 {
             }
         }
         let n = problem.dim();
-        if y0.len() != n {
-            return Err(SolverError::invalid(
-                "y0",
-                format!("length {}", y0.len()),
-                format!("length {n} (the problem's dimension)"),
-            ));
-        }
-        check_finite(t0, y0)?;
+        check_initial(t0, y0, n)?;
         let mut k1 = vec![0.0; n];
         problem
             .rhs(t0, y0, &mut k1)
@@ -443,22 +437,12 @@ impl<P: Problem> Stepper<P> for Dopri5Stepper<P> {
     }
 
     fn set_state(&mut self, y: &[f64]) -> Result<(), SolverError> {
-        if y.len() != self.y.len() {
-            return Err(SolverError::invalid(
-                "y",
-                format!("length {}", y.len()),
-                format!("length {}", self.y.len()),
-            ));
-        }
-        check_finite(self.t, y)?;
-        self.y.copy_from_slice(y);
+        replace_state(self.t, &mut self.y, y)?;
         self.restart()
     }
 
     fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
-        if !t.is_finite() {
-            return Err(SolverError::invalid("t", t, "a finite time"));
-        }
+        check_time("t", t)?;
         self.t = t;
         self.t_prev = t;
         self.set_state(y)

@@ -54,18 +54,6 @@ fn check_explicit(method: &'static str, form: Form) -> Result<(), SolverError> {
 /// in `t + h` never leaves a sliver of a step before a stop time.
 const STOP_SLACK: f64 = 1e-12;
 
-/// Check a stop time against the current time (forward integration only).
-fn check_stop(t: f64, t_stop: f64) -> Result<(), SolverError> {
-    if !t_stop.is_finite() || t_stop < t {
-        return Err(SolverError::invalid(
-            "t_stop",
-            t_stop,
-            format!("a finite time >= the current time {t} (integration runs forward)"),
-        ));
-    }
-    Ok(())
-}
-
 #[allow(clippy::too_many_arguments)]
 /// Cubic Hermite interpolation between `(t0, y0, f0)` and `(t1, y1, f1)`.
 fn hermite(
@@ -87,17 +75,4 @@ fn hermite(
     for i in 0..y.len() {
         y[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i];
     }
-}
-
-/// Check that `t` lies inside the last step.
-fn check_in_step(t_prev: f64, t_now: f64, t: f64) -> Result<(), SolverError> {
-    let slack = STOP_SLACK * t_now.abs().max(1.0);
-    if !(t >= t_prev - slack && t <= t_now + slack) || t_prev == t_now {
-        return Err(SolverError::invalid(
-            "t",
-            t,
-            format!("a time inside the last step [{t_prev}, {t_now}]"),
-        ));
-    }
-    Ok(())
 }

@@ -1,6 +1,11 @@
-use wingdyn_solver::{check_finite, Form, Method, Problem, SolverError, Stats, Stepper};
+//! Classic fourth-order Runge-Kutta with a fixed step, cut to land on stop times, and
+//! cubic Hermite dense output.
+use wingdyn_solver::{
+    check_finite, check_in_step, check_initial, check_stop, check_time, replace_state, Form,
+    Method, Problem, SolverError, Stats, Stepper,
+};
 
-use crate::{check_explicit, check_in_step, check_stop, hermite, STOP_SLACK};
+use crate::{check_explicit, hermite, STOP_SLACK};
 
 /// Classic fourth-order Runge-Kutta with a fixed step `dt`; a step is shortened only
 /// to land exactly on a stop time.
@@ -61,14 +66,7 @@ impl Method for Rk4 {
             return Err(SolverError::invalid("dt", self.dt, "a finite step > 0 s"));
         }
         let n = problem.dim();
-        if y0.len() != n {
-            return Err(SolverError::invalid(
-                "y0",
-                format!("length {}", y0.len()),
-                format!("length {n} (the problem's dimension)"),
-            ));
-        }
-        check_finite(t0, y0)?;
+        check_initial(t0, y0, n)?;
         let mut f = vec![0.0; n];
         problem
             .rhs(t0, y0, &mut f)
@@ -208,22 +206,12 @@ impl<P: Problem> Stepper<P> for Rk4Stepper<P> {
     }
 
     fn set_state(&mut self, y: &[f64]) -> Result<(), SolverError> {
-        if y.len() != self.y.len() {
-            return Err(SolverError::invalid(
-                "y",
-                format!("length {}", y.len()),
-                format!("length {}", self.y.len()),
-            ));
-        }
-        check_finite(self.t, y)?;
-        self.y.copy_from_slice(y);
+        replace_state(self.t, &mut self.y, y)?;
         self.restart()
     }
 
     fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
-        if !t.is_finite() {
-            return Err(SolverError::invalid("t", t, "a finite time"));
-        }
+        check_time("t", t)?;
         self.t = t;
         self.t_prev = t;
         self.set_state(y)

@@ -1,3 +1,5 @@
+//! Typed errors: [`ProblemError`] from a problem's own functions, [`SolverError`]
+//! from an integration.
 use thiserror::Error;
 
 /// An error raised by a problem's own functions (right-hand side, residual,

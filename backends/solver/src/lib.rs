@@ -36,6 +36,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod checks;
 mod error;
 mod fd;
 mod problem;
@@ -44,12 +45,16 @@ mod stats;
 mod stepper;
 mod tolerance;
 
+pub use checks::{
+    check_finite, check_in_step, check_initial, check_state_len, check_stop, check_time,
+    panic_message, replace_state, IN_STEP_SLACK,
+};
 pub use error::{ProblemError, SolverError};
 pub use fd::{fd_jacobian, fd_residual_jacobian};
 pub use problem::{Form, Problem};
 pub use solve::{solve, Solution};
 pub use stats::Stats;
-pub use stepper::{check_finite, Method, Stepper};
+pub use stepper::{Method, Stepper};
 pub use tolerance::{weighted_rms_norm, Tolerances};
 
 /// Dense matrix type used for Jacobians and mass matrices (column-major, from faer).

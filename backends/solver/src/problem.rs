@@ -1,3 +1,5 @@
+//! The mathematics of an initial value problem: its [`Form`] and the [`Problem`]
+//! trait with default residuals, iteration matrices and differential masks.
 use crate::{fd_jacobian, fd_residual_jacobian, DenseMatrix, ProblemError};
 
 /// The form in which a problem states its equations.

@@ -1,3 +1,4 @@
+//! [`solve`]: `init` plus a loop over output times, giving a [`Solution`].
 use crate::{Method, Problem, SolverError, Stats, Stepper};
 
 /// The result of [`solve`]: states at the requested output times.

@@ -1,3 +1,4 @@
+//! [`Stats`], the work counters every stepper reports.
 use std::ops::AddAssign;
 
 /// Work counters of an integration. Every backend fills the fields it can; a field a

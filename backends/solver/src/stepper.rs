@@ -1,3 +1,5 @@
+//! The two traits of an integration: [`Method`] (options that build a stepper) and
+//! [`Stepper`] (a running integration).
 use crate::{Problem, SolverError, Stats};
 
 /// An integration method: a small options struct that builds a [`Stepper`].
@@ -65,12 +67,4 @@ pub trait Stepper<P> {
     fn problem(&self) -> &P;
     /// The problem being integrated, mutably.
     fn problem_mut(&mut self) -> &mut P;
-}
-
-/// Check that every component of `y` is finite; the error names the first that is not.
-pub fn check_finite(t: f64, y: &[f64]) -> Result<(), SolverError> {
-    match y.iter().position(|v| !v.is_finite()) {
-        Some(component) => Err(SolverError::NonFinite { t, component }),
-        None => Ok(()),
-    }
 }

@@ -1,3 +1,4 @@
+//! Checked [`Tolerances`] and the weighted RMS norm of error estimates.
 use crate::SolverError;
 
 /// Relative and absolute error tolerances, checked on construction.
