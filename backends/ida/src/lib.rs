@@ -101,10 +101,12 @@
 //! ```
 #![warn(missing_docs)]
 
+mod callbacks;
 mod ffi;
 mod stepper;
 
-pub use stepper::{CallbackTiming, IdaStepper};
+pub use callbacks::CallbackTiming;
+pub use stepper::IdaStepper;
 
 #[cfg(doc)]
 use wingdyn_solver::Stepper;
