@@ -57,6 +57,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod shared;
 mod stepper;
 
 pub use stepper::DiffsolStepper;

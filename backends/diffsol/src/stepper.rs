@@ -1,12 +1,12 @@
-//! The running diffsol integration.
+//! [`DiffsolStepper`]: the running diffsol integration and the [`Stepper`] interface
+//! over diffsol's `step`.
 //!
 //! diffsol's solvers borrow their `OdeSolverProblem`, whose closures reach the
 //! wingdyn problem. The stepper owns all three: the wingdyn problem (with the error
-//! slot and the Jacobian cache) lives in a heap cell that the closures reach through
-//! a raw pointer; the diffsol problem is boxed and the solver borrows it with an
-//! erased lifetime. `Drop` frees them in dependency order: solver, diffsol problem,
-//! shared cell.
-use std::any::Any;
+//! slot and the Jacobian cache, [`Shared`]) lives in a heap cell that the closures
+//! reach through a raw pointer; the diffsol problem is boxed and the solver borrows
+//! it with an erased lifetime. `Drop` frees them in dependency order: solver,
+//! diffsol problem, shared cell.
 use std::cell::{Cell, RefCell};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr::NonNull;
@@ -18,20 +18,16 @@ use diffsol::{
     UnitCallable, Vector,
 };
 use wingdyn_solver::{
-    check_finite, DenseMatrix, Problem, ProblemError, SolverError, Stats, Stepper, Tolerances,
+    check_finite, check_in_step, check_initial, check_state_len, check_stop, check_time,
+    panic_message, replace_state, DenseMatrix, Problem, SolverError, Stats, Stepper, Tolerances,
 };
 
+use crate::shared::{erase_jac, erase_mass, erase_rhs, JacCache, JacFn, MassFn, RhsFn, Shared};
 use crate::{Kind, Options, SdirkTableau};
 
 type Mt = FaerMat<f64>;
 type Vt = FaerVec<f64>;
 type Ls = FaerLU<f64>;
-type RhsFnA<'a> = Box<dyn Fn(&[f64], &[f64], f64, &mut [f64]) + 'a>;
-type JacFnA<'a> = Box<dyn Fn(&[f64], &[f64], f64, &[f64], &mut [f64]) + 'a>;
-type MassFnA<'a> = Box<dyn Fn(&[f64], &[f64], f64, f64, &mut [f64]) + 'a>;
-type RhsFn = RhsFnA<'static>;
-type JacFn = JacFnA<'static>;
-type MassFn = MassFnA<'static>;
 type InitFn = Box<dyn Fn(&[f64], f64, &mut [f64])>;
 type Eqn = OdeSolverEquations<
     Mt,
@@ -56,145 +52,6 @@ macro_rules! with_engine {
             Engine::Sdirk($s) => $body,
         }
     };
-}
-
-struct JacCache {
-    valid: bool,
-    t: f64,
-    y: Vec<f64>,
-    m: DenseMatrix,
-}
-
-/// What the closures share with the stepper.
-struct Shared<P> {
-    problem: RefCell<P>,
-    n: usize,
-    mass: Option<DenseMatrix>,
-    error: RefCell<Option<ProblemError>>,
-    jac: RefCell<JacCache>,
-    rhs_evals: Cell<usize>,
-    jac_evals: Cell<usize>,
-}
-
-fn panic_message(p: &(dyn Any + Send)) -> String {
-    if let Some(s) = p.downcast_ref::<&str>() {
-        (*s).to_string()
-    } else if let Some(s) = p.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "non-string panic payload".to_string()
-    }
-}
-
-impl<P: Problem> Shared<P> {
-    fn failed(&self) -> bool {
-        self.error.borrow().is_some()
-    }
-
-    fn fail(&self, e: ProblemError, out: &mut [f64]) {
-        self.error.borrow_mut().get_or_insert(e);
-        out.fill(f64::NAN);
-    }
-
-    fn call(
-        &self,
-        out: &mut [f64],
-        what: &str,
-        f: impl FnOnce(&mut P, &mut [f64]) -> Result<(), ProblemError>,
-    ) {
-        if self.failed() {
-            out.fill(f64::NAN);
-            return;
-        }
-        let r = catch_unwind(AssertUnwindSafe(|| match self.problem.try_borrow_mut() {
-            Ok(mut p) => f(&mut p, out),
-            Err(_) => Err(ProblemError::msg("re-entrant call of the problem")),
-        }));
-        match r {
-            Ok(Ok(())) => {}
-            Ok(Err(e)) => self.fail(e, out),
-            Err(p) => self.fail(
-                ProblemError::msg(format!("panic in {what}: {}", panic_message(p.as_ref()))),
-                out,
-            ),
-        }
-    }
-
-    fn rhs(&self, t: f64, x: &[f64], y: &mut [f64]) {
-        self.rhs_evals.set(self.rhs_evals.get() + 1);
-        self.call(y, "rhs", |p, out| p.rhs(t, x, out));
-    }
-
-    /// `y = J(t, x) v`, evaluating the Jacobian once per `(t, x)`: diffsol assembles
-    /// the dense Jacobian column by column with unit vectors `v`.
-    fn jac_mul(&self, t: f64, x: &[f64], v: &[f64], y: &mut [f64]) {
-        if self.failed() {
-            y.fill(f64::NAN);
-            return;
-        }
-        let mut c = self.jac.borrow_mut();
-        if !(c.valid && c.t == t && c.y == x) {
-            c.valid = false;
-            let JacCache { m, .. } = &mut *c;
-            for j in 0..self.n {
-                for i in 0..self.n {
-                    m[(i, j)] = 0.0;
-                }
-            }
-            self.jac_evals.set(self.jac_evals.get() + 1);
-            let mut ok = true;
-            let r = catch_unwind(AssertUnwindSafe(|| match self.problem.try_borrow_mut() {
-                Ok(mut p) => p.rhs_jacobian(t, x, m),
-                Err(_) => Err(ProblemError::msg("re-entrant call of the problem")),
-            }));
-            match r {
-                Ok(Ok(())) => {}
-                Ok(Err(e)) => {
-                    ok = false;
-                    self.fail(e, y);
-                }
-                Err(p) => {
-                    ok = false;
-                    let msg = format!("panic in Jacobian: {}", panic_message(p.as_ref()));
-                    self.fail(ProblemError::msg(msg), y);
-                }
-            }
-            if !ok {
-                return;
-            }
-            c.t = t;
-            c.y.copy_from_slice(x);
-            c.valid = true;
-        }
-        let n = self.n;
-        for (i, yi) in y.iter_mut().enumerate().take(n) {
-            let mut s = 0.0;
-            for (j, vj) in v.iter().enumerate().take(n) {
-                s += c.m[(i, j)] * vj;
-            }
-            *yi = s;
-        }
-    }
-
-    /// `y = M v + beta y`.
-    fn mass_mul(&self, v: &[f64], beta: f64, y: &mut [f64]) {
-        match &self.mass {
-            Some(m) => {
-                for (i, yi) in y.iter_mut().enumerate() {
-                    let mut s = 0.0;
-                    for (j, vj) in v.iter().enumerate() {
-                        s += m[(i, j)] * vj;
-                    }
-                    *yi = s + beta * *yi;
-                }
-            }
-            None => {
-                for (yi, vi) in y.iter_mut().zip(v) {
-                    *yi = vi + beta * *yi;
-                }
-            }
-        }
-    }
 }
 
 /// A running diffsol integration ([`crate::DiffsolBdf`] or [`crate::DiffsolSdirk`]).
@@ -249,21 +106,12 @@ impl<P: Problem> DiffsolStepper<P> {
         if opts.max_steps == 0 {
             return Err(SolverError::invalid("max_steps", 0, ">= 1"));
         }
-        if !t0.is_finite() {
-            return Err(SolverError::invalid("t0", t0, "a finite time"));
-        }
+        check_time("t0", t0)?;
         let n = problem.dim();
         if n == 0 {
             return Err(SolverError::invalid("dim", 0, ">= 1 unknown"));
         }
-        if y0.len() != n {
-            return Err(SolverError::invalid(
-                "y0",
-                format!("length {}", y0.len()),
-                format!("length {n} (the problem's dimension)"),
-            ));
-        }
-        check_finite(t0, y0)?;
+        check_initial(t0, y0, n)?;
         let mass = problem.mass().cloned();
         if let Some(m) = &mass {
             if m.nrows() != n || m.ncols() != n {
@@ -472,20 +320,6 @@ impl<P: Problem> DiffsolStepper<P> {
         }
     }
 
-    fn check_stop(&self, t_stop: f64) -> Result<(), SolverError> {
-        if !t_stop.is_finite() || t_stop < self.t {
-            return Err(SolverError::invalid(
-                "t_stop",
-                t_stop,
-                format!(
-                    "a finite time >= the current time {} (integration runs forward)",
-                    self.t
-                ),
-            ));
-        }
-        Ok(())
-    }
-
     /// Set diffsol's stop time; `Ok(true)` if it is already reached.
     fn set_stop(&mut self, t_stop: f64) -> Result<bool, SolverError> {
         let Some(e) = self.engine.as_mut() else {
@@ -551,28 +385,6 @@ impl<P: Problem> DiffsolStepper<P> {
     }
 }
 
-/// Forget the lifetime of a closure that reaches the shared cell.
-///
-/// # Safety
-/// The closure must not be called after the data it borrows is freed; the stepper
-/// guarantees this by dropping the diffsol problem (which owns the closure) before
-/// the shared cell.
-unsafe fn erase_rhs<'a>(f: RhsFnA<'a>) -> RhsFn {
-    std::mem::transmute::<RhsFnA<'a>, RhsFn>(f)
-}
-
-/// # Safety
-/// As [`erase_rhs`].
-unsafe fn erase_jac<'a>(f: JacFnA<'a>) -> JacFn {
-    std::mem::transmute::<JacFnA<'a>, JacFn>(f)
-}
-
-/// # Safety
-/// As [`erase_rhs`].
-unsafe fn erase_mass<'a>(f: MassFnA<'a>) -> MassFn {
-    std::mem::transmute::<MassFnA<'a>, MassFn>(f)
-}
-
 impl<P: Problem> Stepper<P> for DiffsolStepper<P> {
     fn t(&self) -> f64 {
         self.t
@@ -585,7 +397,7 @@ impl<P: Problem> Stepper<P> for DiffsolStepper<P> {
     }
 
     fn advance_to(&mut self, t_stop: f64) -> Result<(), SolverError> {
-        self.check_stop(t_stop)?;
+        check_stop(self.t, t_stop)?;
         if t_stop == self.t {
             return Ok(());
         }
@@ -600,7 +412,7 @@ impl<P: Problem> Stepper<P> for DiffsolStepper<P> {
     }
 
     fn step(&mut self, t_limit: f64) -> Result<f64, SolverError> {
-        self.check_stop(t_limit)?;
+        check_stop(self.t, t_limit)?;
         if t_limit == self.t {
             return Ok(self.t);
         }
@@ -616,21 +428,8 @@ impl<P: Problem> Stepper<P> for DiffsolStepper<P> {
     }
 
     fn interpolate(&self, t: f64, y: &mut [f64]) -> Result<(), SolverError> {
-        if y.len() != self.n {
-            return Err(SolverError::invalid(
-                "y",
-                format!("length {}", y.len()),
-                format!("length {}", self.n),
-            ));
-        }
-        let slack = 1e-12 * self.t.abs().max(1.0);
-        if self.t_prev == self.t || !(t >= self.t_prev - slack && t <= self.t + slack) {
-            return Err(SolverError::invalid(
-                "t",
-                t,
-                format!("a time inside the last step [{}, {}]", self.t_prev, self.t),
-            ));
-        }
+        check_state_len(y, self.n)?;
+        check_in_step(self.t_prev, self.t, t)?;
         let Some(e) = &self.engine else {
             return Err(self.no_engine());
         };
@@ -659,22 +458,12 @@ impl<P: Problem> Stepper<P> for DiffsolStepper<P> {
     }
 
     fn set_state(&mut self, y: &[f64]) -> Result<(), SolverError> {
-        if y.len() != self.n {
-            return Err(SolverError::invalid(
-                "y",
-                format!("length {}", y.len()),
-                format!("length {}", self.n),
-            ));
-        }
-        check_finite(self.t, y)?;
-        self.y.copy_from_slice(y);
+        replace_state(self.t, &mut self.y, y)?;
         self.restart()
     }
 
     fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
-        if !t.is_finite() {
-            return Err(SolverError::invalid("t", t, "a finite time"));
-        }
+        check_time("t", t)?;
         self.t = t;
         self.set_state(y)
     }
