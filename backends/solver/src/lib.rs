@@ -37,6 +37,8 @@
 #![warn(missing_docs)]
 
 mod checks;
+#[cfg(feature = "conformance")]
+pub mod conformance;
 mod error;
 mod fd;
 mod problem;
