@@ -12,7 +12,11 @@ use wingdyn_diffsol::{DiffsolBdf, DiffsolSdirk};
 use wingdyn_solver::conformance::Subject;
 use wingdyn_solver::Form;
 
-const ACCEPTS: &[Form] = &[Form::Explicit, Form::Mass { index: 0 }, Form::Mass { index: 1 }];
+const ACCEPTS: &[Form] = &[
+    Form::Explicit,
+    Form::Mass { index: 0 },
+    Form::Mass { index: 1 },
+];
 
 /// Global error / tol measured up to 13.1 (tol 1e-5) and 49.5 (tol 1e-8): C = 100;
 /// dense output up to 4.4: 10.

@@ -154,131 +154,11 @@ fn index1_initial_algebraic_component_is_made_consistent() {
     }
 }
 
-/// The harmonic oscillator over 10 periods against its closed form at rtol 1e-9.
-/// On this undamped problem the local errors (each below the tolerance) are not
-/// damped and add up, so the global error is bounded by steps x rtol x |y| (|y| = 1
-/// here, amplitude ~1.03); BDF, with its larger steps, is also asked for
-/// 20 x rtol x 10 periods. The L-stable SDIRK methods damp the amplitude slightly,
-/// which is where their larger errors come from (measured values printed).
+/// The refusal of index-2/3 mass forms and implicit residuals names ida as the
+/// backend to use (the conformance suite checks which forms are refused, with a
+/// typed error).
 #[test]
-fn oscillator_against_closed_form() {
-    let w = 3.0;
-    let t_end = 10.0 * 2.0 * std::f64::consts::PI / w;
-    let y0 = [1.0, 0.5];
-    let e = Oscillator::exact(w, 0.0, &y0, t_end);
-    let check = |name: &str, y: &[f64], st: wingdyn_solver::Stats| {
-        let err = (y[0] - e[0]).abs().max((y[1] - e[1]).abs() / w);
-        eprintln!("{name} oscillator error {err:.2e}, {st:?}");
-        assert!(err < st.steps as f64 * 1e-9, "{name}: error {err:e}");
-        if name == "bdf" {
-            assert!(err < 20.0 * 1e-9 * 10.0, "{name}: error {err:e}");
-        }
-    };
-    let s = solve(
-        &DiffsolBdf::new(1e-9, 1e-12),
-        Oscillator::new(w),
-        0.0,
-        &y0,
-        &[t_end],
-        false,
-    )
-    .expect("bdf");
-    check("bdf", &s.y[0], s.stats);
-    let s = solve(
-        &DiffsolSdirk::new(1e-9, 1e-12),
-        Oscillator::new(w),
-        0.0,
-        &y0,
-        &[t_end],
-        false,
-    )
-    .expect("esdirk34");
-    check("esdirk34", &s.y[0], s.stats);
-    let s = solve(
-        &DiffsolSdirk::tr_bdf2(1e-9, 1e-12),
-        Oscillator::new(w),
-        0.0,
-        &y0,
-        &[t_end],
-        false,
-    )
-    .expect("tr-bdf2");
-    check("tr-bdf2", &s.y[0], s.stats);
-}
-
-/// Every stop lands on the requested time to the bit (stops 1e-9 apart included),
-/// step() never passes its limit, and going backwards is refused.
-#[test]
-fn stops_are_exact() {
-    let stops = [0.1, 0.1 + 1e-9, 0.37, 1.0 / 3.0 + 0.5, 1.7, 2.0, 1e3 / 7.0];
-    let y0 = [1.0, 0.0];
-    let mut a = DiffsolBdf::new(1e-9, 1e-12)
-        .init(Oscillator::new(2.0), 0.0, &y0)
-        .expect("init");
-    let mut b = DiffsolSdirk::new(1e-9, 1e-12)
-        .init(Oscillator::new(2.0), 0.0, &y0)
-        .expect("init");
-    for &t in &stops {
-        a.advance_to(t).expect("advance");
-        b.advance_to(t).expect("advance");
-        assert_eq!(a.t(), t);
-        assert_eq!(b.t(), t);
-        let e = Oscillator::exact(2.0, 0.0, &y0, t);
-        assert!((a.y()[0] - e[0]).abs() < 1e-5, "bdf t = {t}");
-        assert!((b.y()[0] - e[0]).abs() < 1e-5, "sdirk t = {t}");
-    }
-    let mut c = DiffsolBdf::new(1e-6, 1e-9)
-        .init(Oscillator::new(2.0), 0.0, &y0)
-        .expect("init");
-    for _ in 0..1000 {
-        if c.t() == 0.05 {
-            break;
-        }
-        c.step(0.05).expect("step");
-        assert!(c.t() <= 0.05);
-    }
-    assert_eq!(c.t(), 0.05);
-    assert!(matches!(
-        a.advance_to(1.0),
-        Err(SolverError::InvalidInput { .. })
-    ));
-}
-
-/// Dense output inside the last step is within 1e-6 of the closed form at rtol 1e-9
-/// (diffsol's interpolants are of the method's order at worst one below), and a time
-/// outside the last step is refused.
-#[test]
-fn interpolation_inside_the_last_step() {
-    fn check<S: Stepper<Oscillator>>(mut s: S, name: &str) {
-        let y0 = [1.0, 0.0];
-        let mut buf = [0.0; 2];
-        while s.t() < 1.0 {
-            let t0 = s.t();
-            let t1 = s.step(1.0).expect("step");
-            let tm = 0.5 * (t0 + t1);
-            s.interpolate(tm, &mut buf).expect("interpolate");
-            let e = Oscillator::exact(2.0, 0.0, &y0, tm);
-            assert!((buf[0] - e[0]).abs() < 1e-6, "{name} t = {tm}");
-        }
-        assert!(matches!(
-            s.interpolate(-1.0, &mut buf),
-            Err(SolverError::InvalidInput { .. })
-        ));
-    }
-    let y0 = [1.0, 0.0];
-    let m = DiffsolBdf::new(1e-9, 1e-12);
-    check(m.init(Oscillator::new(2.0), 0.0, &y0).expect("init"), "bdf");
-    let m = DiffsolSdirk::new(1e-9, 1e-12);
-    check(
-        m.init(Oscillator::new(2.0), 0.0, &y0).expect("init"),
-        "esdirk34",
-    );
-}
-
-/// Index-2/3 mass forms and implicit residuals are refused with a hint naming ida;
-/// explicit and index-0/1 mass forms are accepted.
-#[test]
-fn refused_forms() {
+fn refusal_names_ida() {
     for form in [
         Form::Mass { index: 2 },
         Form::Mass { index: 3 },
@@ -296,19 +176,6 @@ fn refused_forms() {
                 other => panic!("{form:?}: {other:?}"),
             }
         }
-    }
-    let p = Pendulum::new(PendulumForm::Index3);
-    let y0 = p.y0(0.5);
-    assert!(matches!(
-        DiffsolBdf::new(1e-6, 1e-8).init(p, 0.0, &y0),
-        Err(SolverError::UnsupportedForm { .. })
-    ));
-    for form in [
-        Form::Explicit,
-        Form::Mass { index: 0 },
-        Form::Mass { index: 1 },
-    ] {
-        assert!(DiffsolBdf::new(1e-6, 1e-8).check_form(form).is_ok());
     }
 }
 
@@ -371,18 +238,19 @@ fn step_budget() {
     assert!(s.stats().steps > 5000, "{:?}", s.stats());
 }
 
-/// restart() after an input change and set_state() continue from the kept / given
-/// state with the new dynamics, each segment matching its closed form to 1e-7 at
-/// rtol 1e-10; restarts are counted and counters keep growing across rebuilds.
+/// restart() after an input change continues from the kept state with the new
+/// dynamics: the oscillator's frequency is switched at t = 1, y' is recomputed with
+/// it, and the segment matches its closed form to 1e-7 at rtol 1e-10 (1000 x rtol
+/// for the error accumulated over the segment). The conformance suite checks
+/// set_state and restart without an input change.
 #[test]
-fn restart_and_set_state() {
+fn restart_after_an_input_change() {
     let y0 = [1.0, 0.0];
     let mut s = DiffsolBdf::new(1e-10, 1e-12)
         .init(Oscillator::new(2.0), 0.0, &y0)
         .expect("init");
     s.advance_to(1.0).expect("advance");
     let y1 = [s.y()[0], s.y()[1]];
-    let before = s.stats();
     s.problem_mut().w = 5.0;
     s.restart().expect("restart");
     assert_eq!(s.t(), 1.0);
@@ -391,21 +259,11 @@ fn restart_and_set_state() {
     s.advance_to(2.0).expect("advance");
     let e = Oscillator::exact(5.0, 1.0, &y1, 2.0);
     assert!((s.y()[0] - e[0]).abs() < 1e-7, "{:?} vs {e:?}", s.y());
-    let mid = s.stats();
-    assert!(mid.steps > before.steps && mid.rhs_evals > before.rhs_evals);
-    assert_eq!(mid.restarts, 1);
-    let y2 = [0.0, 3.0];
-    s.set_state(&y2).expect("set_state");
-    s.advance_to(3.0).expect("advance");
-    let e = Oscillator::exact(5.0, 2.0, &y2, 3.0);
-    assert!((s.y()[0] - e[0]).abs() < 1e-7);
-    assert_eq!(s.stats().restarts, 2);
-    assert!(s.stats().steps > mid.steps);
 }
 
-/// The counters are non-zero and consistent: the problem's own rhs count equals the
-/// wrapper's, Newton iterations at least one per step, Jacobians fewer than steps,
-/// linear solves one per Newton iteration.
+/// The counters are consistent: Newton iterations at least one per step, Jacobians
+/// fewer than steps, linear solves one per Newton iteration (the conformance suite
+/// checks that the problem's own call count equals `rhs_evals`).
 #[test]
 fn statistics_are_consistent() {
     let mut s = DiffsolBdf::new(1e-6, 1e-10)
@@ -415,51 +273,10 @@ fn statistics_are_consistent() {
     let st = s.stats();
     eprintln!("diffsol bdf oscillator stats {st:?}");
     assert!(st.steps > 50);
-    assert_eq!(s.problem().calls, st.rhs_evals);
     assert!(st.nonlinear_iterations >= st.steps);
     assert_eq!(st.linear_solves, st.nonlinear_iterations);
     assert!(st.jacobian_evals >= 1 && st.jacobian_evals < st.steps);
     assert!(st.rejected_steps >= st.nonlinear_failures);
-}
-
-/// y' = y^2 from y(0) = 1 blows up at t = 1: both methods stop with a typed error
-/// whose time reached lies in (0.9, 1.001) -- the numerical solution's own
-/// singularity moves with its error (measured: ESDIRK3(4) reaches 1 + 5e-7).
-#[test]
-fn blow_up_gives_a_typed_error_before_the_singularity() {
-    struct BlowUp;
-    impl Problem for BlowUp {
-        fn dim(&self) -> usize {
-            1
-        }
-        fn form(&self) -> Form {
-            Form::Explicit
-        }
-        fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
-            f[0] = y[0] * y[0];
-            Ok(())
-        }
-    }
-    let errs = [
-        {
-            let mut s = DiffsolBdf::new(1e-8, 1e-10)
-                .init(BlowUp, 0.0, &[1.0])
-                .unwrap();
-            s.advance_to(2.0).expect_err("cannot pass t = 1")
-        },
-        {
-            let mut s = DiffsolSdirk::new(1e-8, 1e-10)
-                .init(BlowUp, 0.0, &[1.0])
-                .unwrap();
-            s.advance_to(2.0).expect_err("cannot pass t = 1")
-        },
-    ];
-    for err in errs {
-        eprintln!("blow-up: {err}");
-        let t = err.time().expect("time reached");
-        assert!(t > 0.9 && t < 1.001, "t = {t}: {err}");
-        assert!(!matches!(err, SolverError::Problem { .. }));
-    }
 }
 
 /// Why index-2/3 mass forms are refused: handed the GGL (index-2) or the index-3

@@ -5,7 +5,7 @@ use problems::{Failing, OutOfRange};
 
 use problems::*;
 use wingdyn_ida::Ida;
-use wingdyn_solver::{solve, Form, Method, Problem, ProblemError, SolverError, Stepper};
+use wingdyn_solver::{solve, Method, Problem, SolverError, Stepper};
 
 /// Sign changes of `x = y[0]` over `[t, t_end]`, located by bisection on the dense
 /// output, plus the largest position and velocity constraint drift seen at step ends.
@@ -245,91 +245,6 @@ fn index1_calc_ic_corrects_algebraic_components() {
     assert!((s.yp()[0] + s.yp()[1]).abs() < 1e-12);
 }
 
-/// The harmonic oscillator (explicit form, F = y' - f) against its closed form over
-/// 10 periods at rtol 1e-9: the global error of the BDF solution stays within
-/// 20 x rtol x the number of periods (BDF's global error grows about linearly with
-/// time on this undamped problem).
-#[test]
-fn oscillator_against_closed_form() {
-    let w = 3.0;
-    let t_end = 10.0 * 2.0 * std::f64::consts::PI / w;
-    let y0 = [1.0, 0.5];
-    let sol = solve(
-        &Ida::new(1e-9, 1e-12),
-        Oscillator::new(w),
-        0.0,
-        &y0,
-        &[t_end],
-        false,
-    )
-    .expect("oscillator");
-    let e = Oscillator::exact(w, 0.0, &y0, t_end);
-    let err = (sol.y[0][0] - e[0])
-        .abs()
-        .max((sol.y[0][1] - e[1]).abs() / w);
-    eprintln!("ida oscillator error {err:.2e}, {:?}", sol.stats);
-    assert!(err < 20.0 * 1e-9 * 10.0, "error {err:e}");
-}
-
-/// Every stop lands on the requested time to the bit, including stops 1e-9 apart,
-/// and going backwards is refused.
-#[test]
-fn stops_are_exact() {
-    let stops = [0.1, 0.1 + 1e-9, 0.37, 1.0 / 3.0 + 0.5, 1.7, 2.0, 1e3 / 7.0];
-    let y0 = [1.0, 0.0];
-    let mut s = Ida::new(1e-9, 1e-12)
-        .init(Oscillator::new(2.0), 0.0, &y0)
-        .expect("init");
-    for &t in &stops {
-        s.advance_to(t).expect("advance");
-        assert_eq!(s.t(), t);
-        let e = Oscillator::exact(2.0, 0.0, &y0, t);
-        assert!((s.y()[0] - e[0]).abs() < 1e-5, "t = {t}");
-    }
-    let mut s2 = Ida::new(1e-6, 1e-9)
-        .init(Oscillator::new(2.0), 0.0, &y0)
-        .expect("init");
-    let t = s2.step(0.05).expect("step");
-    assert!(t > 0.0 && t <= 0.05);
-    for _ in 0..1000 {
-        if s2.t() == 0.05 {
-            break;
-        }
-        s2.step(0.05).expect("step");
-        assert!(s2.t() <= 0.05);
-    }
-    assert_eq!(s2.t(), 0.05);
-    assert!(matches!(
-        s.advance_to(1.0),
-        Err(SolverError::InvalidInput { .. })
-    ));
-}
-
-/// Dense output from IDAGetDky inside the last step is accurate (at rtol 1e-9 the
-/// interpolated values are within 1e-6 of the closed form: the interpolating
-/// polynomial is of the current BDF order, one below the step's accuracy at worst),
-/// and a time outside the last step is refused.
-#[test]
-fn interpolation_inside_the_last_step() {
-    let y0 = [1.0, 0.0];
-    let mut s = Ida::new(1e-9, 1e-12)
-        .init(Oscillator::new(2.0), 0.0, &y0)
-        .expect("init");
-    let mut buf = [0.0; 2];
-    while s.t() < 1.0 {
-        let t0 = s.t();
-        let t1 = s.step(1.0).expect("step");
-        let tm = 0.5 * (t0 + t1);
-        s.interpolate(tm, &mut buf).expect("interpolate");
-        let e = Oscillator::exact(2.0, 0.0, &y0, tm);
-        assert!((buf[0] - e[0]).abs() < 1e-6, "t = {tm}");
-    }
-    assert!(matches!(
-        s.interpolate(-1.0, &mut buf),
-        Err(SolverError::InvalidInput { .. })
-    ));
-}
-
 /// A residual error at t > t1 = 0.5 comes back as SolverError::Problem with the
 /// problem's own error inside and the time reached within one step (h_max = 0.01)
 /// before t1; a panic in the residual is caught at the FFI boundary and reported the
@@ -379,9 +294,10 @@ fn step_budget_maps_to_too_many_steps() {
     }
 }
 
-/// Options outside their ranges and forms beyond index 3 are refused.
+/// IDA's options outside their ranges are refused (the conformance suite checks
+/// the initial state and the refusal of forms beyond index 3).
 #[test]
-fn invalid_options_and_forms() {
+fn invalid_options() {
     let m = Ida {
         max_order: 6,
         ..Ida::default()
@@ -398,34 +314,21 @@ fn invalid_options_and_forms() {
         m.init(Oscillator::new(1.0), 0.0, &[1.0, 0.0]),
         Err(SolverError::InvalidInput { field: "rtol", .. })
     ));
-    assert!(matches!(
-        Ida::default().init(Oscillator::new(1.0), 0.0, &[1.0]),
-        Err(SolverError::InvalidInput { field: "y0", .. })
-    ));
-    assert!(Ida::default().check_form(Form::Mass { index: 3 }).is_ok());
-    assert!(Ida::default()
-        .check_form(Form::Implicit { index: 3 })
-        .is_ok());
-    assert!(matches!(
-        Ida::default().check_form(Form::Implicit { index: 4 }),
-        Err(SolverError::UnsupportedForm { method: "ida", .. })
-    ));
 }
 
-/// restart() after an input change and set_state() both continue from the kept /
-/// given state with the new dynamics: the oscillator's frequency is switched at
-/// t = 1 and the state is replaced at t = 2, and each segment matches its closed
-/// form (1e-7 at rtol 1e-10). Restarts are counted and counters keep growing across
-/// IDAReInit.
+/// restart() after an input change continues from the kept state with the new
+/// dynamics: the oscillator's frequency is switched at t = 1, y' is recomputed with
+/// it, and the segment matches its closed form (1e-7 at rtol 1e-10, 1000 x rtol for
+/// the error accumulated over the segment). The conformance suite checks set_state
+/// and restart without an input change.
 #[test]
-fn restart_and_set_state() {
+fn restart_after_an_input_change() {
     let y0 = [1.0, 0.0];
     let mut s = Ida::new(1e-10, 1e-12)
         .init(Oscillator::new(2.0), 0.0, &y0)
         .expect("init");
     s.advance_to(1.0).expect("advance");
     let y1 = [s.y()[0], s.y()[1]];
-    let before = s.stats();
     s.problem_mut().w = 5.0;
     s.restart().expect("restart");
     assert_eq!(s.t(), 1.0);
@@ -435,25 +338,12 @@ fn restart_and_set_state() {
     s.advance_to(2.0).expect("advance");
     let e = Oscillator::exact(5.0, 1.0, &y1, 2.0);
     assert!((s.y()[0] - e[0]).abs() < 1e-7, "{:?} vs {e:?}", s.y());
-    let mid = s.stats();
-    assert!(mid.steps > before.steps && mid.rhs_evals > before.rhs_evals);
-    assert_eq!(mid.restarts, 1);
-    let y2 = [0.0, 3.0];
-    s.set_state(&y2).expect("set_state");
-    s.advance_to(3.0).expect("advance");
-    let e = Oscillator::exact(5.0, 2.0, &y2, 3.0);
-    assert!((s.y()[0] - e[0]).abs() < 1e-7);
-    assert_eq!(s.stats().restarts, 2);
-    assert!(matches!(
-        s.set_state(&[1.0]),
-        Err(SolverError::InvalidInput { .. })
-    ));
 }
 
 /// The counters are non-zero and consistent: every Newton iteration is one residual
 /// evaluation and one linear solve, Jacobians are re-evaluated only occasionally
-/// (fewer than steps), and the problem saw at least as many residual calls as IDA
-/// reports.
+/// (fewer than steps), and every factorisation has its Jacobian (the conformance
+/// suite checks that the problem's own call count equals `rhs_evals`).
 #[test]
 fn statistics_are_consistent() {
     let mut s = Ida::new(1e-6, 1e-10)
@@ -473,13 +363,6 @@ fn statistics_are_consistent() {
     assert!(st.rejected_steps >= st.nonlinear_failures);
     assert!(s.linear_setups() >= st.jacobian_evals);
     assert_eq!(st.restarts, 0);
-    let mut o = Ida::new(1e-8, 1e-10)
-        .init(Oscillator::new(2.0), 0.0, &[1.0, 0.0])
-        .expect("init");
-    o.advance_to(5.0).expect("advance");
-    // Each residual call of IDA is one call of the problem's rhs (the Jacobian is
-    // analytic here), so the problem's own count equals IDA's.
-    assert_eq!(o.problem().calls, o.stats().rhs_evals);
 }
 
 /// Callback timing: when enabled, time inside the callbacks is at least the time
@@ -496,42 +379,6 @@ fn callback_timing() {
     assert_eq!(tm.residual_calls, s.stats().rhs_evals - before);
     assert!(tm.residual_total >= tm.residual_problem);
     assert!(tm.jacobian_calls >= 1 && tm.jacobian_total >= tm.jacobian_problem);
-}
-
-/// y' = y^2 from y(0) = 1 blows up at t = 1 (y = 1 / (1 - t)). IDA cannot pass the
-/// singularity: the failure must be a typed error (step-size underflow, Newton
-/// failure, step budget or a non-finite value), with the time reached inside
-/// (0.9, 1) -- not a panic or a wrong result past t = 1.
-#[test]
-fn blow_up_gives_a_typed_error_before_the_singularity() {
-    struct BlowUp;
-    impl Problem for BlowUp {
-        fn dim(&self) -> usize {
-            1
-        }
-        fn form(&self) -> Form {
-            Form::Explicit
-        }
-        fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
-            f[0] = y[0] * y[0];
-            Ok(())
-        }
-    }
-    let mut m = Ida::new(1e-8, 1e-10);
-    m.max_steps = 100_000;
-    let mut s = m.init(BlowUp, 0.0, &[1.0]).expect("init");
-    let err = s.advance_to(2.0).expect_err("cannot pass t = 1");
-    let t = err.time().expect("time reached");
-    eprintln!("blow-up: {err}");
-    assert!(t > 0.9 && t < 1.0, "t = {t}");
-    assert!(matches!(
-        err,
-        SolverError::StepSizeUnderflow { .. }
-            | SolverError::NonlinearConvergence { .. }
-            | SolverError::TooManySteps { .. }
-            | SolverError::NonFinite { .. }
-            | SolverError::Backend { .. }
-    ));
 }
 
 /// set_state() on the index-3 pendulum mid-run (the state is replaced by itself

@@ -139,32 +139,6 @@ fn dopri5_global_error_scales_with_rtol() {
     assert!((slope - 1.0).abs() < 0.3, "error ~ rtol^{slope}");
 }
 
-/// Every stop lands on the requested time to the bit, for both methods, including
-/// stops closer together than one step.
-#[test]
-fn stops_land_exactly_on_requested_times() {
-    let stops = [0.1, 0.1 + 1e-9, 0.37, 1.0 / 3.0 + 0.5, 1.7, 2.0];
-    let mut d = Dopri5::new(1e-8, 1e-10)
-        .init(Nonlinear::default(), 0.0, &Nonlinear::Y0)
-        .unwrap();
-    let mut r = Rk4::new(0.05)
-        .init(Nonlinear::default(), 0.0, &Nonlinear::Y0)
-        .unwrap();
-    for &t in &stops {
-        d.advance_to(t).unwrap();
-        r.advance_to(t).unwrap();
-        assert_eq!(d.t(), t);
-        assert_eq!(r.t(), t);
-        assert!(max_error(d.y(), t) < 1e-7);
-        assert!(max_error(r.y(), t) < 1e-5);
-    }
-    // Going backwards is refused.
-    assert!(matches!(
-        d.advance_to(1.0),
-        Err(SolverError::InvalidInput { .. })
-    ));
-}
-
 /// Dense output: the continuous extension is one order below the propagated
 /// solution, so interpolated values carry more error than the step ends; at rtol
 /// 1e-8 they stay within 50 x rtol of the exact solution (measured: 20 x), and
@@ -256,20 +230,6 @@ fn statistics_are_counted_correctly() {
     assert_eq!(sol.stats.jacobian_evals, 0);
 }
 
-/// Restart after an input change and a replaced state.
-#[test]
-fn restart_and_set_state() {
-    let mut s = Dopri5::new(1e-9, 1e-9)
-        .init(Nonlinear::default(), 0.0, &Nonlinear::Y0)
-        .unwrap();
-    s.advance_to(1.0).unwrap();
-    let y1 = s.y().to_vec();
-    s.set_state(&y1).unwrap();
-    s.advance_to(2.0).unwrap();
-    assert!(max_error(s.y(), 2.0) < 1e-8);
-    assert_eq!(s.stats().restarts, 1);
-}
-
 /// y' = y^2 from y(0) = 1 blows up at t = 1: the failure is typed and carries a time
 /// just short of the singularity.
 #[test]
@@ -296,32 +256,10 @@ fn blow_up_is_a_typed_error_with_time() {
     ));
 }
 
+/// The step budget and out-of-range options are typed errors naming the option
+/// (the conformance suite checks problem errors and the initial state).
 #[test]
-fn problem_errors_and_limits_are_typed() {
-    struct Fails;
-    impl Problem for Fails {
-        fn dim(&self) -> usize {
-            1
-        }
-        fn form(&self) -> Form {
-            Form::Explicit
-        }
-        fn rhs(&mut self, t: f64, _y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
-            if t > 0.5 {
-                return Err(ProblemError::msg("left the table"));
-            }
-            f[0] = 1.0;
-            Ok(())
-        }
-    }
-    let err = solve(&Rk4::new(0.1), Fails, 0.0, &[0.0], &[1.0], false).unwrap_err();
-    match err {
-        SolverError::Problem { t, source } => {
-            assert!((0.4..=0.6).contains(&t));
-            assert!(source.to_string().contains("left the table"));
-        }
-        other => panic!("unexpected {other}"),
-    }
+fn limits_and_options_are_typed() {
     let mut m = Dopri5::new(1e-10, 1e-10);
     m.max_steps = 5;
     let err = solve(&m, Nonlinear::default(), 0.0, &Nonlinear::Y0, &[2.0], false).unwrap_err();
@@ -349,44 +287,23 @@ fn problem_errors_and_limits_are_typed() {
     )
     .unwrap_err();
     assert!(err.to_string().contains("dt"), "{err}");
-    let err = solve(
-        &Rk4::new(0.1),
-        Nonlinear::default(),
-        0.0,
-        &[1.0],
-        &[1.0],
-        false,
-    )
-    .unwrap_err();
-    assert!(err.to_string().contains("y0"), "{err}");
 }
 
-/// Explicit methods refuse a DAE and say what to use instead.
+/// The refusal of a DAE names the form and the implicit backends to use instead
+/// (the conformance suite checks that it is refused, with a typed error).
 #[test]
-fn dae_forms_are_refused() {
-    struct Dae;
-    impl Problem for Dae {
-        fn dim(&self) -> usize {
-            1
-        }
-        fn form(&self) -> Form {
-            Form::Mass { index: 3 }
-        }
-        fn rhs(&mut self, _t: f64, _y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
-            f[0] = 0.0;
-            Ok(())
-        }
-    }
+fn dae_refusal_names_the_implicit_backends() {
+    use wingdyn_solver::Method;
     for err in [
-        Rk4::new(0.1).init(Dae, 0.0, &[0.0]).err(),
-        Dopri5::new(1e-6, 1e-6).init(Dae, 0.0, &[0.0]).err(),
+        Rk4::new(0.1).check_form(Form::Mass { index: 3 }),
+        Dopri5::new(1e-6, 1e-6).check_form(Form::Mass { index: 3 }),
     ] {
-        let err = err.expect("refused");
-        assert!(matches!(err, SolverError::UnsupportedForm { .. }));
+        let err = err.expect_err("refused");
         assert!(err.to_string().contains("index-3"), "{err}");
         assert!(err.to_string().contains("ida"), "{err}");
     }
 }
+
 /// The continuous extension is of order 4 (Hairer et al. II.6): with fixed steps its
 /// largest error inside the steps falls as h^5 over one step (measured slopes
 /// 4.9-5.1 for h = 1/2 .. 1/16); the band +/- 0.3 allows for pre-asymptotic terms.

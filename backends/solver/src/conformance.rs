@@ -364,7 +364,10 @@ pub fn stops_are_exact<M: Method>(s: &Subject<M>) {
                 break;
             }
             let t = st.step(limit).expect("step");
-            assert!(t <= limit && t == st.t(), "{form:?}: step to {t} past {limit}");
+            assert!(
+                t <= limit && t == st.t(),
+                "{form:?}: step to {t} past {limit}"
+            );
         }
         assert_eq!(st.t(), limit, "{form:?}: step() never reached its limit");
     }
@@ -446,7 +449,9 @@ pub fn reset_reproduces_the_first_run<M: Method>(s: &Subject<M>) {
         let before = st.stats();
         st.reset(0.0, &y0).expect("reset");
         assert_eq!(st.t(), 0.0);
-        let rerun = [(0.0, start)].into_iter().chain([1.0, 2.0].into_iter().zip(first));
+        let rerun = [(0.0, start)]
+            .into_iter()
+            .chain([1.0, 2.0].into_iter().zip(first));
         for (t, y) in rerun {
             st.advance_to(t).expect("advance");
             let d = st
@@ -470,7 +475,10 @@ pub fn reset_reproduces_the_first_run<M: Method>(s: &Subject<M>) {
         assert_eq!(st.t(), 5.0);
         st.advance_to(6.0).expect("advance");
         let e = p.error(st.y(), &p.exact(&y0, 1.0));
-        assert!(e <= s.error_constant * tol, "{form:?}: after reset to 5: {e:e}");
+        assert!(
+            e <= s.error_constant * tol,
+            "{form:?}: after reset to 5: {e:e}"
+        );
         assert!(matches!(
             st.reset(f64::NAN, &y0),
             Err(SolverError::InvalidInput { field: "t", .. })
@@ -510,7 +518,10 @@ pub fn set_state_keeps_the_time<M: Method>(s: &Subject<M>) {
         assert_eq!(st.stats().restarts, 1);
         st.advance_to(2.3).expect("advance");
         let e = p.error(st.y(), &p.exact(&y1, 1.0));
-        assert!(e <= s.error_constant * tol, "{form:?}: after set_state: {e:e}");
+        assert!(
+            e <= s.error_constant * tol,
+            "{form:?}: after set_state: {e:e}"
+        );
         let (t, y) = (st.t(), st.y().to_vec());
         assert!(matches!(
             st.set_state(&y[1..]),
@@ -546,7 +557,10 @@ pub fn restart_keeps_the_state<M: Method>(s: &Subject<M>) {
         assert_eq!(st.stats().restarts, 1);
         st.advance_to(2.0).expect("advance");
         let e = p.error(st.y(), &p.exact(&y0, 2.0));
-        assert!(e <= s.error_constant * tol, "{form:?}: after restart: {e:e}");
+        assert!(
+            e <= s.error_constant * tol,
+            "{form:?}: after restart: {e:e}"
+        );
     }
 }
 
