@@ -43,9 +43,10 @@
 //! treatment of index-3 systems in BDF codes; Brenan, Campbell & Petzold, Numerical
 //! Solution of Initial-Value Problems in DAEs, 1996): after a step
 //! change their error estimate is of order (position correction) / h, and IDA keeps
-//! the weights of a rejected step through its retries, so that on the conical
-//! pendulum the retries of a rejected step ran down to the minimum step
-//! (t = 0.04-0.44 s, whatever rtol) with the BDF order stuck at 1. The
+//! the weights of a rejected step through its retries, so that with the velocities
+//! in the test the retries of a rejected step on the conical pendulum run down to
+//! the minimum step (t = 0.04-0.44 s, whatever rtol) with the BDF order stuck at 1.
+//! The
 //! price: the velocities of an index-3 problem are not controlled, only the
 //! positions; prefer the GGL (index-2) or an index-1 form where accuracy of the
 //! velocities matters.
@@ -56,14 +57,14 @@
 //! (IDA's rule: `0.001 |t_out - t0|`, reduced so that the weighted norm of `h y'` over
 //! the differential components, with the weights `h^p / (rtol |y| + atol)` of that
 //! step, is 0.5; or [`Ida::h0`]; clipped to [`Ida::h_max`]), passes it to
-//! `IDASetInitStep`, and scales the first weights with it. (With unscaled weights a
-//! start with nonzero accelerations, the index-3 velocities' `y'`, gave steps of
+//! `IDASetInitStep`, and scales the first weights with it. With unscaled weights a
+//! start with nonzero accelerations (the index-3 velocities' `y'`) gives steps of
 //! 1e-12 s and less, where the iteration matrix, conditioned like h^-3, has exact
-//! zero pivots: the LU failed at every retry and IDA stopped at t = 0.) (Scaled with
-//! IDA's current step, zero at that point, the multipliers and index-3 velocities
-//! were weighted as for h = 1; their round-off, of order `eps / h`, then failed every
-//! Newton test and IDA stopped at t = 0 with the step at its minimum on every chain of
-//! two or more bodies: issue #4.)
+//! zero pivots, the LU fails at every retry and IDA stops at t = 0. With weights
+//! scaled by IDA's current step, zero at that point, the multipliers and index-3
+//! velocities are weighted as for h = 1; their round-off, of order `eps / h`, then
+//! fails every Newton test and IDA stops at t = 0 with the step at its minimum on
+//! every chain of two or more bodies (issue #4).
 //!
 //! The same procedure runs again after [`Stepper::restart`] and
 //! [`Stepper::set_state`], followed by `IDAReInit`.

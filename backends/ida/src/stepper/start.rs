@@ -164,15 +164,15 @@ impl<P: Problem> IdaStepper<P> {
     /// section on the initial step), or `h0` when given, clipped to `h_max`. The
     /// norm is taken with the weights of that step, `h^p / (rtol |y| + atol)`:
     /// with the unscaled weights the accelerations of a loaded start (the index-3
-    /// velocities' `y'`, 10 m/s^2 on the slider, atol 1e-11) gave h = 4.5e-12 s,
+    /// velocities' `y'`, 10 m/s^2 on the slider, atol 1e-11) give h = 4.5e-12 s,
     /// where the iteration matrix (condition ~ h^-3, 4e31) has exact zero pivots,
-    /// the LU failed at every retry (SUNLS_LUFACT_FAIL) and IDA stopped at t = 0. The
+    /// the LU fails at every retry (SUNLS_LUFACT_FAIL) and IDA stops at t = 0. The
     /// error-weight callback scales the weights of the first step with it: IDA
     /// evaluates them before it has chosen the step and keeps them through every
     /// retry of the first step, so with the current step (zero at that point) the
-    /// multipliers and (index 3) the velocities were weighted as for h = 1, their
-    /// round-off of order `eps / h` failed every Newton test, and IDA stopped at
-    /// t = 0 with h at its minimum (issue #4).
+    /// multipliers and (index 3) the velocities would be weighted as for h = 1,
+    /// their round-off of order `eps / h` would fail every Newton test, and IDA
+    /// would stop at t = 0 with h at its minimum (issue #4).
     pub(super) fn first_step(&mut self, t_stop: f64) -> Result<(), SolverError> {
         let tdist = (t_stop - self.t).abs();
         let h = match self.opts.h0 {
