@@ -59,7 +59,11 @@ fn nonpositive_end_time_and_tolerances() {
     let t = paper_text().replace("rtol = 1e-8", "rtol = 1e-15");
     assert_mentions(
         &error_of(&t),
-        &["solver.backend.rtol", "0.000000000000001", "100 machine epsilons"],
+        &[
+            "solver.backend.rtol",
+            "0.000000000000001",
+            "100 machine epsilons",
+        ],
     );
 }
 

@@ -8,7 +8,10 @@ use wingdyn::io::runfile::{run_to_hdf5, RunOptions};
 
 #[test]
 fn a_coupled_run_builds_its_model_and_uvlm_once() {
-    let path = format!("{}/cases/paper-wing-heave-ground.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = format!(
+        "{}/cases/paper-wing-heave-ground.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
     let (mut file, text) = CaseFile::read(&path).expect("case");
     Overrides {
         t_end: Some(0.05),
@@ -19,8 +22,8 @@ fn a_coupled_run_builds_its_model_and_uvlm_once() {
     let before = (model_builds(), uvlm_builds(), aero_validations());
     let plan = Plan::build(file, &text, "counts").expect("plan");
     let out = std::env::temp_dir().join(format!("wingdyn-counts-{}.h5", std::process::id()));
-    let ended = run_to_hdf5(&plan, out.to_str().expect("utf-8"), &RunOptions::default())
-        .expect("file");
+    let ended =
+        run_to_hdf5(&plan, out.to_str().expect("utf-8"), &RunOptions::default()).expect("file");
     assert!(ended.stop.completed(), "{}", ended.stop);
     let after = (model_builds(), uvlm_builds(), aero_validations());
     assert_eq!(

@@ -168,10 +168,22 @@ fn wrong_table_combinations_say_what_they_found() {
         &coupled[coupled.find("[wing]").expect("wing")..coupled.find("[motion]").expect("m")]
     );
     let cases: Vec<(&str, String, &[&str])> = vec![
-        ("aero-without-wing", no_wing, &["wing", "[solver]", "aerodynamics-only"]),
+        (
+            "aero-without-wing",
+            no_wing,
+            &["wing", "[solver]", "aerodynamics-only"],
+        ),
         ("wing-and-system", both, &["wing / system", "both"]),
-        ("aero-with-system", with_system, &["aero", "[wing] generator only"]),
-        ("nothing", "name = \"x\"\n".to_string(), &["none of them", "[aero] alone"]),
+        (
+            "aero-with-system",
+            with_system,
+            &["aero", "[wing] generator only"],
+        ),
+        (
+            "nothing",
+            "name = \"x\"\n".to_string(),
+            &["none of them", "[aero] alone"],
+        ),
     ];
     for (name, text, words) in cases {
         let err = match CaseFile::parse(&text) {
@@ -193,13 +205,36 @@ fn wrong_table_combinations_say_what_they_found() {
 #[test]
 fn flags_apply_to_the_case_kind_or_are_refused() {
     for (case, flag, words) in [
-        ("aero-ar4-impulsive", &["--formulation", "ggl"][..], &["--formulation", "aerodynamics-only"][..]),
-        ("aero-ar4-impulsive", &["--backend", "ida"], &["--backend", "aerodynamics-only"]),
-        ("aero-ar4-impulsive", &["--coupling", "strong"], &["--coupling", "coupled"]),
-        ("paper-wing", &["--free-air"], &["--free-air", "no air loads"]),
-        ("paper-wing", &["--coupling", "strong"], &["--coupling", "no air loads"]),
+        (
+            "aero-ar4-impulsive",
+            &["--formulation", "ggl"][..],
+            &["--formulation", "aerodynamics-only"][..],
+        ),
+        (
+            "aero-ar4-impulsive",
+            &["--backend", "ida"],
+            &["--backend", "aerodynamics-only"],
+        ),
+        (
+            "aero-ar4-impulsive",
+            &["--coupling", "strong"],
+            &["--coupling", "coupled"],
+        ),
+        (
+            "paper-wing",
+            &["--free-air"],
+            &["--free-air", "no air loads"],
+        ),
+        (
+            "paper-wing",
+            &["--coupling", "strong"],
+            &["--coupling", "no air loads"],
+        ),
     ] {
-        let mut args = vec!["run", &format!("cases/{case}.toml")].iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let mut args = vec!["run", &format!("cases/{case}.toml")]
+            .iter()
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>();
         args.extend(flag.iter().map(|s| s.to_string()));
         args.push("--quiet".into());
         let refs: Vec<&str> = args.iter().map(String::as_str).collect();

@@ -99,7 +99,11 @@ fn coupled_run_stops_on_the_knots_of_a_motion_table() {
             times.iter().any(|&t| t == tb),
             "no restart on the knot {tb}"
         );
-        let below = times.iter().copied().filter(|&t| t < tb).fold(0.0, f64::max);
+        let below = times
+            .iter()
+            .copied()
+            .filter(|&t| t < tb)
+            .fold(0.0, f64::max);
         assert!(
             tb - below <= 2e-12,
             "the integration below {tb} stopped at {below}"
@@ -140,13 +144,23 @@ fn stop_reasons_are_typed() {
     let mut recs: Vec<Record> = Vec::new();
     let ended = wingdyn::run::run(&plan, &mut recs);
     assert!(matches!(ended.stop, StopReason::Completed { t_end } if t_end == 0.05));
-    assert_eq!((ended.stop.status(), ended.stop.exit_code()), ("completed", 0));
+    assert_eq!(
+        (ended.stop.status(), ended.stop.exit_code()),
+        ("completed", 0)
+    );
     assert_eq!(ended.summary.records, recs.len());
 
     let mut sink = StopAtOnce(Vec::new());
     let ended = wingdyn::run::run(&plan, &mut sink);
-    assert!(matches!(ended.stop, StopReason::Interrupted { t } if t == 0.0), "{}", ended.stop);
-    assert_eq!((ended.stop.status(), ended.stop.exit_code()), ("interrupted", 130));
+    assert!(
+        matches!(ended.stop, StopReason::Interrupted { t } if t == 0.0),
+        "{}",
+        ended.stop
+    );
+    assert_eq!(
+        (ended.stop.status(), ended.stop.exit_code()),
+        ("interrupted", 130)
+    );
     assert_eq!(sink.0.len(), 1);
 
     let ended = wingdyn::run::run(&plan, &mut Full);

@@ -22,9 +22,9 @@ pub mod wing;
 pub use angle::JointAngle;
 pub use body::{Body, SlotKind};
 pub use dir::Dir;
+pub use energy::Energy;
 pub use force::{Load, LoadTarget, Spring, TimeFn};
 pub use joint::{build_joint, Joint, JointCoord, JointKind, JointSpec};
-pub use energy::Energy;
 pub use motion::{Motion, RootPose, Signal};
 
 use faer::Mat;

@@ -19,7 +19,9 @@ use std::time::Instant;
 
 use wingdyn_solver::{Method, Stepper};
 
-use crate::case::{Case, CaseError, CoupledAeroPlan, Plan, PlanKind, PrescribedPlan, StructurePlan};
+use crate::case::{
+    Case, CaseError, CoupledAeroPlan, Plan, PlanKind, PrescribedPlan, StructurePlan,
+};
 use crate::coupling::CouplingConfig;
 use crate::formulation::Structural;
 use coupled::CoupledStep;
@@ -122,7 +124,13 @@ struct WithAir<'a> {
 impl ProblemJob for WithAir<'_> {
     fn with<P: Structural, M: Method>(self, method: &M, problem: P, y0: Vec<f64>) -> Ended {
         let t_end = self.plan.case.solver.t_end;
-        run_coupled_problem(method, problem, &y0, (self.aero, self.config, t_end), self.sink)
+        run_coupled_problem(
+            method,
+            problem,
+            &y0,
+            (self.aero, self.config, t_end),
+            self.sink,
+        )
     }
 }
 
@@ -144,7 +152,13 @@ pub fn run_coupled_problem<P: Structural, M: Method>(
     let breaks = stepper.problem().model().breaks();
     let schedule = Schedule {
         times: (1..=aero.steps)
-            .map(|k| if k == aero.steps { t_end } else { k as f64 * aero.dt })
+            .map(|k| {
+                if k == aero.steps {
+                    t_end
+                } else {
+                    k as f64 * aero.dt
+                }
+            })
             .collect(),
         record_every: aero.output_every,
     };
