@@ -92,9 +92,9 @@ fn linear_wing() -> (LinearWing, Vec<f64>) {
     let (model, _) = case.model().expect("model");
     let theta0 = wingdyn::case::initial_theta(&case, &model).expect("start");
     let mut jc = JointCoordinates::new(model).expect("tree");
-    let eq = wingdyn::analysis::modes::static_equilibrium(&mut jc).expect("equilibrium");
+    let eq = wingdyn::formulation::statics::static_equilibrium(&mut jc).expect("equilibrium");
     let d = eq.len();
-    let (mbar, k) = wingdyn::analysis::modes::linearization(&mut jc, &eq);
+    let (mbar, k) = wingdyn::formulation::statics::linearization(&mut jc, &eq);
     let a = mbar.llt(faer::Side::Lower).expect("M_bar > 0").solve(&k);
     let a: Vec<f64> = (0..d * d).map(|i| a[(i / d, i % d)]).collect();
     let mut y0: Vec<f64> = theta0.iter().zip(&eq).map(|(t, e)| t - e).collect();

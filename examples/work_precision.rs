@@ -48,20 +48,12 @@ fn main() -> Result<(), String> {
         for k in [4, 6, 8, 10] {
             let rtol = 10f64.powi(-k);
             let atol = rtol * 1e-2;
-            let pairs: Vec<_> = [
-                BackendConfig::Dopri5 { rtol, atol },
-                BackendConfig::Ida {
-                    rtol,
-                    atol,
-                    max_order: 5,
-                },
-                BackendConfig::DiffsolBdf { rtol, atol },
-                BackendConfig::DiffsolSdirk { rtol, atol },
-            ]
-            .into_iter()
-            .filter(|b| sensible(&f, b))
-            .map(|b| (f, b))
-            .collect();
+            // Every adaptive backend of the registry (RK4 has no tolerance).
+            let pairs: Vec<_> = BackendConfig::all((rtol, atol), 0.0)
+                .into_iter()
+                .filter(|b| b.tolerances().is_some() && sensible(&f, b))
+                .map(|b| (f, b))
+                .collect();
             for r in compare(&case, &pairs, 1e-12)? {
                 if r.error.is_empty() {
                     println!(

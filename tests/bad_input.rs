@@ -2,7 +2,7 @@
 use nalgebra::{Matrix3, Vector3};
 use wingdyn::case::Case;
 use wingdyn::formulation::JointCoordinates;
-use wingdyn::model::{Body, Dir, Joint, JointAngle, JointCoord, SlotKind, ROOT};
+use wingdyn::model::{Body, Joint, JointAngle, JointCoord, SlotKind, SlotSum, ROOT};
 
 fn paper_text() -> String {
     std::fs::read_to_string(concat!(
@@ -158,14 +158,14 @@ fn closed_loop_is_refused_by_joint_coordinates() {
     extra.parent = ROOT;
     extra.coords = vec![
         JointCoord::Angle(JointAngle {
-            a: Dir::slot(0),
-            b: Dir::slot(1),
-            axis: Dir::slot(2),
+            a: SlotSum::slot(0),
+            b: SlotSum::slot(1),
+            axis: SlotSum::slot(2),
         }),
         JointCoord::Angle(JointAngle {
-            a: Dir::slot(0),
-            b: Dir::slot(1),
-            axis: Dir::slot(2),
+            a: SlotSum::slot(0),
+            b: SlotSum::slot(1),
+            axis: SlotSum::slot(2),
         }),
     ];
     model.joints.push(extra);

@@ -231,14 +231,10 @@ fn flags_apply_to_the_case_kind_or_are_refused() {
             &["--coupling", "no air loads"],
         ),
     ] {
-        let mut args = vec!["run", &format!("cases/{case}.toml")]
-            .iter()
-            .map(|s| s.to_string())
-            .collect::<Vec<_>>();
-        args.extend(flag.iter().map(|s| s.to_string()));
-        args.push("--quiet".into());
-        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
-        let o = wingdyn(&refs);
+        let path = format!("cases/{case}.toml");
+        let mut args = vec!["run", path.as_str(), "--quiet"];
+        args.extend_from_slice(flag);
+        let o = wingdyn(&args);
         assert!(!o.status.success(), "{case} {flag:?} accepted");
         for w in words {
             assert!(stderr(&o).contains(w), "{case} {flag:?}: {}", stderr(&o));

@@ -95,10 +95,7 @@ fn coupled_run_stops_on_the_knots_of_a_motion_table() {
     assert_eq!(recs.len(), 5, "t = 0 and four aero steps");
     let times = times.borrow();
     for tb in knots {
-        assert!(
-            times.iter().any(|&t| t == tb),
-            "no restart on the knot {tb}"
-        );
+        assert!(times.contains(&tb), "no restart on the knot {tb}");
         let below = times
             .iter()
             .copied()

@@ -88,7 +88,9 @@ impl CaseKind {
     }
 }
 
-/// A case file parsed by the schema of its kind, not yet validated.
+/// A case file parsed by the schema of its kind, not yet validated. One per command,
+/// so the size of the structural variant does not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum CaseFile {
     /// Structural or coupled.

@@ -10,7 +10,7 @@
 //! virtual work consistent.
 use nalgebra::Vector3;
 
-use crate::model::{Dir, Model, ModelError};
+use crate::model::{Model, ModelError, SlotSum};
 
 /// Tolerance (m) for a node to count as lying on a joint line.
 const ON_JOINT: f64 = 1e-9;
@@ -18,8 +18,8 @@ const ON_JOINT: f64 = 1e-9;
 /// Each lattice node's position as a linear combination of slots.
 #[derive(Debug, Clone)]
 pub struct LatticeMap {
-    /// One [`Dir`] per node.
-    pub nodes: Vec<Dir>,
+    /// One [`SlotSum`] per node.
+    pub nodes: Vec<SlotSum>,
     /// The bodies each node is attached to, with its weight (1, or 1/2 on a joint
     /// line).
     pub owners: Vec<Vec<(usize, f64)>>,
@@ -64,7 +64,7 @@ impl LatticeMap {
             }
             // Interior joint lines: two owners; the wing's ends: one.
             let w = 1.0 / owners.len() as f64;
-            let mut dir = Dir::default();
+            let mut dir = SlotSum::default();
             let r = Vector3::new(p[0], p[1], p[2]);
             node_owners.push(owners.iter().map(|&b| (b, w)).collect());
             for b in owners {

@@ -1,7 +1,7 @@
 //! Relative rotation angles of a joint as functions of the natural coordinates.
 use nalgebra::Vector3;
 
-use super::Dir;
+use super::SlotSum;
 
 /// The angle from direction `a` to direction `b` about `axis`:
 /// `theta = atan2((a x b) . axis, a . b)`. Exact when `a` and `b` are normal to a
@@ -10,11 +10,11 @@ use super::Dir;
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointAngle {
     /// Direction fixed in the first body.
-    pub a: Dir,
+    pub a: SlotSum,
     /// Direction fixed in the second body.
-    pub b: Dir,
+    pub b: SlotSum,
     /// Rotation axis (unit length in the reference configuration).
-    pub axis: Dir,
+    pub axis: SlotSum,
 }
 
 impl JointAngle {

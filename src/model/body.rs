@@ -3,7 +3,7 @@
 //! ch. 3 and 5).
 use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
-use super::{Dir, ModelError};
+use super::{ModelError, SlotSum};
 
 /// What a slot of `q` holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -149,21 +149,21 @@ impl Body {
         ]
     }
 
-    /// Generator direction `d_k` as a [`Dir`].
-    pub fn generator_dir(&self, k: usize) -> Dir {
+    /// Generator direction `d_k` as a [`SlotSum`].
+    pub fn generator_dir(&self, k: usize) -> SlotSum {
         if self.generator_is_point[k] {
-            Dir::between(self.origin, self.generators[k], 1.0)
+            SlotSum::between(self.origin, self.generators[k], 1.0)
         } else {
-            Dir::slot(self.generators[k])
+            SlotSum::slot(self.generators[k])
         }
     }
 
-    /// The material point at `r_ref` (reference configuration) as a [`Dir`] over the
+    /// The material point at `r_ref` (reference configuration) as a [`SlotSum`] over the
     /// body's four slots: `sum_i g_i(c) x_i`.
-    pub fn material_point(&self, r_ref: &Vector3<f64>) -> Dir {
+    pub fn material_point(&self, r_ref: &Vector3<f64>) -> SlotSum {
         let w = self.shape(&self.local_coords(r_ref));
         let s = self.slots();
-        Dir {
+        SlotSum {
             terms: (0..4)
                 .filter(|&i| w[i] != 0.0)
                 .map(|i| (w[i], s[i]))
@@ -173,9 +173,9 @@ impl Body {
 
     /// The material direction equal to `d_ref` in the reference configuration:
     /// `X c` with `c = X0^-1 d_ref`.
-    pub fn material_dir(&self, d_ref: &Vector3<f64>) -> Dir {
+    pub fn material_dir(&self, d_ref: &Vector3<f64>) -> SlotSum {
         let c = self.x0.try_inverse().unwrap_or_else(Matrix3::identity) * d_ref;
-        let mut d = Dir::default();
+        let mut d = SlotSum::default();
         for k in 0..3 {
             if c[k] != 0.0 {
                 d = d.plus(&self.generator_dir(k).scaled(c[k]));

@@ -3,7 +3,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use super::{Dir, ModelError};
+use super::{ModelError, SlotSum};
 
 /// A dimensionless factor as a function of time, multiplying a load.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -156,9 +156,9 @@ pub struct Spring {
     /// Name for output and messages.
     pub name: String,
     /// First end point.
-    pub a: Dir,
+    pub a: SlotSum,
     /// Second end point.
-    pub b: Dir,
+    pub b: SlotSum,
     /// Stiffness (N/m).
     pub stiffness: f64,
     /// Damping (N s/m).
@@ -214,7 +214,7 @@ pub enum LoadTarget {
     /// A force (N, global axes) at a material point.
     Force {
         /// The point.
-        point: Dir,
+        point: SlotSum,
         /// Force at `f(t) = 1` (N).
         force: Vector3<f64>,
     },

@@ -19,7 +19,7 @@ use faer::Mat;
 use nalgebra::{Matrix3, Vector3};
 
 use super::joint::{cardan, CardanForm};
-use super::{Dir, JointCoord, LoadTarget, Model};
+use super::{JointCoord, LoadTarget, Model, SlotSum};
 
 /// `[w]_x`, the matrix of `w x .`.
 fn skew(w: &Vector3<f64>) -> Matrix3<f64> {
@@ -29,7 +29,7 @@ fn skew(w: &Vector3<f64>) -> Matrix3<f64> {
 /// A scalar `s(u)` of a few slot combinations `u = (d_1, d_2, d_3)(q)`: its
 /// value, gradient and Hessian with respect to `u`.
 struct Local<'a> {
-    dirs: Vec<&'a Dir>,
+    dirs: Vec<&'a SlotSum>,
     value: f64,
     g: Vec<f64>,
     /// Row-major `3 p x 3 p`.
@@ -37,7 +37,7 @@ struct Local<'a> {
 }
 
 impl<'a> Local<'a> {
-    fn new(dirs: Vec<&'a Dir>) -> Self {
+    fn new(dirs: Vec<&'a SlotSum>) -> Self {
         let nu = 3 * dirs.len();
         Self {
             dirs,
@@ -59,7 +59,7 @@ impl<'a> Local<'a> {
     }
 
     /// The slide `s = gap . axis`.
-    fn slide(gap: &'a Dir, axis: &'a Dir, q: &[f64]) -> Self {
+    fn slide(gap: &'a SlotSum, axis: &'a SlotSum, q: &[f64]) -> Self {
         let mut l = Self::new(vec![gap, axis]);
         let (d, e) = (gap.eval(q), axis.eval(q));
         l.value = d.dot(&e);
@@ -72,7 +72,7 @@ impl<'a> Local<'a> {
 
     /// The angle `theta = atan2(y, x)`, `y = (a x b) . e`, `x = a . b`
     /// ([`super::JointAngle`]).
-    fn angle(ad: &'a Dir, bd: &'a Dir, ed: &'a Dir, q: &[f64]) -> Self {
+    fn angle(ad: &'a SlotSum, bd: &'a SlotSum, ed: &'a SlotSum, q: &[f64]) -> Self {
         let mut l = Self::new(vec![ad, bd, ed]);
         let (a, b, e) = (ad.eval(q), bd.eval(q), ed.eval(q));
         let (y, x) = (a.cross(&b).dot(&e), a.dot(&b));
@@ -166,7 +166,7 @@ impl<'a> Local<'a> {
     }
 
     /// The length `L = |d|` of `d = gap(q)` (zero length: `None`, no force).
-    fn length(gap: &'a Dir, q: &[f64]) -> Option<Self> {
+    fn length(gap: &'a SlotSum, q: &[f64]) -> Option<Self> {
         let d = gap.eval(q);
         let len = d.norm();
         if len == 0.0 {

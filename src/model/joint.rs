@@ -15,7 +15,7 @@
 //! configuration; `x, y, z` the material directions of the global axes there.
 use nalgebra::Vector3;
 
-use super::{Bilinear, Body, Dir, JointAngle, Linear, ModelError};
+use super::{Bilinear, Body, JointAngle, Linear, ModelError, SlotSum};
 
 /// The kind of a joint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,9 +62,9 @@ pub enum JointCoord {
     /// A slide `s = (P_B - P_A) . e_A` (prismatic; m).
     Slide {
         /// `P_B - P_A`.
-        gap: Dir,
+        gap: SlotSum,
         /// The axis, fixed in the parent.
-        axis: Dir,
+        axis: SlotSum,
     },
     /// Cardan angle `index` (0, 1, 2) of a spherical joint from the relative rotation
     /// `m = R_A^T R_B = Rx(theta1) Ry(theta2) Rz(theta3)`, `m_ij = p_i . c_j` with
@@ -74,9 +74,9 @@ pub enum JointCoord {
     /// about the same axis.
     Cardan {
         /// Material directions of the global x, y, z axes in the parent.
-        parent: [Dir; 3],
+        parent: [SlotSum; 3],
         /// The same in the child.
-        child: [Dir; 3],
+        child: [SlotSum; 3],
         /// Which angle.
         index: usize,
     },
@@ -86,13 +86,13 @@ pub enum JointCoord {
 /// b), c . d)` for the first and third angles, `asin(a . b)` for the second.
 pub(crate) enum CardanForm<'a> {
     /// `atan2(-(a . b), c . d)`.
-    Atan2([&'a Dir; 4]),
+    Atan2([&'a SlotSum; 4]),
     /// `asin(a . b)`.
-    Asin([&'a Dir; 2]),
+    Asin([&'a SlotSum; 2]),
 }
 
 /// Angle `index` of `m = P^T C` (see [`JointCoord::Cardan`]).
-pub(crate) fn cardan<'a>(p: &'a [Dir; 3], c: &'a [Dir; 3], index: usize) -> CardanForm<'a> {
+pub(crate) fn cardan<'a>(p: &'a [SlotSum; 3], c: &'a [SlotSum; 3], index: usize) -> CardanForm<'a> {
     match index {
         0 => CardanForm::Atan2([&p[1], &c[2], &p[2], &c[2]]),
         1 => CardanForm::Asin([&p[0], &c[2]]),
@@ -112,7 +112,8 @@ impl CardanForm<'_> {
 
     /// `(d value / dq) q'`: `(x y' - y x') / (x^2 + y^2)` or `z' / sqrt(1 - z^2)`.
     fn rate(&self, q: &[f64], qd: &[f64]) -> f64 {
-        let dot_rate = |a: &Dir, b: &Dir| a.eval(qd).dot(&b.eval(q)) + a.eval(q).dot(&b.eval(qd));
+        let dot_rate =
+            |a: &SlotSum, b: &SlotSum| a.eval(qd).dot(&b.eval(q)) + a.eval(q).dot(&b.eval(qd));
         match self {
             Self::Atan2([a, b, c, d]) => {
                 let (y, x) = (-a.eval(q).dot(&b.eval(q)), c.eval(q).dot(&d.eval(q)));
@@ -308,7 +309,7 @@ pub fn build_joint(s: &JointSpec) -> Result<Joint, ModelError> {
             });
         }
     };
-    let zero_row = |x: Dir, y: Dir| Bilinear { a: x, b: y, c: 0.0 };
+    let zero_row = |x: SlotSum, y: SlotSum| Bilinear { a: x, b: y, c: 0.0 };
     let global = [Vector3::x(), Vector3::y(), Vector3::z()];
     let need = match s.kind {
         JointKind::Revolute | JointKind::Prismatic => 1,

@@ -11,21 +11,21 @@
 mod angle;
 mod body;
 mod constraints;
-mod dir;
 mod energy;
 mod force;
 mod jacobian;
 mod joint;
 mod motion;
+mod slot_sum;
 pub mod wing;
 
 pub use angle::JointAngle;
 pub use body::{Body, SlotKind};
-pub use dir::Dir;
 pub use energy::Energy;
 pub use force::{Load, LoadTarget, Spring, TimeFn};
 pub use joint::{build_joint, Joint, JointCoord, JointKind, JointSpec};
 pub use motion::{Motion, RootPose, Signal};
+pub use slot_sum::SlotSum;
 
 use faer::Mat;
 use nalgebra::Vector3;
@@ -75,9 +75,9 @@ impl ModelError {
 #[derive(Debug, Clone)]
 pub struct Bilinear {
     /// First factor.
-    pub a: Dir,
+    pub a: SlotSum,
     /// Second factor.
-    pub b: Dir,
+    pub b: SlotSum,
     /// Constant.
     pub c: f64,
 }
@@ -89,7 +89,7 @@ pub const ROOT: usize = usize::MAX;
 #[derive(Debug, Clone)]
 pub struct Linear {
     /// A linear combination of slots.
-    pub d: Dir,
+    pub d: SlotSum,
     /// Constant.
     pub c: Vector3<f64>,
 }
@@ -114,7 +114,7 @@ pub struct Drive {
     /// Name, as in the case file (`drives.<name>.<axis>`).
     pub name: String,
     /// The material point, a linear combination of its body's slots.
-    pub point: Dir,
+    pub point: SlotSum,
     /// Global axis (0 x, 1 y, 2 z).
     pub axis: usize,
     /// The coordinate in the reference configuration (m).
@@ -232,7 +232,7 @@ impl Model {
                     SlotKind::Vector => b.material_dir(&x),
                 };
                 linear.push(Linear {
-                    d: Dir::slot(s).plus(&tie.scaled(-1.0)),
+                    d: SlotSum::slot(s).plus(&tie.scaled(-1.0)),
                     c: Vector3::zeros(),
                 });
             }

@@ -18,8 +18,8 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::{
-    Bilinear, Body, Dir, Joint, JointAngle, JointCoord, JointKind, Model, ModelError, Motion, Root,
-    SlotKind, ROOT,
+    Bilinear, Body, Joint, JointAngle, JointCoord, JointKind, Model, ModelError, Motion, Root,
+    SlotKind, SlotSum, ROOT,
 };
 
 /// How the chain is held at its root.
@@ -322,7 +322,7 @@ fn chain_joint(spec: &ChainSpec, chain: &Chain, c: usize) -> Result<Joint, Model
         ground,
         first_flexible,
     } = *chain;
-    let span_dir = |i: usize| Dir::between(points[i], points[i + 1], 1.0 / spec.lengths[i]);
+    let span_dir = |i: usize| SlotSum::between(points[i], points[i + 1], 1.0 / spec.lengths[i]);
     let ei_gj = |y: f64| spec.stiffness.at(y);
     let yj = y[c];
     let h_in = if c == first_flexible {
@@ -348,11 +348,11 @@ fn chain_joint(spec: &ChainSpec, chain: &Chain, c: usize) -> Result<Joint, Model
     let kt = spring_over(yj - h_in, yj + h_out, &gj);
     let (parent, parent_span, parent_chord) = if c == first_flexible {
         match ground {
-            Some(g) => (ROOT, Dir::slot(g[0]), Dir::slot(g[1])),
-            None => (ROOT, span_dir(0), Dir::slot(chord[0])),
+            Some(g) => (ROOT, SlotSum::slot(g[0]), SlotSum::slot(g[1])),
+            None => (ROOT, span_dir(0), SlotSum::slot(chord[0])),
         }
     } else {
-        (c - 1, span_dir(c - 1), Dir::slot(chord[c - 1]))
+        (c - 1, span_dir(c - 1), SlotSum::slot(chord[c - 1]))
     };
     let axis1 = parent_chord.clone();
     let axis2 = span_dir(c);
@@ -371,7 +371,7 @@ fn chain_joint(spec: &ChainSpec, chain: &Chain, c: usize) -> Result<Joint, Model
             }),
             JointCoord::Angle(JointAngle {
                 a: parent_chord,
-                b: Dir::slot(chord[c]),
+                b: SlotSum::slot(chord[c]),
                 axis: axis2.clone(),
             }),
         ],

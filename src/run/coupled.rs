@@ -313,7 +313,7 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
             self.lattice
                 .map
                 .body_loads(&self.probe.q, &self.lattice.nodes, &loads.node_forces);
-        let wake = if cfg.wake_every > 0 && self.outputs % cfg.wake_every == 0 {
+        let wake = if cfg.wake_every > 0 && self.outputs.is_multiple_of(cfg.wake_every) {
             (0..aero.dims().len())
                 .filter_map(|s| aero.wake_snapshot(s))
                 .collect()
@@ -357,14 +357,14 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::Dir;
+    use crate::model::SlotSum;
 
     /// A non-finite node force is a typed aero error naming the node and the time,
     /// never a load handed to the structure.
     #[test]
     fn non_finite_load_is_a_typed_error() {
         let map = LatticeMap {
-            nodes: vec![Dir::default(), Dir::default()],
+            nodes: vec![SlotSum::default(), SlotSum::default()],
             owners: vec![vec![], vec![]],
             body_origins: vec![],
         };

@@ -68,7 +68,7 @@ impl Strategy for PrescribedStep<'_> {
     fn record(&mut self, _wall: f64) -> PrescribedRecord {
         let every = self.plan.case.aero.output.wake_every;
         let last = self.n + 1 == self.plan.steps;
-        let wake = if last || (every > 0 && self.n % every == 0) {
+        let wake = if last || (every > 0 && self.n.is_multiple_of(every)) {
             (0..self.aero.dims().len())
                 .filter_map(|s| self.aero.wake_snapshot(s))
                 .collect()

@@ -38,7 +38,7 @@ pub(crate) struct Schedule {
 
 impl Schedule {
     fn records(&self, k: usize) -> bool {
-        k % self.record_every.max(1) == 0 || k == self.times.len()
+        k.is_multiple_of(self.record_every.max(1)) || k == self.times.len()
     }
 }
 

@@ -7,12 +7,12 @@ use nalgebra::Vector3;
 /// Because natural coordinates make every geometric quantity linear in `q`, its
 /// derivatives are exact and cheap.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct Dir {
+pub struct SlotSum {
     /// `(coefficient, slot)` terms.
     pub terms: Vec<(f64, usize)>,
 }
 
-impl Dir {
+impl SlotSum {
     /// The slot itself.
     pub fn slot(s: usize) -> Self {
         Self {
@@ -60,7 +60,7 @@ impl Dir {
         }
     }
     /// `self + other`, with terms of the same slot merged and zero terms dropped.
-    pub fn plus(&self, other: &Dir) -> Self {
+    pub fn plus(&self, other: &SlotSum) -> Self {
         let mut terms: Vec<(f64, usize)> = Vec::new();
         for &(c, s) in self.terms.iter().chain(&other.terms) {
             match terms.iter_mut().find(|t| t.1 == s) {
