@@ -1,8 +1,8 @@
 //! The seed's wing with the UVLM riding on its bodies: the bundled coupled cases
 //! (cases/paper-wing-heave-ground.toml, -heave-free-air.toml, -gust.toml), shortened.
-use wingdyn::analysis::modes::{modes, ModalProjection};
 use wingdyn::case::{BackendConfig, Case};
 use wingdyn::coupling::Scheme;
+use wingdyn::formulation::modes::{modes, ModalProjection};
 use wingdyn::formulation::{FormulationKind, JointCoordinates};
 use wingdyn::model::Motion;
 use wingdyn::run::run_case;
@@ -524,4 +524,148 @@ fn coupled_case_bad_input() {
         e.contains("coupling.relaxation") && e.contains("1.5"),
         "{e}"
     );
+}
+
+fn mean_iterations(recs: &[Record]) -> f64 {
+    let its: Vec<f64> = recs
+        .iter()
+        .skip(1)
+        .map(|r| r.aero.as_ref().expect("coupled").sample.iterations as f64)
+        .collect();
+    its.iter().sum::<f64>() / its.len() as f64
+}
+
+/// Strong coupling with IQN-ILS (the default accelerator) and with Aitken's
+/// relaxation converge to the same fixed point of each step (both to the relative
+/// load residual 1e-6): lift and tip deflection of the bundled heave near the
+/// ground agree to 1e-5 relative over 1 s (ten times the convergence tolerance, the
+/// difference of two iterates each within it), and IQN-ILS takes fewer iterations
+/// (Degroote et al. 2009 report a factor of about two on fluid-structure problems).
+#[test]
+fn iqn_ils_and_aitken_reach_the_same_loads_and_iqn_iterates_less() {
+    use wingdyn::coupling::Accelerator;
+    let mut c = case("paper-wing-heave-ground");
+    c.solver.t_end = 1.0;
+    c.coupling.scheme = Scheme::Strong;
+    let with = |a: Accelerator| {
+        let mut c = c.clone();
+        c.coupling.accelerator = a;
+        run(&c)
+    };
+    let aitken = with(Accelerator::Aitken);
+    let iqn = with(Accelerator::IqnIls);
+    assert_eq!(aitken.len(), iqn.len());
+    let lift_scale = aitken.iter().map(|r| lift(r).abs()).fold(0.0, f64::max);
+    let tip_scale = aitken
+        .iter()
+        .map(|r| tip_deflection(r, &c).abs())
+        .fold(0.0, f64::max);
+    let (mut dl, mut dz) = (0.0f64, 0.0f64);
+    for (a, b) in aitken.iter().zip(&iqn) {
+        dl = dl.max((lift(a) - lift(b)).abs());
+        dz = dz.max((tip_deflection(a, &c) - tip_deflection(b, &c)).abs());
+    }
+    let (ma, mi) = (mean_iterations(&aitken), mean_iterations(&iqn));
+    println!(
+        "lift {:.2e} of {lift_scale:.3e} N, tip {:.2e} of {tip_scale:.3e} m; iterations per step: aitken {ma:.2}, iqn-ils {mi:.2}",
+        dl, dz
+    );
+    assert!(dl <= 1e-5 * lift_scale, "lift differs by {dl:e}");
+    assert!(dz <= 1e-5 * tip_scale, "tip differs by {dz:e}");
+    assert!(mi < ma, "iqn-ils {mi} vs aitken {ma} iterations per step");
+}
+
+/// Maximum twist (the torsion joint angles, rad) over the records in `[from, to)`.
+fn max_twist(recs: &[Record], from: usize, to: usize) -> f64 {
+    recs[from..to]
+        .iter()
+        .flat_map(|r| r.angles.iter().skip(1).step_by(2))
+        .fold(0.0f64, |a, v| a.max(v.abs()))
+}
+
+/// Run a coupled case through the plan, keeping its records and warnings.
+fn run_plan(c: &Case) -> (Vec<Record>, Vec<String>) {
+    let plan = wingdyn::case::Plan::from_case(c).expect("plan");
+    let mut recs = Vec::new();
+    let ended = wingdyn::run::run(&plan, &mut recs);
+    assert!(ended.stop.completed(), "{}", ended.stop);
+    (recs, ended.summary.warnings)
+}
+
+/// The Goland-type wing at 140 m/s (cases/goland-wing.toml), 0.5 s. The aero step's
+/// Nyquist frequency, 153 Hz, lies below 23 structural modes. Loose coupling's held
+/// load feeds them energy: the twist grows (measured: 0.15 deg in the first half, 0.68
+/// deg in the second), the interface residual stays above 10 %, and the guard warns
+/// once, naming the Nyquist frequency and the remedy. Strongly coupled, the same wing
+/// stays bounded (0.16 / 0.18 deg); `auto` switches to strong coupling when the guard
+/// trips and stays bounded as well. The numerical growth is the one the issue
+/// reported for a Goland-type wing at this resolution (a twist oscillation of the
+/// high modes); the bounds below are half the measured growth and 1.5 x the
+/// measured strongly coupled amplitude.
+#[test]
+fn the_guard_catches_loose_coupling_feeding_high_modes() {
+    let mut c = case("goland-wing");
+    c.coupling.scheme = Scheme::Loose;
+    let (loose, warnings) = run_plan(&c);
+    let n = loose.len();
+    let (first, second) = (max_twist(&loose, 0, n / 2), max_twist(&loose, n / 2, n));
+    println!(
+        "loose: twist {:.3} / {:.3} deg; {warnings:?}",
+        first.to_degrees(),
+        second.to_degrees()
+    );
+    assert!(second > 2.0 * first, "loose: {first:e} then {second:e} rad");
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    for w in [
+        "Nyquist frequency 1/(2 dt) = 153.1 Hz",
+        "coupling.scheme = \"strong\"",
+    ] {
+        assert!(warnings[0].contains(w), "{}", warnings[0]);
+    }
+    c.coupling.scheme = Scheme::Strong;
+    let (strong, quiet) = run_plan(&c);
+    assert!(quiet.is_empty(), "{quiet:?}");
+    let strong_second = max_twist(&strong, n / 2, n);
+    c.coupling.scheme = Scheme::Auto;
+    let (auto, switched) = run_plan(&c);
+    let auto_second = max_twist(&auto, n / 2, n);
+    println!(
+        "strong: {:.3} deg, auto: {:.3} deg in the second half",
+        strong_second.to_degrees(),
+        auto_second.to_degrees()
+    );
+    assert!(
+        strong_second < 1.5 * max_twist(&strong, 0, n / 2),
+        "strong grows"
+    );
+    assert!(
+        auto_second < 1.5 * strong_second,
+        "auto: {auto_second:e} rad"
+    );
+    assert_eq!(switched.len(), 1);
+    assert!(
+        switched[0].contains("strong coupling from here on"),
+        "{}",
+        switched[0]
+    );
+    let last = auto.last().and_then(|r| r.aero.as_ref()).expect("coupled");
+    assert!(last.sample.iterations > 1, "auto ends strongly coupled");
+}
+
+/// Below flutter and on the bundled cases the guard stays quiet: the paper wing's
+/// heave and gust (loose, extrapolated) keep the interface residual below 7 %
+/// (measured maxima 7.0e-2 and 6.2e-2), under the default threshold of 10 %.
+#[test]
+fn the_guard_is_quiet_on_the_bundled_loose_cases() {
+    for name in ["paper-wing-heave-ground", "paper-wing-gust"] {
+        let mut c = case(name);
+        c.solver.t_end = 2.0;
+        let (recs, warnings) = run_plan(&c);
+        assert!(warnings.is_empty(), "{name}: {warnings:?}");
+        let worst = recs
+            .iter()
+            .filter_map(|r| r.aero.as_ref().map(|a| a.sample.residual))
+            .fold(0.0, f64::max);
+        assert!(worst > 0.0 && worst < 0.1, "{name}: residual {worst}");
+    }
 }

@@ -2,7 +2,7 @@
 use approx::assert_relative_eq;
 use faer::Mat;
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use wingdyn::analysis::modes::modes;
+use wingdyn::formulation::modes::modes;
 use wingdyn::formulation::{Index1, JointCoordinates, Structural};
 use wingdyn::model::wing::{build_chain, uniform_cantilever};
 use wingdyn::model::{Body, SlotKind};

@@ -2,8 +2,8 @@
 //! kind, joint-coordinate kinematics, and closed-form anchors for springs, sliders,
 //! pendulums and time-dependent loads.
 use faer::Mat;
-use wingdyn::analysis::modes::modes;
 use wingdyn::case::{BackendConfig, Case};
+use wingdyn::formulation::modes::modes;
 use wingdyn::formulation::{FormulationKind, JointCoordinates};
 use wingdyn::model::Model;
 use wingdyn::run::run_case;

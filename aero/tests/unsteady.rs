@@ -528,3 +528,37 @@ fn trial_steps_do_not_advance_the_solver() {
         assert_eq!(a.stats().steps, n + 1);
     }
 }
+
+#[test]
+fn a_step_takes_over_the_trial_solve_of_the_same_lattice() {
+    // The converged iterate of a strongly coupled step: `step` with the inputs of the
+    // last trial reuses its solve instead of repeating it, and gives exactly the loads,
+    // circulations and wake a solver that only stepped gives; with other inputs it
+    // solves again.
+    let cfg = heave_cfg(0.3, 0.05, WakeConfig::default(), 0.5);
+    let mesh = build_mesh(&cfg).unwrap();
+    let motion = wingdyn_aero::motion::RigidMotion::new(
+        &cfg.motion,
+        U,
+        cfg.ref_chord(),
+        wingdyn_aero::geometry::root_pitch_point(&cfg),
+    );
+    let mut a = UvlmSolver::from_config(&cfg).unwrap();
+    let mut b = UvlmSolver::from_config(&cfg).unwrap();
+    let dt = a.dt();
+    for n in 0..10 {
+        let t = n as f64 * dt;
+        let (nodes, vel) = motion.apply(&mesh.nodes, t);
+        let (other, _) = motion.apply(&mesh.nodes, t + 0.3 * dt);
+        if n % 2 == 0 {
+            a.trial_step(t, &nodes, &vel).unwrap();
+        } else {
+            // The last trial is of another lattice: no reuse.
+            a.trial_step(t, &other, &vel).unwrap();
+        }
+        let la = a.step(t, &nodes, &vel).unwrap();
+        let lb = b.step(t, &nodes, &vel).unwrap();
+        assert_eq!(la, lb, "step {n}");
+        assert_eq!(a.wake_snapshot(0), b.wake_snapshot(0), "step {n}");
+    }
+}

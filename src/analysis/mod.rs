@@ -1,4 +1,2 @@
-//! Analyses over the model and over runs: linear modes about the static
-//! equilibrium, and the comparison of every formulation x backend pair on a case.
+//! Analyses over runs: the comparison of every formulation x backend pair on a case.
 pub mod compare;
-pub mod modes;

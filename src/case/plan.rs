@@ -7,7 +7,8 @@ use wingdyn_aero::motion::RigidMotion;
 use wingdyn_aero::{time_grid, AeroConfig, AeroError, UvlmSolver};
 
 use super::{AeroCase, Case, CaseError, CaseFile, OutputFileConfig, Start};
-use crate::coupling::{aero_steps, LatticeMap};
+use crate::coupling::{aero_steps, LatticeMap, Nyquist};
+use crate::formulation::modes::modes;
 use crate::model::{Model, ModelError};
 
 /// Everything a run needs, validated and built.
@@ -58,6 +59,9 @@ pub struct CoupledAeroPlan {
     pub steps: usize,
     /// A record every this many aero steps.
     pub output_every: usize,
+    /// The structural modes above the aero step's Nyquist frequency (empty where
+    /// the model has no joint-coordinate linearization: closed loops, drives).
+    pub nyquist: Nyquist,
 }
 
 /// An aerodynamics-only plan.
@@ -162,7 +166,7 @@ fn structure_kind(case: Case) -> Result<PlanKind, CaseError> {
     }
     let start = Start::new(&case, &model, f)?;
     let aero = match placed {
-        Some(config) => Some(CoupledAeroPlan::build(&case, &model, config)?),
+        Some(config) => Some(CoupledAeroPlan::build(&case, &model, &start, config)?),
         None => None,
     };
     let structure = Box::new(StructurePlan {
@@ -178,7 +182,12 @@ fn structure_kind(case: Case) -> Result<PlanKind, CaseError> {
 }
 
 impl CoupledAeroPlan {
-    fn build(case: &Case, model: &Model, config: AeroConfig) -> Result<Self, CaseError> {
+    fn build(
+        case: &Case,
+        model: &Model,
+        start: &Start,
+        config: AeroConfig,
+    ) -> Result<Self, CaseError> {
         let mesh = build_mesh(&config).map_err(aero_err)?;
         let map = LatticeMap::new(model, &case.span_stations(), &mesh.nodes)?;
         let uvlm = UvlmSolver::from_config(&config).map_err(aero_err)?;
@@ -186,6 +195,14 @@ impl CoupledAeroPlan {
         let dt = uvlm.dt();
         let steps = aero_steps(case.solver.t_end, dt, "solver.t_end")?;
         let output_every = (case.solver.output_dt / dt).round().max(1.0) as usize;
+        // Every mode of the linearization, for the guard's message.
+        let frequencies = match start.joint.clone() {
+            // A model without a static equilibrium runs without the figure.
+            Some(mut jc) if model.ndof() > 0 => modes(&mut jc, model.ndof())
+                .map(|m| m.frequencies_hz)
+                .unwrap_or_default(),
+            _ => Vec::new(),
+        };
         Ok(Self {
             config,
             uvlm,
@@ -193,6 +210,7 @@ impl CoupledAeroPlan {
             dt,
             steps,
             output_every,
+            nyquist: Nyquist::new(dt, &frequencies),
         })
     }
 }

@@ -98,5 +98,15 @@ fn structure(plan: &Plan, s: &StructurePlan) {
                 .as_ref()
                 .map_or_else(|| "none".to_string(), |g| format!("{} m below", g.height))
         );
+        let ny = &ap.nyquist;
+        if !ny.modes_above.is_empty() {
+            let list: Vec<String> = ny.modes_above.iter().map(|f| format!("{f:.1}")).collect();
+            out!(
+                "  {} structural modes above the aero step's Nyquist frequency {:.1} Hz: {} Hz (the coupling guard watches them)",
+                ny.modes_above.len(),
+                ny.frequency,
+                list.join(", ")
+            );
+        }
     }
 }

@@ -37,6 +37,7 @@ struct Cli {
 enum CouplingArg {
     Loose,
     Strong,
+    Auto,
 }
 
 /// The formulation names of case files and output (`index1` / `index3` also
@@ -174,6 +175,7 @@ fn overrides(
         coupling: coupling.map(|c| match c {
             CouplingArg::Loose => Scheme::Loose,
             CouplingArg::Strong => Scheme::Strong,
+            CouplingArg::Auto => Scheme::Auto,
         }),
     })
 }

@@ -1,6 +1,6 @@
 //! `wingdyn modes`: natural frequencies and mode shapes about the static
 //! equilibrium, as a table, JSON or an HDF5 file.
-use wingdyn::analysis::modes;
+use wingdyn::formulation::modes;
 use wingdyn::formulation::JointCoordinates;
 
 use super::Failure;

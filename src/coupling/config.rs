@@ -13,6 +13,20 @@ pub enum Scheme {
     Loose,
     /// Sub-iterations of each step until the loads converge.
     Strong,
+    /// Loose until the guard trips (docs/coupling.md), strong from then on.
+    Auto,
+}
+
+/// How strong coupling updates the loads between its iterations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Accelerator {
+    /// Interface quasi-Newton, inverse Jacobian from least squares, with the secant
+    /// pairs of the last `coupling.reuse` steps ([`super::Iqn`]).
+    #[default]
+    IqnIls,
+    /// Aitken's dynamic relaxation ([`super::Aitken`]).
+    Aitken,
 }
 
 /// The `[coupling]` table of a coupled case (docs/cases.md).
@@ -33,9 +47,20 @@ pub struct CouplingConfig {
     /// Strong coupling: iterations allowed per step.
     #[serde(default = "default_iterations")]
     pub max_iterations: usize,
-    /// Strong coupling: first relaxation factor of Aitken's method, in (0, 1].
+    /// Strong coupling: how the loads are updated between iterations.
+    #[serde(default)]
+    pub accelerator: Accelerator,
+    /// Strong coupling, IQN-ILS: earlier time steps whose secant pairs are reused.
+    #[serde(default = "default_reuse")]
+    pub reuse: usize,
+    /// Strong coupling: relaxation factor of the first iteration (Aitken: of each
+    /// step's first update; IQN-ILS: while it has no secant pairs), in (0, 1].
     #[serde(default = "default_relaxation")]
     pub relaxation: f64,
+    /// The guard's threshold on the relative interface residual: it warns when the
+    /// residual stays above it (0: no guard).
+    #[serde(default = "default_guard")]
+    pub guard_residual: f64,
     /// Apply the air loads to the structure (false: the lattice rides along and the
     /// loads are computed and recorded, but the structure does not feel them).
     #[serde(default = "yes")]
@@ -60,6 +85,12 @@ fn default_tolerance() -> f64 {
 fn default_iterations() -> usize {
     30
 }
+fn default_guard() -> f64 {
+    0.1
+}
+fn default_reuse() -> usize {
+    8
+}
 fn default_relaxation() -> f64 {
     0.5
 }
@@ -80,7 +111,10 @@ impl Default for CouplingConfig {
             extrapolate: false,
             tolerance: default_tolerance(),
             max_iterations: default_iterations(),
+            accelerator: Accelerator::default(),
+            reuse: default_reuse(),
             relaxation: default_relaxation(),
+            guard_residual: default_guard(),
             apply_loads: true,
             modes: default_modes(),
             wake_every: 1,
@@ -97,6 +131,13 @@ impl CouplingConfig {
                 "coupling.tolerance",
                 self.tolerance,
                 "a finite number > 0",
+            ));
+        }
+        if !(self.guard_residual.is_finite() && self.guard_residual >= 0.0) {
+            return Err(ModelError::invalid(
+                "coupling.guard_residual",
+                self.guard_residual,
+                "a finite number >= 0 (0: no guard)",
             ));
         }
         if self.max_iterations == 0 {

@@ -12,6 +12,7 @@ mod dae;
 mod index1;
 mod joint;
 pub mod kinematics;
+pub mod modes;
 pub mod statics;
 
 pub use dae::{Ggl, Index3};

@@ -9,9 +9,9 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use wingdyn_aero::AeroHistory;
 
 use super::aero_file::write_history;
-use super::writer::{set_num_attr, H5Writer};
-use crate::analysis::modes::{modes, ModalProjection};
+use super::writer::{set_num_attr, set_text_attr, H5Writer};
 use crate::case::{Plan, PlanKind, PrescribedPlan, StructurePlan};
+use crate::formulation::modes::{modes, ModalProjection};
 use crate::formulation::JointCoordinates;
 use crate::run::{run, run_prescribed, Ended, PrescribedRecord, Sink};
 
@@ -50,6 +50,13 @@ impl<R, W: Sink<R>> Sink<R> for Live<'_, W> {
         if let Some(b) = &self.bar {
             b.set_position((t * 1e3).round() as u64);
             b.set_message(format!("t = {t:.3} s, {steps} steps"));
+        }
+    }
+
+    fn warn(&mut self, message: &str) {
+        match &self.bar {
+            Some(b) => b.println(format!("warning: {message}")),
+            None => eprintln!("warning: {message}"),
         }
     }
 
@@ -114,6 +121,10 @@ fn run_structure_file(
     let ended = run(plan, &mut live);
     if let Some(b) = &live.bar {
         b.finish_and_clear();
+    }
+    if !ended.summary.warnings.is_empty() {
+        let g = w.file().group("diagnostics")?;
+        set_text_attr(&g, "warnings", &ended.summary.warnings.join("\n"))?;
     }
     w.finish(
         ended.stop.status(),

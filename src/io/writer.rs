@@ -6,7 +6,7 @@ use hdf5::types::VarLenUnicode;
 use hdf5::{File, Group};
 use ndarray::{s, Array2};
 
-use crate::analysis::modes::{ModalProjection, Modes};
+use crate::formulation::modes::{ModalProjection, Modes};
 use crate::run::{AeroRecord, AeroSample, Record, Sink};
 use wingdyn_solver::Stats;
 

@@ -10,8 +10,8 @@
 //!   load's value at mid-step to second order);
 //! - strong coupling holds the trapezoidal mean `(F_n + F_n+1) / 2`, where `F_n+1`
 //!   are the loads of the lattice at the step's end (`UvlmSolver::trial_step`): a
-//!   fixed point, iterated from the extrapolated guess with Aitken's dynamic
-//!   relaxation until the relative change of the loads is below the tolerance
+//!   fixed point, iterated from the extrapolated guess with an accelerator (IQN-ILS
+//!   by default, or Aitken's dynamic relaxation; `coupling::accelerate`) until the relative change of the loads is below the tolerance
 //!   (non-convergence is [`RunError::Coupling`]).
 //!
 //! The air loads are constant over each step, so their work on the structure is
@@ -24,7 +24,9 @@ use super::error::AeroFailure;
 use super::run_loop::Strategy;
 use super::structural::{advance_structure, StructureProbe};
 use super::{AeroRecord, AeroSample, Record, RunError};
-use crate::coupling::{CouplingConfig, LatticeMap, Scheme};
+use crate::coupling::{
+    Accelerator, Aitken, CouplingConfig, Guard, Iqn, LatticeMap, Nyquist, Scheme,
+};
 use crate::formulation::Structural;
 
 /// The lattice on the structure at the last pose.
@@ -67,10 +69,6 @@ fn norm(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 fn aero_err(t: f64, source: AeroError) -> RunError {
     RunError::Aero(AeroFailure { t, source })
 }
@@ -97,6 +95,16 @@ pub(crate) struct CoupledStep<'a, P: Structural, S: Stepper<P>> {
     residual: f64,
     /// Records made (for `coupling.wake_every`).
     outputs: usize,
+    /// The strong coupling's load update.
+    accelerator: Accelerate,
+    /// The end-of-step loads the last step assumed (for the interface residual).
+    assumed: Vec<f64>,
+    /// Watches the interface residual.
+    guard: Guard,
+    /// `auto` coupling after the guard tripped: strong from then on.
+    switched: bool,
+    /// Warnings not yet taken by the run loop.
+    warnings: Vec<String>,
     _problem: std::marker::PhantomData<P>,
 }
 
@@ -108,6 +116,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         mut aero: UvlmSolver,
         map: &'a LatticeMap,
         cfg: &'a CouplingConfig,
+        nyquist: Nyquist,
     ) -> Result<Self, RunError> {
         let mut probe = StructureProbe::new(stepper.problem());
         let n = probe.q.len();
@@ -146,6 +155,11 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             iterations: 1,
             residual: 0.0,
             outputs: 0,
+            accelerator: Accelerate::new(cfg),
+            assumed: Vec::new(),
+            guard: Guard::new(cfg.guard_residual, nyquist),
+            switched: false,
+            warnings: Vec::new(),
             _problem: std::marker::PhantomData,
         })
     }
@@ -170,15 +184,30 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
                 .external
                 .copy_from_slice(&self.held);
         }
+        // The load is a small change for the step-size control (it follows the
+        // structure's motion over one aero step): the integrator keeps its step size
+        // rather than starting again from a first-step guess.
         if !first {
-            self.stepper.reset(t, y_start)?;
+            self.stepper.rewind(t, y_start)?;
         } else if changed {
-            self.stepper.restart()?;
+            self.stepper.inputs_changed()?;
         }
         advance_structure(&mut self.stepper, t_next, breaks)?;
         self.probe.pose(&mut self.stepper);
         self.lattice.carry(&self.probe.q, &self.probe.qd);
         Ok(())
+    }
+
+    /// Feed the step's interface residual to the guard; `auto` coupling turns strong
+    /// when it trips.
+    fn watch(&mut self, t: f64) {
+        if let Some(mut w) = self.guard.observe(t, self.residual) {
+            if self.cfg.scheme == Scheme::Auto {
+                self.switched = true;
+                w.push_str("; coupling = \"auto\": strong coupling from here on");
+            }
+            self.warnings.push(w);
+        }
     }
 
     /// Loose coupling: hold the loads of the step's start (or their extrapolation to
@@ -199,13 +228,19 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
                 .collect(),
             _ => self.f_now.clone(),
         };
+        // The end-of-step loads a hold implies: the trapezoidal rule's F_n+1.
+        self.assumed = hold
+            .iter()
+            .zip(&self.f_now)
+            .map(|(h, f)| 2.0 * h - f)
+            .collect();
         self.hold_and_advance(&hold, (t, y_start), t_next, breaks, true)?;
-        (self.iterations, self.residual) = (1, 0.0);
+        self.iterations = 1;
         Ok(())
     }
 
     /// Strong coupling: iterate the trapezoidal hold to a fixed point of the
-    /// end-of-step loads, with Aitken's dynamic relaxation.
+    /// end-of-step loads, updated between iterations by the accelerator.
     fn strong(
         &mut self,
         t: f64,
@@ -224,8 +259,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
                 .collect(),
             None => self.f_now.clone(),
         };
-        let mut omega = cfg.relaxation;
-        let mut r_old: Option<Vec<f64>> = None;
+        self.accelerator.next_step();
         let mut it = 0;
         loop {
             it += 1;
@@ -245,6 +279,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             let rel = norm(&r) / norm(&f_new).max(f64::MIN_POSITIVE);
             if rel <= cfg.tolerance || !cfg.apply_loads {
                 (self.iterations, self.residual) = (it, rel);
+                self.assumed.clear();
                 return Ok(());
             }
             if it >= cfg.max_iterations || !rel.is_finite() {
@@ -255,17 +290,36 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
                     tolerance: cfg.tolerance,
                 });
             }
-            if let Some(ro) = &r_old {
-                let dr: Vec<f64> = r.iter().zip(ro).map(|(a, b)| a - b).collect();
-                let den = dot(&dr, &dr);
-                if den > 0.0 {
-                    omega = -omega * dot(ro, &dr) / den;
-                }
-            }
-            for (gi, ri) in g.iter_mut().zip(&r) {
-                *gi += omega * ri;
-            }
-            r_old = Some(r);
+            g = self.accelerator.next(&g, &f_new);
+        }
+    }
+}
+
+/// The accelerator of a strongly coupled step.
+enum Accelerate {
+    Iqn(Iqn),
+    Aitken(Aitken),
+}
+
+impl Accelerate {
+    fn new(cfg: &CouplingConfig) -> Self {
+        match cfg.accelerator {
+            Accelerator::IqnIls => Self::Iqn(Iqn::new(cfg.relaxation, cfg.reuse)),
+            Accelerator::Aitken => Self::Aitken(Aitken::new(cfg.relaxation)),
+        }
+    }
+
+    fn next_step(&mut self) {
+        match self {
+            Self::Iqn(a) => a.next_step(),
+            Self::Aitken(a) => a.next_step(),
+        }
+    }
+
+    fn next(&mut self, x: &[f64], x_out: &[f64]) -> Vec<f64> {
+        match self {
+            Self::Iqn(a) => a.next(x, x_out),
+            Self::Aitken(a) => a.next(x, x_out),
         }
     }
 }
@@ -281,9 +335,13 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
         let t = self.stepper.t();
         let q_start = self.probe.q.clone();
         let y_start = self.stepper.y().to_vec();
-        match self.cfg.scheme {
-            Scheme::Loose => self.loose(t, &y_start, t_next, breaks)?,
-            Scheme::Strong => self.strong(t, &y_start, t_next, breaks)?,
+        match (self.cfg.scheme, self.switched) {
+            (Scheme::Loose, _) | (Scheme::Auto, false) => {
+                self.loose(t, &y_start, t_next, breaks)?
+            }
+            (Scheme::Strong, _) | (Scheme::Auto, true) => {
+                self.strong(t, &y_start, t_next, breaks)?
+            }
         }
         // Work of the held load over the step, exact for a constant force.
         self.work += self
@@ -298,6 +356,15 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
             .step(t_next, &self.lattice.nodes, &self.lattice.vel)
             .map_err(|e| aero_err(t_next, e))?;
         let f_next = self.lattice.generalized(t_next, &loads)?;
+        if !self.assumed.is_empty() {
+            let r: Vec<f64> = f_next
+                .iter()
+                .zip(&self.assumed)
+                .map(|(a, b)| a - b)
+                .collect();
+            self.residual = norm(&r) / norm(&f_next).max(f64::MIN_POSITIVE);
+        }
+        self.watch(t_next);
         self.f_prev = Some(std::mem::replace(&mut self.f_now, f_next));
         self.loads = loads;
         Ok(())
@@ -305,6 +372,10 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
 
     fn sample(&mut self) {
         self.probe.sample(self.stepper.problem(), self.stepper.t());
+    }
+
+    fn take_warnings(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.warnings)
     }
 
     fn record(&mut self, wall: f64) -> Record {

@@ -162,7 +162,13 @@ pub fn run_coupled_problem<P: Structural, M: Method>(
             .collect(),
         record_every: aero.output_every,
     };
-    match CoupledStep::new(stepper, aero.uvlm.clone(), &aero.map, config) {
+    match CoupledStep::new(
+        stepper,
+        aero.uvlm.clone(),
+        &aero.map,
+        config,
+        aero.nyquist.clone(),
+    ) {
         Ok(mut step) => drive(&mut step, &schedule, &breaks, sink, start),
         Err(error) => Ended {
             stop: StopReason::Failed { t: 0.0, error },

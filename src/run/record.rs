@@ -93,6 +93,9 @@ pub trait Sink<R = Record> {
     /// structural run, aero steps otherwise); for progress display.
     fn progress(&mut self, _t: f64, _steps: usize) {}
 
+    /// A warning the run raised (once each): the figures and the remedy.
+    fn warn(&mut self, _message: &str) {}
+
     /// Whether the run should stop after the current step (an interrupt).
     fn stop_requested(&self) -> bool {
         false
@@ -115,6 +118,8 @@ pub struct Summary {
     pub wall: f64,
     /// Number of records.
     pub records: usize,
+    /// Warnings the run raised, in order.
+    pub warnings: Vec<String>,
 }
 
 /// One step of an aerodynamics-only run: the loads of the rigid surface at `t`.

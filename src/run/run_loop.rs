@@ -24,6 +24,10 @@ pub(crate) trait Strategy {
     fn record(&mut self, wall: f64) -> Self::Record;
     /// Integrator statistics so far.
     fn stats(&self) -> Stats;
+    /// Warnings raised since the last call (each is raised once per run).
+    fn take_warnings(&mut self) -> Vec<String> {
+        Vec::new()
+    }
 }
 
 /// The step times of a run after its start, and which of them are recorded.
@@ -52,7 +56,15 @@ pub(crate) fn drive<S: Strategy>(
     start: Instant,
 ) -> Ended {
     let mut records = 0;
-    let outcome = walk(strategy, schedule, breaks, sink, start, &mut records);
+    let mut warnings = Vec::new();
+    let outcome = walk(
+        strategy,
+        schedule,
+        breaks,
+        sink,
+        start,
+        (&mut records, &mut warnings),
+    );
     let t = strategy.t();
     let stop = match outcome {
         Ok(true) => StopReason::Completed {
@@ -67,6 +79,7 @@ pub(crate) fn drive<S: Strategy>(
             stats: strategy.stats(),
             wall: start.elapsed().as_secs_f64(),
             records,
+            warnings,
         },
     }
 }
@@ -78,7 +91,7 @@ fn walk<S: Strategy>(
     breaks: &[f64],
     sink: &mut dyn Sink<S::Record>,
     start: Instant,
-    records: &mut usize,
+    (records, warnings): (&mut usize, &mut Vec<String>),
 ) -> Result<bool, RunError> {
     let n = schedule.times.len();
     let mut next_break = 0;
@@ -90,6 +103,10 @@ fn walk<S: Strategy>(
                 next_break += 1;
             }
             strategy.advance(t_next, &breaks[first..next_break])?;
+        }
+        for w in strategy.take_warnings() {
+            sink.warn(&w);
+            warnings.push(w);
         }
         strategy.sample();
         let t = strategy.t();

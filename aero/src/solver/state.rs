@@ -3,8 +3,8 @@
 
 use crate::error::AeroError;
 use crate::kernels::Core;
-use crate::lattice::{Mirrors, SurfaceDims};
-use crate::loads::LoadRefs;
+use crate::lattice::{Mirrors, PanelGeometry, SurfaceDims};
+use crate::loads::{LoadRefs, StepLoads};
 use crate::validate::check_pos;
 use crate::wake::{Wake, WakeSnapshot};
 
@@ -47,6 +47,20 @@ pub struct UvlmSolver {
     pub(super) lu: Option<LuCache>,
     pub(super) age: AgeCache,
     pub(super) stats: SolverStats,
+    /// The last trial solve, which `step` takes over when called with the same
+    /// inputs (the converged iterate of a strongly coupled step).
+    pub(super) last_trial: Option<Trial>,
+}
+
+/// A solve at `t` for a lattice, kept for `step`.
+#[derive(Debug, Clone)]
+pub(super) struct Trial {
+    pub(super) t: f64,
+    pub(super) nodes: Vec<[f64; 3]>,
+    pub(super) node_vel: Vec<[f64; 3]>,
+    pub(super) geom: PanelGeometry,
+    pub(super) gamma: Vec<f64>,
+    pub(super) loads: StepLoads,
 }
 
 impl UvlmSolver {
@@ -88,6 +102,7 @@ impl UvlmSolver {
             t_prev: None,
             lu: None,
             stats: SolverStats::default(),
+            last_trial: None,
         })
     }
 

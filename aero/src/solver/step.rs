@@ -14,7 +14,7 @@ use crate::loads::{compute_loads, StepLoads};
 
 use super::caches::LuCache;
 use super::caches::Wash;
-use super::state::UvlmSolver;
+use super::state::{Trial, UvlmSolver};
 
 impl UvlmSolver {
     /// Advance one step at time `t`: the lattice is at `nodes` moving with `node_vel`
@@ -31,7 +31,14 @@ impl UvlmSolver {
         nodes: &[[f64; 3]],
         node_vel: &[[f64; 3]],
     ) -> Result<StepLoads, AeroError> {
-        let (geom, gamma, loads) = self.solve_at(t, nodes, node_vel)?;
+        // The converged iterate of a strongly coupled step was solved already: the
+        // same inputs give the same solve.
+        let (geom, gamma, loads) = match self.last_trial.take() {
+            Some(tr) if tr.t == t && tr.nodes == nodes && tr.node_vel == node_vel => {
+                (tr.geom, tr.gamma, tr.loads)
+            }
+            _ => self.solve_at(t, nodes, node_vel)?,
+        };
         self.advance_wake(&geom, &gamma, t)?;
         self.gamma_prev2 = self.gamma_prev.take();
         self.gamma_prev = Some(gamma);
@@ -50,7 +57,16 @@ impl UvlmSolver {
         nodes: &[[f64; 3]],
         node_vel: &[[f64; 3]],
     ) -> Result<StepLoads, AeroError> {
-        self.solve_at(t, nodes, node_vel).map(|(_, _, loads)| loads)
+        let (geom, gamma, loads) = self.solve_at(t, nodes, node_vel)?;
+        self.last_trial = Some(Trial {
+            t,
+            nodes: nodes.to_vec(),
+            node_vel: node_vel.to_vec(),
+            geom,
+            gamma,
+            loads: loads.clone(),
+        });
+        Ok(loads)
     }
 
     /// Geometry, circulations and loads at `t` (the state is not advanced; only the

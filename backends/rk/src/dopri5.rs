@@ -441,6 +441,26 @@ impl<P: Problem> Stepper<P> for Dopri5Stepper<P> {
         self.restart()
     }
 
+    /// The first stage of the next step (FSAL) from the new inputs; the step size
+    /// and the controller's memory stay.
+    fn inputs_changed(&mut self) -> Result<(), SolverError> {
+        let t = self.t;
+        self.stats.rhs_evals += 1;
+        self.problem
+            .rhs(t, &self.y, &mut self.k1)
+            .map_err(|source| SolverError::Problem { t, source })?;
+        check_finite(t, &self.k1)?;
+        self.t_prev = t;
+        Ok(())
+    }
+
+    fn rewind(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+        check_time("t", t)?;
+        replace_state(t, &mut self.y, y)?;
+        self.t = t;
+        self.inputs_changed()
+    }
+
     fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
         check_time("t", t)?;
         self.t = t;

@@ -332,3 +332,75 @@ fn dopri5_continuous_extension_is_fourth_order() {
     let p = fitted_order(&hs, &errs);
     assert!((p - 5.0).abs() < 0.3, "dense output local order {p}");
 }
+
+/// A stiff-ish oscillator x'' = -w^2 x + f driven by a load `f` held constant over
+/// each of many short intervals, the way a coupled run holds its air load over each
+/// aero step: `f = sin(t)` sampled at the start of every interval of 0.01 s.
+struct HeldLoad {
+    w: f64,
+    f: f64,
+}
+impl Problem for HeldLoad {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn form(&self) -> Form {
+        Form::Explicit
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        f[0] = y[1];
+        f[1] = -self.w * self.w * y[0] + self.f;
+        Ok(())
+    }
+}
+
+/// Run `HeldLoad` through 200 load changes, telling the stepper of each change with
+/// `restart` or with `inputs_changed`.
+fn held_load_run(soft: bool) -> (Vec<f64>, wingdyn_solver::Stats) {
+    let m = Dopri5::new(1e-8, 1e-10);
+    let mut s = m
+        .init(HeldLoad { w: 60.0, f: 0.0 }, 0.0, &[0.0, 0.0])
+        .expect("init");
+    for k in 0..200 {
+        let t = k as f64 * 0.01;
+        s.problem_mut().f = t.sin();
+        if soft {
+            s.inputs_changed().expect("inputs changed");
+        } else {
+            s.restart().expect("restart");
+        }
+        s.advance_to(t + 0.01).expect("advance");
+    }
+    (s.y().to_vec(), s.stats())
+}
+
+/// `inputs_changed` keeps Dopri5's step size across a change of the inputs (a held
+/// load), where `restart` estimates a first step again (Hairer, Norsett & Wanner's
+/// starting-step algorithm, one extra evaluation and a fresh controller memory): the
+/// same solution to the tolerance (the problems are identical; only the step
+/// sequences differ, each error-controlled at rtol 1e-8, so they agree to a small
+/// multiple of the tolerance on a state of size 4e-4) with at least one evaluation
+/// fewer per change and no restart counted.
+#[test]
+fn inputs_changed_keeps_the_step_size() {
+    let (y_hard, hard) = held_load_run(false);
+    let (y_soft, soft) = held_load_run(true);
+    let scale = y_hard.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let diff = y_hard
+        .iter()
+        .zip(&y_soft)
+        .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+    println!(
+        "restart: {} steps, {} evaluations; inputs_changed: {} steps, {} evaluations; \
+         difference {diff:.2e} of {scale:.2e}",
+        hard.steps, hard.rhs_evals, soft.steps, soft.rhs_evals
+    );
+    assert!(diff <= 1e-5 * scale, "difference {diff:e} of {scale:e}");
+    assert!(
+        soft.rhs_evals + 200 <= hard.rhs_evals,
+        "{} evaluations with inputs_changed, {} with restart",
+        soft.rhs_evals,
+        hard.rhs_evals
+    );
+    assert_eq!((soft.restarts, hard.restarts), (0, 200));
+}

@@ -60,6 +60,20 @@ pub trait Stepper<P> {
     /// coupled step, which repeat a step from its start. Counters keep running.
     fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError>;
 
+    /// The inputs changed at the current time by an amount the step-size control can
+    /// absorb (the next aero step's load): continue from the current state, keeping
+    /// the step size and whatever history stays valid. By default a full
+    /// [`Stepper::restart`].
+    fn inputs_changed(&mut self) -> Result<(), SolverError> {
+        self.restart()
+    }
+
+    /// [`Stepper::reset`] to `(t, y)` keeping the step size (a repeated coupled step
+    /// starts as its first attempt did). By default a full reset.
+    fn rewind(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+        self.reset(t, y)
+    }
+
     /// Work counters since `init`.
     fn stats(&self) -> Stats;
 
