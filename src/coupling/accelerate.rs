@@ -118,7 +118,11 @@ fn least_squares<'a>(pairs: &[&'a Pair], r: &[f64]) -> Option<(Vec<f64>, Vec<&'a
             .map(|i| qr.thin_R()[(i, i)].abs())
             .collect();
         let largest = diag.iter().copied().fold(0.0, f64::max);
-        match diag.iter().position(|&d| !(d > FILTER * largest)) {
+        // A NaN diagonal counts as dependent too.
+        match diag
+            .iter()
+            .position(|&d| d.is_nan() || d <= FILTER * largest)
+        {
             // The first column that depends on the newer ones goes.
             Some(i) => {
                 kept.remove(i);
@@ -235,7 +239,7 @@ mod tests {
         let n = 6;
         let (a, b, _) = linear(n);
         let mut iqn = Iqn::new(0.5, 4);
-        let mut count = |iqn: &mut Iqn| {
+        let count = |iqn: &mut Iqn| {
             let mut x = vec![0.0; n];
             for k in 1..50 {
                 let out = apply(&a, &b, &x);
