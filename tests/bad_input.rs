@@ -484,3 +484,27 @@ fn system_bad_drives() {
         assert_mentions(&err, &[field, "cannot move", "each set once"]);
     }
 }
+
+/// Generalized-alpha needs a step in a structural case (a coupled one takes the aero
+/// step) and a spectral radius in [0, 1].
+#[test]
+fn generalized_alpha_options() {
+    let t = paper_text().replace(
+        "backend = { kind = \"dopri5\", rtol = 1e-8, atol = 1e-10 }",
+        "backend = { kind = \"generalized-alpha\" }",
+    );
+    assert_mentions(&error_of(&t), &["solver.backend.dt", "absent", "aero step"]);
+    let t = paper_text().replace(
+        "backend = { kind = \"dopri5\", rtol = 1e-8, atol = 1e-10 }",
+        "backend = { kind = \"generalized-alpha\", dt = 1e-3, rho_inf = 1.5 }",
+    );
+    assert_mentions(
+        &error_of(&t),
+        &["solver.backend.rho_inf", "1.5", "0 <= rho_inf <= 1"],
+    );
+    let t = paper_text().replace(
+        "backend = { kind = \"dopri5\", rtol = 1e-8, atol = 1e-10 }",
+        "backend = { kind = \"generalized-alpha\", dt = 1e-3, rtol = 1e-6 }",
+    );
+    assert_mentions(&error_of(&t), &["rtol"]);
+}

@@ -669,3 +669,47 @@ fn the_guard_is_quiet_on_the_bundled_loose_cases() {
         assert!(worst > 0.0 && worst < 0.1, "{name}: residual {worst}");
     }
 }
+
+/// The Goland-type wing at 140 m/s with the structure on generalized-alpha at the
+/// aero step (rho_inf = 0.5): one structural step per aero step where Dopri5 takes
+/// 162 loose and 672 strongly coupled (the highest mode is at 3.9 kHz), and the
+/// unresolved modes are damped by the method instead of fed by the held load:
+/// loosely coupled, the twist stays bounded (measured 0.147 / 0.128 deg in the two
+/// halves, against 0.15 / 0.68 deg with Dopri5) and the guard stays quiet; strongly
+/// coupled it is within 15 % of the Dopri5 strongly coupled twist (measured 0.162 vs
+/// 0.183 deg in the second half: the method's phase and damping errors at
+/// omega h = 0.29 on the torsion mode near flutter).
+#[test]
+fn generalized_alpha_at_the_aero_step_on_the_goland_wing() {
+    let mut c = case("goland-wing");
+    c.solver.backend = BackendConfig::GeneralizedAlpha {
+        dt: None,
+        rho_inf: 0.5,
+    };
+    c.coupling.scheme = Scheme::Loose;
+    let plan = wingdyn::case::Plan::from_case(&c).expect("plan");
+    let mut loose = Vec::new();
+    let ended = wingdyn::run::run(&plan, &mut loose);
+    assert!(ended.stop.completed(), "{}", ended.stop);
+    let n = loose.len();
+    assert_eq!(ended.summary.stats.steps, n - 1, "one step per aero step");
+    assert!(
+        ended.summary.warnings.is_empty(),
+        "{:?}",
+        ended.summary.warnings
+    );
+    let (first, second) = (max_twist(&loose, 0, n / 2), max_twist(&loose, n / 2, n));
+    assert!(second < 1.2 * first, "loose: {first:e} then {second:e} rad");
+    c.coupling.scheme = Scheme::Strong;
+    let (strong, _) = run_plan(&c);
+    let mut reference = case("goland-wing");
+    reference.coupling.scheme = Scheme::Strong;
+    let (dopri, _) = run_plan(&reference);
+    let (a, b) = (max_twist(&strong, n / 2, n), max_twist(&dopri, n / 2, n));
+    println!(
+        "twist, second half: generalized-alpha {:.4} deg, dopri5 {:.4} deg (strong)",
+        a.to_degrees(),
+        b.to_degrees()
+    );
+    assert!((a - b).abs() < 0.15 * b, "{a:e} vs {b:e} rad");
+}

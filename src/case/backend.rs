@@ -3,7 +3,7 @@
 //! file, so a backend is added here and nowhere else.
 use serde::{Deserialize, Serialize};
 use wingdyn_diffsol::{DiffsolBdf, DiffsolSdirk};
-use wingdyn_rk::{Dopri5, Rk4};
+use wingdyn_rk::{Dopri5, GeneralizedAlpha, Rk4};
 use wingdyn_solver::{Form, Method, SolverError, Tolerances};
 
 use crate::model::ModelError;
@@ -48,10 +48,25 @@ pub enum BackendConfig {
         /// Absolute tolerance.
         atol: f64,
     },
+    /// The implicit generalized-alpha method with a fixed step (ODE formulations):
+    /// for stiff structures, at the aero step of a coupled case.
+    GeneralizedAlpha {
+        /// Step (s); absent in a coupled case: the aero step.
+        #[serde(default)]
+        dt: Option<f64>,
+        /// Spectral radius at infinite frequency, in [0, 1] (1: no numerical
+        /// damping; smaller damps the modes the step cannot resolve).
+        #[serde(default = "default_rho_inf")]
+        rho_inf: f64,
+    },
 }
 
 fn five() -> u8 {
     5
+}
+
+fn default_rho_inf() -> f64 {
+    0.5
 }
 
 /// Step of RK4 when a command picks it without saying one (s).
@@ -60,7 +75,14 @@ pub const DEFAULT_RK4_DT: f64 = 1e-4;
 pub const DEFAULT_TOLERANCES: (f64, f64) = (1e-8, 1e-10);
 
 /// The backends by name, in the order tables list them.
-pub const BACKEND_NAMES: [&str; 5] = ["rk4", "dopri5", "ida", "diffsol-bdf", "diffsol-sdirk"];
+pub const BACKEND_NAMES: [&str; 6] = [
+    "rk4",
+    "dopri5",
+    "ida",
+    "diffsol-bdf",
+    "diffsol-sdirk",
+    "generalized-alpha",
+];
 
 /// Run a job with the [`Method`] a backend configuration builds.
 pub trait MethodJob {
@@ -75,7 +97,8 @@ pub trait MethodJob {
 
 impl BackendConfig {
     /// The backend called `name` (one of [`BACKEND_NAMES`]) with tolerances
-    /// `(rtol, atol)` or, for RK4, the step `rk4_dt`; other options at their defaults.
+    /// `(rtol, atol)` or, for RK4, the step `rk4_dt`; other options at their defaults
+    /// (generalized-alpha at the aero step of a coupled case).
     pub fn from_name(
         name: &str,
         (rtol, atol): (f64, f64),
@@ -91,6 +114,10 @@ impl BackendConfig {
             },
             "diffsol-bdf" => Self::DiffsolBdf { rtol, atol },
             "diffsol-sdirk" => Self::DiffsolSdirk { rtol, atol },
+            "generalized-alpha" => Self::GeneralizedAlpha {
+                dt: None,
+                rho_inf: default_rho_inf(),
+            },
             other => {
                 return Err(ModelError::invalid(
                     "backend",
@@ -101,11 +128,19 @@ impl BackendConfig {
         })
     }
 
-    /// Every backend at tolerances `(rtol, atol)` (RK4 at step `rk4_dt`).
-    pub fn all(tolerances: (f64, f64), rk4_dt: f64) -> Vec<Self> {
+    /// Every backend at tolerances `(rtol, atol)`, the fixed-step ones at step
+    /// `fixed_dt`.
+    pub fn all(tolerances: (f64, f64), fixed_dt: f64) -> Vec<Self> {
         BACKEND_NAMES
             .iter()
-            .filter_map(|n| Self::from_name(n, tolerances, rk4_dt).ok())
+            .filter_map(|n| Self::from_name(n, tolerances, fixed_dt).ok())
+            .map(|b| match b {
+                Self::GeneralizedAlpha { rho_inf, .. } => Self::GeneralizedAlpha {
+                    dt: Some(fixed_dt),
+                    rho_inf,
+                },
+                b => b,
+            })
             .collect()
     }
 
@@ -128,13 +163,14 @@ impl BackendConfig {
             Self::Ida { .. } => "ida",
             Self::DiffsolBdf { .. } => "diffsol-bdf",
             Self::DiffsolSdirk { .. } => "diffsol-sdirk",
+            Self::GeneralizedAlpha { .. } => "generalized-alpha",
         }
     }
 
     /// `(rtol, atol)` of an adaptive method.
     pub fn tolerances(&self) -> Option<(f64, f64)> {
         match *self {
-            Self::Rk4 { .. } => None,
+            Self::Rk4 { .. } | Self::GeneralizedAlpha { .. } => None,
             Self::Dopri5 { rtol, atol }
             | Self::Ida { rtol, atol, .. }
             | Self::DiffsolBdf { rtol, atol }
@@ -174,6 +210,12 @@ impl BackendConfig {
             Self::Ida { max_order, .. } if !(1..=5).contains(&max_order) => Err(
                 ModelError::invalid("solver.backend.max_order", max_order, "1 ..= 5"),
             ),
+            Self::GeneralizedAlpha { dt: Some(dt), .. } if !(dt.is_finite() && dt > 0.0) => Err(
+                ModelError::invalid("solver.backend.dt", dt, "a finite number > 0 s"),
+            ),
+            Self::GeneralizedAlpha { rho_inf, .. } if !(0.0..=1.0).contains(&rho_inf) => Err(
+                ModelError::invalid("solver.backend.rho_inf", rho_inf, "0 <= rho_inf <= 1"),
+            ),
             _ => Ok(()),
         }
     }
@@ -206,6 +248,16 @@ impl BackendConfig {
             Self::Dopri5 { rtol, atol } => job.with(&Dopri5::new(rtol, atol)),
             Self::DiffsolBdf { rtol, atol } => job.with(&DiffsolBdf::new(rtol, atol)),
             Self::DiffsolSdirk { rtol, atol } => job.with(&DiffsolSdirk::new(rtol, atol)),
+            Self::GeneralizedAlpha {
+                dt: Some(dt),
+                rho_inf,
+            } => job.with(&GeneralizedAlpha::new(dt, rho_inf)),
+            // The plan sets the step of a coupled case; a structural one must give it.
+            Self::GeneralizedAlpha { dt: None, .. } => job.without(SolverError::invalid(
+                "dt",
+                "absent",
+                "a step, or a coupled case whose aero step it takes",
+            )),
             #[cfg(feature = "ida")]
             Self::Ida {
                 rtol,

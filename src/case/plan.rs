@@ -6,7 +6,7 @@ use wingdyn_aero::geometry::{build_mesh, root_pitch_point};
 use wingdyn_aero::motion::RigidMotion;
 use wingdyn_aero::{time_grid, AeroConfig, AeroError, UvlmSolver};
 
-use super::{AeroCase, Case, CaseError, CaseFile, OutputFileConfig, Start};
+use super::{AeroCase, BackendConfig, Case, CaseError, CaseFile, OutputFileConfig, Start};
 use crate::coupling::{aero_steps, LatticeMap, Nyquist};
 use crate::formulation::modes::modes;
 use crate::model::{Model, ModelError};
@@ -142,9 +142,15 @@ impl Plan {
     }
 }
 
-fn structure_kind(case: Case) -> Result<PlanKind, CaseError> {
+fn structure_kind(mut case: Case) -> Result<PlanKind, CaseError> {
     case.validate_structure()?;
     let placed = case.placed_aero()?;
+    // A fixed-step backend without a step runs at the aero step.
+    if let (BackendConfig::GeneralizedAlpha { dt: dt @ None, .. }, Some(a)) =
+        (&mut case.solver.backend, &placed)
+    {
+        *dt = Some(wingdyn_aero::time_grid(a).1);
+    }
     let (model, _) = case.model()?;
     let b = case.solver.backend;
     if !b.available() {

@@ -6,6 +6,7 @@
 use wingdyn_aero::{AeroConfig, MotionConfig};
 
 use super::schema::{Case, Initial, MassConfig, StiffnessConfig, WingConfig};
+use super::BackendConfig;
 use crate::coupling::aero_steps;
 use crate::formulation::FormulationKind;
 use crate::model::ModelError;
@@ -64,6 +65,16 @@ impl Case {
         positive("solver.t_end", s.t_end, "s")?;
         positive("solver.output_dt", s.output_dt, "s")?;
         s.backend.validate()?;
+        if let BackendConfig::GeneralizedAlpha { dt: None, .. } = s.backend {
+            if self.aero.is_none() {
+                return Err(ModelError::invalid(
+                    "solver.backend.dt",
+                    "absent",
+                    "a step (s) for generalized-alpha in a structural case (a coupled case \
+                     takes the aero step)",
+                ));
+            }
+        }
         if let FormulationKind::Index1 { alpha, beta, .. } = s.formulation {
             for (f, v) in [("alpha", alpha), ("beta", beta)] {
                 if !(v.is_finite() && v >= 0.0) {

@@ -5,9 +5,12 @@
 //! * [`Dopri5`]: Dormand-Prince 5(4) with an adaptive step (error norm weighted by
 //!   `rtol`/`atol`, PI step control, first-same-as-last), exact stops and a
 //!   fourth-order continuous extension for dense output (Hairer, Norsett & Wanner,
-//!   Solving Ordinary Differential Equations I, sections II.4-II.6).
+//!   Solving Ordinary Differential Equations I, sections II.4-II.6);
+//! * [`GeneralizedAlpha`]: the implicit generalized-alpha method for first-order
+//!   systems with a fixed step and controlled high-frequency damping (for stiff
+//!   structures on the aero step).
 //!
-//! Both accept only explicit ODEs ([`wingdyn_solver::Form::Explicit`]); a DAE is
+//! All accept only explicit ODEs ([`wingdyn_solver::Form::Explicit`]); a DAE is
 //! refused with an error that names the implicit backends.
 //!
 //! # Example
@@ -29,9 +32,11 @@
 #![warn(missing_docs)]
 
 mod dopri5;
+mod galpha;
 mod rk4;
 
 pub use dopri5::{Dopri5, Dopri5Stepper};
+pub use galpha::{GeneralizedAlpha, GeneralizedAlphaStepper};
 pub use rk4::{Rk4, Rk4Stepper};
 
 use wingdyn_solver::{Form, SolverError};

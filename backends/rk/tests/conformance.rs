@@ -39,3 +39,22 @@ mod rk4 {
         adaptive: false,
     });
 }
+
+/// Generalized-alpha has no tolerance either: `tol` maps to the step dt = tol^(1/2)
+/// of a second-order method, with rho_inf = 1 (no numerical damping, so the error on
+/// the undamped oscillators is the phase error alone). Not error-controlled: no
+/// blow-up check. Measured error / tol: 2.48 (tol 1e-5), 2.61 at the exact stops
+/// (tol 1e-8), the trapezoidal rule's phase error (omega h)^2 omega t / 12 on the
+/// oscillator of omega = 2: C = 6.
+mod generalized_alpha {
+    use super::*;
+    use wingdyn_rk::GeneralizedAlpha;
+    wingdyn_solver::conformance_tests!(Subject::<GeneralizedAlpha> {
+        make: |tol| GeneralizedAlpha::new(tol.sqrt(), 1.0),
+        accepts: &[Form::Explicit],
+        error_constant: 6.0,
+        dense_constant: 6.0,
+        rerun_tolerance: 0.0,
+        adaptive: false,
+    });
+}

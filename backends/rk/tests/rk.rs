@@ -404,3 +404,47 @@ fn inputs_changed_keeps_the_step_size() {
     );
     assert_eq!((soft.restarts, hard.restarts), (0, 200));
 }
+
+/// Generalized-alpha is second order for every rho_inf (Jansen, Whiting & Hulbert
+/// 2000, section 3: gamma = 1/2 + alpha_m - alpha_f is the second-order condition),
+/// on the nonlinear problem as on linear ones: halving the step divides the error at
+/// t = 4 by 4 (slope 2 +/- 0.2, the band of the other order tests; measured 2.001
+/// and 2.011). At small rho_inf the pre-asymptotic range reaches further on this
+/// problem (measured slopes 1.81 at rho_inf = 0.2, 2.7 at 0), so those are not in
+/// the band test.
+#[test]
+fn generalized_alpha_converges_at_second_order() {
+    use wingdyn_rk::GeneralizedAlpha;
+    for rho in [1.0, 0.5] {
+        let p = order_study(|h| GeneralizedAlpha::new(h, rho), &[32, 64, 128, 256]);
+        println!("rho_inf {rho}: observed order {p:.3}");
+        assert!((p - 2.0).abs() < 0.2, "rho_inf {rho}: observed order {p}");
+    }
+}
+
+/// The spectral radius of the amplification at omega h -> infinity is rho_inf
+/// (Jansen et al. 2000). On y' = lambda y with lambda h = 1000 i and rho_inf = 0.5 the
+/// two roots of the amplification have moduli 0.521 and 0.480 (computed from the
+/// method's recurrence): an oscillator of omega h = 1e3 loses, per step, a factor
+/// within [0.45, 0.55] of its amplitude (measured between steps 10 and 20, after the
+/// start's mix of the two roots has settled). One the step resolves (omega h =
+/// 0.01) keeps its amplitude to the method's small dissipation, within 1e-5 over
+/// 100 steps (measured 2.8e-6). With rho_inf = 1 the method is the trapezoidal rule and conserves the
+/// energy of a linear oscillator to round-off at any step.
+#[test]
+fn generalized_alpha_damps_what_the_step_cannot_resolve() {
+    use wingdyn_rk::GeneralizedAlpha;
+    let amplitude_after = |w: f64, h: f64, rho: f64, steps: usize| {
+        let m = GeneralizedAlpha::new(h, rho);
+        let mut s = m.init(Oscillator { w }, 0.0, &[1.0, 0.0]).expect("init");
+        s.advance_to(steps as f64 * h).expect("advance");
+        (energy(w, s.y()) / energy(w, &[1.0, 0.0])).sqrt()
+    };
+    let rate = (amplitude_after(1e3, 1.0, 0.5, 20) / amplitude_after(1e3, 1.0, 0.5, 10)).powf(0.1);
+    println!("omega h = 1e3, rho_inf 0.5: amplitude factor per step {rate:.4}");
+    assert!((0.45..=0.55).contains(&rate), "{rate}");
+    let resolved = amplitude_after(1.0, 0.01, 0.5, 100);
+    assert!((resolved - 1.0).abs() < 1e-5, "resolved mode: {resolved}");
+    let trapezoid = amplitude_after(1e3, 1.0, 1.0, 10);
+    assert!((trapezoid - 1.0).abs() < 1e-9, "rho_inf = 1: {trapezoid}");
+}

@@ -1,0 +1,400 @@
+//! The generalized-alpha method for first-order systems `y' = f(t, y)` (Jansen,
+//! Whiting & Hulbert, "A generalized-alpha method for integrating the filtered
+//! Navier-Stokes equations with a stabilized finite element method", Comput.
+//! Methods Appl. Mech. Engrg. 190, 2000): implicit, second order, unconditionally
+//! stable on linear problems, with a fixed step and a controllable damping of the
+//! frequencies the step cannot resolve. For a structure whose highest modes are far
+//! above the frequencies of interest (a wing chain's torsion modes at kilohertz), it
+//! takes the step the physics asks for, where an explicit method takes the step the
+//! highest mode asks for.
+//!
+//! With the method's rate `v_n` (`v_0 = f(t_0, y_0)`), a step of size `h` solves
+//! for `dv = v_n+1 - v_n`
+//!
+//! ```text
+//! v_n + a_m dv = f(t_n + a_f h, y_n + a_f (h v_n + gamma h dv))
+//! y_n+1 = y_n + h v_n + gamma h dv
+//! a_m = (3 - rho) / (2 (1 + rho)),  a_f = 1 / (1 + rho),  gamma = 1/2 + a_m - a_f
+//! ```
+//!
+//! `rho` (rho_infinity, in [0, 1]) is the spectral radius at infinite `omega h`: 1
+//! keeps every frequency (the trapezoidal rule), 0 annihilates the unresolved ones in
+//! one step. The equations are solved by Newton's method with the Jacobian of `f`
+//! (the problem's, finite differences by default) kept over steps while the
+//! iterations converge fast, and refreshed when they do not.
+use faer::linalg::solvers::{PartialPivLu, Solve};
+use faer::Mat;
+use wingdyn_solver::{
+    check_finite, check_in_step, check_initial, check_stop, check_time, replace_state, Form,
+    Method, Problem, SolverError, Stats, Stepper,
+};
+
+use crate::{check_explicit, hermite, STOP_SLACK};
+
+/// Newton's iterations converge when the weighted RMS of the last update of `y`, with
+/// weights `NEWTON_ATOL + NEWTON_RTOL |y|`, is below 1: far below the method's own
+/// truncation error at the steps it is used with.
+const NEWTON_RTOL: f64 = 1e-9;
+const NEWTON_ATOL: f64 = 1e-10;
+/// Newton iterations per attempt before the Jacobian is refreshed and the step tried
+/// again.
+const NEWTON_MAX: usize = 8;
+/// A contraction of the Newton updates slower than this refreshes the Jacobian at the
+/// next step.
+const SLOW_RATE: f64 = 0.2;
+
+/// The generalized-alpha method with a fixed step `dt` and high-frequency spectral
+/// radius `rho_inf`; a step is shortened only to land exactly on a stop time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GeneralizedAlpha {
+    /// Step size (s, > 0).
+    pub dt: f64,
+    /// Spectral radius at infinite frequency, in [0, 1].
+    pub rho_inf: f64,
+    /// Largest number of steps before [`SolverError::TooManySteps`].
+    pub max_steps: usize,
+}
+
+impl GeneralizedAlpha {
+    /// The method with step `dt` and `rho_inf`, a budget of ten million steps.
+    pub fn new(dt: f64, rho_inf: f64) -> Self {
+        Self {
+            dt,
+            rho_inf,
+            max_steps: 10_000_000,
+        }
+    }
+}
+
+/// The method's coefficients.
+#[derive(Debug, Clone, Copy)]
+struct Coefficients {
+    alpha_m: f64,
+    alpha_f: f64,
+    gamma: f64,
+}
+
+impl Coefficients {
+    fn new(rho: f64) -> Self {
+        let alpha_m = 0.5 * (3.0 - rho) / (1.0 + rho);
+        let alpha_f = 1.0 / (1.0 + rho);
+        Self {
+            alpha_m,
+            alpha_f,
+            gamma: 0.5 + alpha_m - alpha_f,
+        }
+    }
+}
+
+/// A running [`GeneralizedAlpha`] integration.
+pub struct GeneralizedAlphaStepper<P> {
+    problem: P,
+    dt: f64,
+    c: Coefficients,
+    max_steps: usize,
+    t: f64,
+    y: Vec<f64>,
+    /// The method's rate `v_n`.
+    v: Vec<f64>,
+    t_prev: f64,
+    y_prev: Vec<f64>,
+    v_prev: Vec<f64>,
+    /// Jacobian of `f` and the factorized iteration matrix with the step it was built for.
+    jac: Mat<f64>,
+    lu: Option<(f64, PartialPivLu<f64>)>,
+    /// Whether `jac` must be evaluated again before the next step.
+    stale: bool,
+    stage: Vec<f64>,
+    f: Vec<f64>,
+    /// `(t, y, v)` where the inputs last changed: a [`Stepper::rewind`] there takes
+    /// the method's rate back as well.
+    mark: Option<(f64, Vec<f64>, Vec<f64>)>,
+    stats: Stats,
+}
+
+impl Method for GeneralizedAlpha {
+    type Stepper<P: Problem> = GeneralizedAlphaStepper<P>;
+
+    fn name(&self) -> &'static str {
+        "generalized-alpha"
+    }
+
+    fn check_form(&self, form: Form) -> Result<(), SolverError> {
+        check_explicit("generalized-alpha", form)
+    }
+
+    fn init<P: Problem>(
+        &self,
+        mut problem: P,
+        t0: f64,
+        y0: &[f64],
+    ) -> Result<GeneralizedAlphaStepper<P>, SolverError> {
+        self.check_form(problem.form())?;
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(SolverError::invalid("dt", self.dt, "a finite step > 0 s"));
+        }
+        if !(0.0..=1.0).contains(&self.rho_inf) {
+            return Err(SolverError::invalid(
+                "rho_inf",
+                self.rho_inf,
+                "0 <= rho_inf <= 1",
+            ));
+        }
+        let n = problem.dim();
+        check_initial(t0, y0, n)?;
+        let mut v = vec![0.0; n];
+        problem
+            .rhs(t0, y0, &mut v)
+            .map_err(|source| SolverError::Problem { t: t0, source })?;
+        check_finite(t0, &v)?;
+        Ok(GeneralizedAlphaStepper {
+            problem,
+            dt: self.dt,
+            c: Coefficients::new(self.rho_inf),
+            max_steps: self.max_steps,
+            t: t0,
+            y: y0.to_vec(),
+            v,
+            t_prev: t0,
+            y_prev: y0.to_vec(),
+            v_prev: vec![0.0; n],
+            jac: Mat::zeros(n, n),
+            lu: None,
+            stale: true,
+            stage: vec![0.0; n],
+            f: vec![0.0; n],
+            mark: None,
+            stats: Stats {
+                rhs_evals: 1,
+                ..Stats::default()
+            },
+        })
+    }
+}
+
+impl<P: Problem> GeneralizedAlphaStepper<P> {
+    /// Evaluate the Jacobian of `f` at the current state.
+    fn refresh_jacobian(&mut self) -> Result<(), SolverError> {
+        let t = self.t;
+        self.problem
+            .rhs_jacobian(t, &self.y, &mut self.jac)
+            .map_err(|source| SolverError::Problem { t, source })?;
+        self.stats.jacobian_evals += 1;
+        self.stale = false;
+        self.lu = None;
+        Ok(())
+    }
+
+    /// The factorized iteration matrix `a_m I - a_f gamma h J` for the step `h`.
+    fn iteration_matrix(&mut self, h: f64) -> Result<(), SolverError> {
+        if self.lu.as_ref().is_some_and(|(hl, _)| *hl == h) {
+            return Ok(());
+        }
+        let n = self.y.len();
+        let (am, s) = (self.c.alpha_m, self.c.alpha_f * self.c.gamma * h);
+        let m = Mat::from_fn(n, n, |i, j| {
+            f64::from(u8::from(i == j)) * am - s * self.jac[(i, j)]
+        });
+        self.lu = Some((h, m.partial_piv_lu()));
+        Ok(())
+    }
+
+    /// Solve the step of size `h` for `dv`; `Ok(None)` when Newton does not converge
+    /// with the current Jacobian.
+    fn solve_step(&mut self, h: f64) -> Result<Option<Vec<f64>>, SolverError> {
+        self.iteration_matrix(h)?;
+        let n = self.y.len();
+        let Coefficients {
+            alpha_m,
+            alpha_f,
+            gamma,
+        } = self.c;
+        let mut dv = vec![0.0; n];
+        let mut last_norm = f64::INFINITY;
+        for it in 0..NEWTON_MAX {
+            for i in 0..n {
+                self.stage[i] = self.y[i] + alpha_f * h * (self.v[i] + gamma * dv[i]);
+            }
+            let ts = self.t + alpha_f * h;
+            self.stats.rhs_evals += 1;
+            self.problem
+                .rhs(ts, &self.stage, &mut self.f)
+                .map_err(|source| SolverError::Problem { t: self.t, source })?;
+            let mut r = Mat::from_fn(n, 1, |i, _| self.f[i] - self.v[i] - alpha_m * dv[i]);
+            let Some((_, lu)) = self.lu.as_ref() else {
+                return Ok(None);
+            };
+            lu.solve_in_place(r.as_mut());
+            self.stats.linear_solves += 1;
+            self.stats.nonlinear_iterations += 1;
+            let mut sum = 0.0;
+            for i in 0..n {
+                dv[i] += r[(i, 0)];
+                let w = NEWTON_ATOL + NEWTON_RTOL * self.y[i].abs();
+                sum += (gamma * h * r[(i, 0)] / w).powi(2);
+            }
+            let norm = (sum / n.max(1) as f64).sqrt();
+            if !norm.is_finite() {
+                return Ok(None);
+            }
+            if it > 0 && norm > SLOW_RATE * last_norm {
+                self.stale = true;
+            }
+            if norm <= 1.0 {
+                return Ok(Some(dv));
+            }
+            last_norm = norm;
+        }
+        Ok(None)
+    }
+}
+
+impl<P: Problem> Stepper<P> for GeneralizedAlphaStepper<P> {
+    fn t(&self) -> f64 {
+        self.t
+    }
+    fn y(&self) -> &[f64] {
+        &self.y
+    }
+    fn yp(&self) -> &[f64] {
+        &self.v
+    }
+
+    fn step(&mut self, t_limit: f64) -> Result<f64, SolverError> {
+        check_stop(self.t, t_limit)?;
+        if self.stats.steps >= self.max_steps {
+            return Err(SolverError::TooManySteps {
+                t: self.t,
+                max_steps: self.max_steps,
+            });
+        }
+        let remaining = t_limit - self.t;
+        let slack = STOP_SLACK * self.t.abs().max(1.0);
+        if remaining <= slack {
+            return Ok(self.t);
+        }
+        // The last step also takes a sliver the full step would leave before the
+        // limit (round-off in the sum of many steps).
+        let last = self.dt >= remaining * (1.0 - STOP_SLACK) || remaining - self.dt <= slack;
+        let h = if last { remaining } else { self.dt };
+        if self.stale {
+            self.refresh_jacobian()?;
+        }
+        let dv = match self.solve_step(h)? {
+            Some(dv) => dv,
+            None => {
+                // A Jacobian from this state, then once more.
+                self.stats.rejected_steps += 1;
+                self.refresh_jacobian()?;
+                self.solve_step(h)?
+                    .ok_or_else(|| SolverError::NonlinearConvergence {
+                        t: self.t,
+                        detail: format!(
+                            "generalized-alpha: Newton did not converge in {NEWTON_MAX} \
+                         iterations with a fresh Jacobian (step {h:e} s)"
+                        ),
+                    })?
+            }
+        };
+        let gamma = self.c.gamma;
+        let n = self.y.len();
+        std::mem::swap(&mut self.y_prev, &mut self.y);
+        std::mem::swap(&mut self.v_prev, &mut self.v);
+        for i in 0..n {
+            self.y[i] = self.y_prev[i] + h * (self.v_prev[i] + gamma * dv[i]);
+            self.v[i] = self.v_prev[i] + dv[i];
+        }
+        let t_new = if last { t_limit } else { self.t + h };
+        check_finite(t_new, &self.y)?;
+        self.t_prev = self.t;
+        self.t = t_new;
+        self.stats.steps += 1;
+        Ok(t_new)
+    }
+
+    fn advance_to(&mut self, t_stop: f64) -> Result<(), SolverError> {
+        check_stop(self.t, t_stop)?;
+        while self.t < t_stop {
+            let before = self.t;
+            self.step(t_stop)?;
+            if self.t == before {
+                // Within round-off of the stop: land on it exactly.
+                self.t = t_stop;
+            }
+        }
+        Ok(())
+    }
+
+    fn interpolate(&self, t: f64, y: &mut [f64]) -> Result<(), SolverError> {
+        check_in_step(self.t_prev, self.t, t)?;
+        hermite(
+            self.t_prev,
+            self.t,
+            &self.y_prev,
+            &self.v_prev,
+            &self.y,
+            &self.v,
+            t,
+            y,
+        );
+        Ok(())
+    }
+
+    /// The rate restarts from `f(t, y)`; the Jacobian is kept (it is refreshed when
+    /// Newton slows down).
+    fn restart(&mut self) -> Result<(), SolverError> {
+        self.stats.rhs_evals += 1;
+        self.stats.restarts += 1;
+        let t = self.t;
+        self.problem
+            .rhs(t, &self.y, &mut self.v)
+            .map_err(|source| SolverError::Problem { t, source })?;
+        check_finite(t, &self.v)?;
+        self.t_prev = t;
+        Ok(())
+    }
+
+    fn set_state(&mut self, y: &[f64]) -> Result<(), SolverError> {
+        replace_state(self.t, &mut self.y, y)?;
+        self.restart()
+    }
+
+    fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+        check_time("t", t)?;
+        self.t = t;
+        self.t_prev = t;
+        self.set_state(y)
+    }
+
+    /// The method's rate `v` carries on: the next step evaluates `f` with the new
+    /// inputs at its stage, and a rate reset to `f(t, y)` at every aero step would
+    /// change the method. The state is marked for [`Stepper::rewind`].
+    fn inputs_changed(&mut self) -> Result<(), SolverError> {
+        self.mark = Some((self.t, self.y.clone(), self.v.clone()));
+        Ok(())
+    }
+
+    /// Back to the marked state with its rate; elsewhere a [`Stepper::reset`].
+    fn rewind(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+        match &self.mark {
+            Some((tm, ym, vm)) if *tm == t && ym.as_slice() == y => {
+                self.t = t;
+                self.t_prev = t;
+                self.y.copy_from_slice(ym);
+                self.v.copy_from_slice(vm);
+                Ok(())
+            }
+            _ => self.reset(t, y),
+        }
+    }
+
+    fn stats(&self) -> Stats {
+        self.stats
+    }
+    fn problem(&self) -> &P {
+        &self.problem
+    }
+    fn problem_mut(&mut self) -> &mut P {
+        &mut self.problem
+    }
+}
