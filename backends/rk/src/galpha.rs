@@ -212,8 +212,8 @@ impl<P: Problem> GeneralizedAlphaStepper<P> {
         let mut dv = vec![0.0; n];
         let mut last_norm = f64::INFINITY;
         for it in 0..NEWTON_MAX {
-            for i in 0..n {
-                self.stage[i] = self.y[i] + alpha_f * h * (self.v[i] + gamma * dv[i]);
+            for (i, d) in dv.iter().enumerate() {
+                self.stage[i] = self.y[i] + alpha_f * h * (self.v[i] + gamma * d);
             }
             let ts = self.t + alpha_f * h;
             self.stats.rhs_evals += 1;
@@ -297,12 +297,11 @@ impl<P: Problem> Stepper<P> for GeneralizedAlphaStepper<P> {
             }
         };
         let gamma = self.c.gamma;
-        let n = self.y.len();
         std::mem::swap(&mut self.y_prev, &mut self.y);
         std::mem::swap(&mut self.v_prev, &mut self.v);
-        for i in 0..n {
-            self.y[i] = self.y_prev[i] + h * (self.v_prev[i] + gamma * dv[i]);
-            self.v[i] = self.v_prev[i] + dv[i];
+        for (i, d) in dv.iter().enumerate() {
+            self.y[i] = self.y_prev[i] + h * (self.v_prev[i] + gamma * d);
+            self.v[i] = self.v_prev[i] + d;
         }
         let t_new = if last { t_limit } else { self.t + h };
         check_finite(t_new, &self.y)?;
