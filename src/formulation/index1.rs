@@ -496,14 +496,15 @@ pub(crate) fn project(
 
 #[cfg(test)]
 mod tests {
-    //! The sparse augmented solve against the dense LU it replaced (faer's
-    //! `partial_piv_lu` of the dense `[M Phi_q^T; Phi_q 0]`, the code before the
-    //! sparse path, kept as [`Solver::Dense`]), at consistent states: `q` the
-    //! reference configuration deflected by a few percent and `q'` random, both
-    //! projected onto `Phi = 0`, `Phi_q q' + Phi_t = 0` ([`project`]), for every
-    //! bundled structural case kind (the wing chain; revolute, spherical and
-    //! prismatic joints; a massless ground with a prescribed motion), and at one state
-    //! off the constraints by a few percent, with and without Baumgarte gains.
+    //! The sparse augmented solve against the dense LU of the same matrix (faer's
+    //! `partial_piv_lu` of the dense `[M Phi_q^T; Phi_q 0]`, kept as
+    //! [`Solver::Dense`]), at consistent states: `q` the reference configuration
+    //! deflected by a few percent and `q'` random, both projected onto `Phi = 0`,
+    //! `Phi_q q' + Phi_t = 0` ([`project`]), for chains the model layer builds (a
+    //! clamped cantilever, a welded-root wing with offset centres of mass on a heaving
+    //! root, a double pendulum; the other joint kinds are cross-checked through the
+    //! bundled cases in tests/system.rs), and at one state off the constraints by a
+    //! few percent, with and without Baumgarte gains.
     //!
     //! Tolerance: both are LU factorizations with row pivoting (in different column
     //! orders), so each computed `x` solves `(A + E) x = b` with
@@ -517,18 +518,34 @@ mod tests {
     //! rows, to which row pivoting is blind). The test asserts the difference of the
     //! two solutions below `1e-10` relative and that twice the bound is at least 10 x
     //! smaller (room for pivot growth), so that the tolerance stays meaningful if the
-    //! cases change. Measured: 4.4e-13 or less (the wing), 5e-14 or less elsewhere.
+    //! cases change. Measured: 9.4e-13 or less.
     use super::*;
-    use crate::case::Case;
+    use crate::model::wing::{build_chain, uniform_cantilever, RootKind};
+    use crate::model::Motion;
 
-    fn model(name: &str) -> Model {
-        let path = format!("{}/cases/{name}", env!("CARGO_MANIFEST_DIR"));
-        let text = std::fs::read_to_string(path).expect("case file");
-        Case::from_toml(&text)
-            .expect("case")
-            .model()
-            .expect("model")
-            .0
+    /// The chains of the test, built by the model layer: a clamped cantilever, a
+    /// welded-root wing on a heaving fuselage with offset centres of mass, a double
+    /// pendulum (no springs).
+    fn models() -> Vec<(&'static str, Model)> {
+        let cantilever = uniform_cantilever(6, 4.0, 2.0e5, 1.0e5, 20.0, 1.0);
+        let mut wing = uniform_cantilever(6, 16.0, 5.0e8, 2.0e8, 300.0, 80.0);
+        wing.root = RootKind::WeldedBody;
+        wing.masses.iter_mut().for_each(|m| m.cg_offset = 0.4);
+        wing.motion = Motion::Heave {
+            amplitude: 0.1,
+            omega: 6.0,
+            phase: 0.3,
+        };
+        let mut pendulum = uniform_cantilever(2, 2.0, 0.0, 0.0, 3.0, 0.01);
+        pendulum.gravity = nalgebra::Vector3::new(0.0, 0.0, -9.81);
+        [
+            ("cantilever", cantilever),
+            ("wing", wing),
+            ("double pendulum", pendulum),
+        ]
+        .into_iter()
+        .map(|(n, spec)| (n, build_chain(&spec).expect("chain").0))
+        .collect()
     }
 
     /// A deterministic pseudo-random sequence in (-1, 1).
@@ -551,16 +568,8 @@ mod tests {
 
     #[test]
     fn sparse_matches_dense() {
-        let cases = [
-            "paper-wing.toml",
-            "double-pendulum.toml",
-            "spherical-pendulum.toml",
-            "slider-spring.toml",
-            "shaken-pendulum.toml",
-        ];
         let mut worst = 0.0f64;
-        for name in cases {
-            let model = model(name);
+        for (name, model) in models() {
             let (n, m) = (model.nq(), model.nc());
             let dim = n + m;
             // The third state stays off the constraints, so that the Baumgarte terms
