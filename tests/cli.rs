@@ -86,3 +86,40 @@ fn formulation_flag_uses_the_case_file_names() {
     assert!(err.contains("index-1") && err.contains("index-3"), "{err}");
     std::fs::remove_file(&out).ok();
 }
+
+/// The coupling guard's warning reaches stderr whether or not a progress bar is
+/// drawn (here stderr is a pipe, so the bar is hidden), and the file keeps it: the
+/// Goland-type wing loosely coupled at 140 m/s trips the guard at t = 0.091 s
+/// (docs/coupling.md), within the 40 aero steps run here.
+#[test]
+fn guard_warning_reaches_stderr_and_the_file() {
+    let out = std::env::temp_dir().join(format!("wingdyn-cli-guard-{}.h5", std::process::id()));
+    let o = wingdyn(&[
+        "run",
+        "cases/goland-wing.toml",
+        "--coupling",
+        "loose",
+        "--t-end",
+        "0.13062857142857144",
+        "-o",
+        out.to_str().expect("utf-8 path"),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("warning: coupling guard at t = 0.0914 s"),
+        "{err}"
+    );
+    #[cfg(feature = "hdf5")]
+    {
+        let f = hdf5::File::open(&out).expect("file");
+        let w = f
+            .group("diagnostics")
+            .and_then(|g| g.attr("warnings"))
+            .and_then(|a| a.read_scalar::<hdf5::types::VarLenUnicode>())
+            .expect("warnings attribute");
+        assert!(w.as_str().contains("Nyquist"), "{}", w.as_str());
+    }
+    std::fs::remove_file(&out).ok();
+    std::fs::remove_file(out.with_extension("xdmf")).ok();
+}

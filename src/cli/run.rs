@@ -69,6 +69,9 @@ fn run_into(plan: &Plan, _path: &str, _quiet: bool) -> Result<Ended, Failure> {
         fn record(&mut self, _r: &R) -> Result<(), String> {
             Ok(())
         }
+        fn warn(&mut self, message: &str) {
+            eprintln!("warning: {message}");
+        }
     }
     Ok(match &plan.kind {
         PlanKind::Prescribed(p) => wingdyn::run::run_prescribed(p, &mut Discard).0,

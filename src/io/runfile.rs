@@ -54,9 +54,10 @@ impl<R, W: Sink<R>> Sink<R> for Live<'_, W> {
     }
 
     fn warn(&mut self, message: &str) {
+        // A hidden bar (stderr not a terminal) drops what it is asked to print.
         match &self.bar {
-            Some(b) => b.println(format!("warning: {message}")),
-            None => eprintln!("warning: {message}"),
+            Some(b) if !b.is_hidden() => b.println(format!("warning: {message}")),
+            _ => eprintln!("warning: {message}"),
         }
     }
 
