@@ -499,11 +499,14 @@ fn harmonic_pitch_tends_to_theodorsen() {
     assert!(ep < 3.0, "{ep}");
 }
 
-#[test]
-fn trial_steps_do_not_advance_the_solver() {
-    // A trial step returns the loads `step` would return and leaves the state alone:
-    // trial, trial with other nodes, then the real step give the same loads as a solver
-    // that only stepped (exact: same arithmetic).
+/// The heaving surface of the trial-step tests: its mesh, its motion and two
+/// solvers from the same configuration.
+fn two_heaving_solvers() -> (
+    wingdyn_aero::Mesh,
+    wingdyn_aero::motion::RigidMotion,
+    UvlmSolver,
+    UvlmSolver,
+) {
     let cfg = heave_cfg(0.3, 0.05, WakeConfig::default(), 0.5);
     let mesh = build_mesh(&cfg).unwrap();
     let motion = wingdyn_aero::motion::RigidMotion::new(
@@ -512,8 +515,17 @@ fn trial_steps_do_not_advance_the_solver() {
         cfg.ref_chord(),
         wingdyn_aero::geometry::root_pitch_point(&cfg),
     );
-    let mut a = UvlmSolver::from_config(&cfg).unwrap();
-    let mut b = UvlmSolver::from_config(&cfg).unwrap();
+    let a = UvlmSolver::from_config(&cfg).unwrap();
+    let b = UvlmSolver::from_config(&cfg).unwrap();
+    (mesh, motion, a, b)
+}
+
+#[test]
+fn trial_steps_do_not_advance_the_solver() {
+    // A trial step returns the loads `step` would return and leaves the state alone:
+    // trial, trial with other nodes, then the real step give the same loads as a solver
+    // that only stepped (exact: same arithmetic).
+    let (mesh, motion, mut a, mut b) = two_heaving_solvers();
     let dt = a.dt();
     for n in 0..10 {
         let t = n as f64 * dt;
@@ -535,16 +547,7 @@ fn a_step_takes_over_the_trial_solve_of_the_same_lattice() {
     // last trial reuses its solve instead of repeating it, and gives exactly the loads,
     // circulations and wake a solver that only stepped gives; with other inputs it
     // solves again.
-    let cfg = heave_cfg(0.3, 0.05, WakeConfig::default(), 0.5);
-    let mesh = build_mesh(&cfg).unwrap();
-    let motion = wingdyn_aero::motion::RigidMotion::new(
-        &cfg.motion,
-        U,
-        cfg.ref_chord(),
-        wingdyn_aero::geometry::root_pitch_point(&cfg),
-    );
-    let mut a = UvlmSolver::from_config(&cfg).unwrap();
-    let mut b = UvlmSolver::from_config(&cfg).unwrap();
+    let (mesh, motion, mut a, mut b) = two_heaving_solvers();
     let dt = a.dt();
     for n in 0..10 {
         let t = n as f64 * dt;

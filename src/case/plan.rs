@@ -8,7 +8,8 @@ use wingdyn_aero::{time_grid, AeroConfig, AeroError, UvlmSolver};
 
 use super::{AeroCase, BackendConfig, Case, CaseError, CaseFile, OutputFileConfig, Start};
 use crate::coupling::{aero_steps, LatticeMap, Nyquist};
-use crate::formulation::modes::modes;
+use crate::formulation::modes::{modes, Modes};
+use crate::formulation::JointCoordinates;
 use crate::model::{Model, ModelError};
 
 /// Everything a run needs, validated and built.
@@ -43,6 +44,12 @@ pub struct StructurePlan {
     pub start: Start,
     /// Output times of a structure-only run (s), increasing, after t = 0.
     pub output_times: Vec<f64>,
+    /// Every mode of the joint-coordinate linearization about the static
+    /// equilibrium, computed once for the output file's `/modes` and the coupling
+    /// guard: `None` where they are not asked for (`coupling.modes = 0` and no air) or
+    /// the model has none (closed loops, drives, no degrees of freedom); an error
+    /// where the static equilibrium cannot be found.
+    pub modes: Option<Result<Modes, ModelError>>,
 }
 
 /// The aerodynamic part of a coupled plan.
@@ -171,14 +178,20 @@ fn structure_kind(mut case: Case) -> Result<PlanKind, CaseError> {
         .into());
     }
     let start = Start::new(&case, &model, f)?;
+    let wanted = case.coupling.modes > 0 || placed.is_some();
+    let modes = match JointCoordinates::new(model.clone()) {
+        Ok(mut jc) if wanted && model.ndof() > 0 => Some(modes(&mut jc, model.ndof())),
+        _ => None,
+    };
     let aero = match placed {
-        Some(config) => Some(CoupledAeroPlan::build(&case, &model, &start, config)?),
+        Some(config) => Some(CoupledAeroPlan::build(&case, &model, &modes, config)?),
         None => None,
     };
     let structure = Box::new(StructurePlan {
         output_times: case.output_times(),
         model,
         start,
+        modes,
         case,
     });
     Ok(match aero {
@@ -191,7 +204,7 @@ impl CoupledAeroPlan {
     fn build(
         case: &Case,
         model: &Model,
-        start: &Start,
+        modes: &Option<Result<Modes, ModelError>>,
         config: AeroConfig,
     ) -> Result<Self, CaseError> {
         let mesh = build_mesh(&config).map_err(aero_err)?;
@@ -201,12 +214,10 @@ impl CoupledAeroPlan {
         let dt = uvlm.dt();
         let steps = aero_steps(case.solver.t_end, dt, "solver.t_end")?;
         let output_every = (case.solver.output_dt / dt).round().max(1.0) as usize;
-        // Every mode of the linearization, for the guard's message.
-        let frequencies = match start.joint.clone() {
-            // A model without a static equilibrium runs without the figure.
-            Some(mut jc) if model.ndof() > 0 => modes(&mut jc, model.ndof())
-                .map(|m| m.frequencies_hz)
-                .unwrap_or_default(),
+        // Every mode of the linearization, for the guard's message (a model without
+        // a static equilibrium runs without the figure).
+        let frequencies = match modes {
+            Some(Ok(m)) => m.frequencies_hz.clone(),
             _ => Vec::new(),
         };
         Ok(Self {

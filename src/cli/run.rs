@@ -22,11 +22,7 @@ pub(crate) fn run(
     let path = output.unwrap_or_else(|| plan.output.path.clone());
     let ended = run_into(&plan, &path, quiet)?;
     if !ended.stop.completed() {
-        let t = match &ended.stop {
-            wingdyn::run::StopReason::Interrupted { t }
-            | wingdyn::run::StopReason::Failed { t, .. } => *t,
-            wingdyn::run::StopReason::Completed { t_end } => *t_end,
-        };
+        let t = ended.stop.time();
         return Err(Failure {
             code: ended.stop.exit_code(),
             message: format!(

@@ -25,6 +25,21 @@ pub struct Modes {
     pub equilibrium: Vec<f64>,
 }
 
+impl Modes {
+    /// The first `count` of these modes (each mode is computed on its own from the
+    /// same eigendecomposition, so these are the modes `modes(jc, count)` gives).
+    pub fn first(&self, count: usize) -> Modes {
+        let n = count.min(self.frequencies_hz.len());
+        Modes {
+            frequencies_hz: self.frequencies_hz[..n].to_vec(),
+            shapes: self.shapes[..n].to_vec(),
+            labels: self.labels[..n].to_vec(),
+            bending_fraction: self.bending_fraction[..n].to_vec(),
+            equilibrium: self.equilibrium.clone(),
+        }
+    }
+}
+
 /// Label of each joint coordinate: universal joints' first axis "bending", second
 /// "torsion" (the wing chain), rotations "rotation", slides "translation".
 fn dof_labels(kind: JointKind) -> Vec<&'static str> {

@@ -11,7 +11,7 @@ use wingdyn_aero::AeroHistory;
 use super::aero_file::write_history;
 use super::writer::{set_num_attr, set_text_attr, H5Writer};
 use crate::case::{Plan, PlanKind, PrescribedPlan, StructurePlan};
-use crate::formulation::modes::{modes, ModalProjection};
+use crate::formulation::modes::ModalProjection;
 use crate::formulation::JointCoordinates;
 use crate::run::{run, run_prescribed, Ended, PrescribedRecord, Sink};
 
@@ -185,12 +185,14 @@ fn structure_writer(plan: &Plan, s: &StructurePlan, path: &str) -> hdf5::Result<
     // linearization: an open tree without drives. A closed loop or a driven system
     // runs without them.
     let count = case.coupling.modes.min(model.ndof());
-    let tree = (count > 0)
-        .then(|| JointCoordinates::new(model.clone()).ok())
-        .flatten();
-    if let Some(mut jc) = tree {
-        let md = modes(&mut jc, count).map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
+    if let (true, Some(all)) = (count > 0, &s.modes) {
+        let md = all
+            .as_ref()
+            .map_err(|e| hdf5::Error::from(e.to_string().as_str()))?
+            .first(count);
         w.write_modes(&md)?;
+        let mut jc = JointCoordinates::new(model.clone())
+            .map_err(|e| hdf5::Error::from(e.to_string().as_str()))?;
         let proj = ModalProjection::new(&mut jc, &md);
         w.add_modal(&md, proj)?;
     }

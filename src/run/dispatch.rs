@@ -2,7 +2,7 @@
 //! place the run crosses from configuration into generic code.
 use wingdyn_solver::{Method, SolverError};
 
-use super::{Ended, RunError, StopReason, Summary};
+use super::{Ended, RunError};
 use crate::case::{MethodJob, StructurePlan};
 use crate::formulation::{FormulationKind, Ggl, Index1, Index3, Structural};
 
@@ -15,13 +15,7 @@ pub(crate) trait ProblemJob {
 /// A run that could not start: its method or problem could not be built.
 impl From<SolverError> for Ended {
     fn from(e: SolverError) -> Self {
-        Ended {
-            stop: StopReason::Failed {
-                t: 0.0,
-                error: RunError::Solver(e),
-            },
-            summary: Summary::default(),
-        }
+        Ended::failed_at_start(RunError::Solver(e))
     }
 }
 

@@ -170,10 +170,7 @@ pub fn run_coupled_problem<P: Structural, M: Method>(
         aero.nyquist.clone(),
     ) {
         Ok(mut step) => drive(&mut step, &schedule, &breaks, sink, start),
-        Err(error) => Ended {
-            stop: StopReason::Failed { t: 0.0, error },
-            summary: Summary::default(),
-        },
+        Err(error) => Ended::failed_at_start(error),
     }
 }
 
@@ -194,10 +191,7 @@ pub fn run_prescribed(
             (ended, step.aero_stats())
         }
         Err(error) => (
-            Ended {
-                stop: StopReason::Failed { t: 0.0, error },
-                summary: Summary::default(),
-            },
+            Ended::failed_at_start(error),
             wingdyn_aero::SolverStats::default(),
         ),
     }

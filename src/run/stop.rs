@@ -53,6 +53,14 @@ impl StopReason {
         }
     }
 
+    /// The time the run reached (s).
+    pub fn time(&self) -> f64 {
+        match self {
+            Self::Completed { t_end } => *t_end,
+            Self::Interrupted { t } | Self::Failed { t, .. } => *t,
+        }
+    }
+
     /// Whether the run reached its end.
     pub fn completed(&self) -> bool {
         matches!(self, Self::Completed { .. })
@@ -75,6 +83,14 @@ pub struct Ended {
 }
 
 impl Ended {
+    /// A run that failed before its first step (at t = 0): nothing was recorded.
+    pub fn failed_at_start(error: RunError) -> Self {
+        Self {
+            stop: StopReason::Failed { t: 0.0, error },
+            summary: Summary::default(),
+        }
+    }
+
     /// The summary of a completed run, or why it stopped early.
     pub fn into_result(self) -> Result<Summary, StopReason> {
         match self.stop {

@@ -29,7 +29,7 @@ use wingdyn_solver::{
     Method, Problem, SolverError, Stats, Stepper,
 };
 
-use crate::{check_explicit, hermite, STOP_SLACK};
+use crate::{check_explicit, hermite, next_fixed_step};
 
 /// Newton's iterations converge when the weighted RMS of the last update of `y`, with
 /// weights `NEWTON_ATOL + NEWTON_RTOL |y|`, is below 1: far below the method's own
@@ -268,15 +268,9 @@ impl<P: Problem> Stepper<P> for GeneralizedAlphaStepper<P> {
                 max_steps: self.max_steps,
             });
         }
-        let remaining = t_limit - self.t;
-        let slack = STOP_SLACK * self.t.abs().max(1.0);
-        if remaining <= slack {
+        let Some((h, last)) = next_fixed_step(self.t, t_limit, self.dt) else {
             return Ok(self.t);
-        }
-        // The last step also takes a sliver the full step would leave before the
-        // limit (round-off in the sum of many steps).
-        let last = self.dt >= remaining * (1.0 - STOP_SLACK) || remaining - self.dt <= slack;
-        let h = if last { remaining } else { self.dt };
+        };
         if self.stale {
             self.refresh_jacobian()?;
         }

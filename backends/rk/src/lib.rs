@@ -59,6 +59,20 @@ fn check_explicit(method: &'static str, form: Form) -> Result<(), SolverError> {
 /// in `t + h` never leaves a sliver of a step before a stop time.
 const STOP_SLACK: f64 = 1e-12;
 
+/// The next step of a fixed-step method of step `dt` from `t` towards `t_limit`:
+/// `(h, last)`, `last` when it lands on the limit (a step is cut to land there, and
+/// stretched by a sliver the full step would leave before it: round-off in the sum
+/// of many steps), `None` when `t` is within round-off of the limit already.
+fn next_fixed_step(t: f64, t_limit: f64, dt: f64) -> Option<(f64, bool)> {
+    let remaining = t_limit - t;
+    let slack = STOP_SLACK * t.abs().max(1.0);
+    if remaining <= slack {
+        return None;
+    }
+    let last = dt >= remaining * (1.0 - STOP_SLACK) || remaining - dt <= slack;
+    Some((if last { remaining } else { dt }, last))
+}
+
 #[allow(clippy::too_many_arguments)]
 /// Cubic Hermite interpolation between `(t0, y0, f0)` and `(t1, y1, f1)`.
 fn hermite(

@@ -5,7 +5,7 @@ use wingdyn_solver::{
     Method, Problem, SolverError, Stats, Stepper,
 };
 
-use crate::{check_explicit, hermite, STOP_SLACK};
+use crate::{check_explicit, hermite, next_fixed_step};
 
 /// Classic fourth-order Runge-Kutta with a fixed step `dt`; a step is shortened only
 /// to land exactly on a stop time.
@@ -124,12 +124,9 @@ impl<P: Problem> Stepper<P> for Rk4Stepper<P> {
                 max_steps: self.max_steps,
             });
         }
-        let remaining = t_limit - self.t;
-        if remaining <= STOP_SLACK * self.t.abs().max(1.0) {
+        let Some((h, last)) = next_fixed_step(self.t, t_limit, self.dt) else {
             return Ok(self.t);
-        }
-        let last = self.dt >= remaining * (1.0 - STOP_SLACK);
-        let h = if last { remaining } else { self.dt };
+        };
         let t = self.t;
         let n = self.y.len();
         // k1 = self.f
