@@ -177,7 +177,7 @@ fn wrong_table_combinations_say_what_they_found() {
         (
             "aero-with-system",
             with_system,
-            &["aero", "[wing] generator only"],
+            &["coupling.bodies", "absent", "[system] bodies"],
         ),
         (
             "nothing",
@@ -230,6 +230,21 @@ fn flags_apply_to_the_case_kind_or_are_refused() {
             &["--coupling", "strong"],
             &["--coupling", "no air loads"],
         ),
+        (
+            "paper-wing",
+            &["--speed", "50"],
+            &["--speed", "no air loads"],
+        ),
+        (
+            "aero-ar4-impulsive",
+            &["--speed", "50"],
+            &["--speed", "coupled"],
+        ),
+        (
+            "typical-section",
+            &["--speed=0"],
+            &["--speed", "= 0", "a finite speed > 0 m/s"],
+        ),
     ] {
         let path = format!("cases/{case}.toml");
         let mut args = vec!["run", path.as_str(), "--quiet"];
@@ -261,4 +276,106 @@ fn flags_apply_to_the_case_kind_or_are_refused() {
     // Steps of dt to cover 0.5 s: the first at t = 0.
     assert_eq!(p.steps, (0.5 / p.dt - 1e-9).ceil() as usize);
     assert!(plan.name.ends_with("(free air)"), "{}", plan.name);
+}
+
+/// `--speed` keeps the wake panels' length: the aero step and the output interval
+/// scale with 1 / U, and the run keeps its length in whole aero steps.
+#[test]
+fn speed_scales_the_aero_step_and_keeps_the_run_length() {
+    let path = format!("{}/cases/typical-section.toml", env!("CARGO_MANIFEST_DIR"));
+    let (mut file, text) = CaseFile::read(&path).expect("case");
+    let CaseFile::Structure(before) = file.clone() else {
+        panic!("coupled");
+    };
+    Overrides {
+        speed: Some(57.0),
+        ..Overrides::default()
+    }
+    .apply(&mut file)
+    .expect("applies");
+    let plan = Plan::build(file, &text, "t").expect("plan");
+    let (s, a) = (
+        plan.structure().expect("structure"),
+        plan.coupled_aero().expect("coupled"),
+    );
+    let (u0, dt0) = (
+        before.aero.as_ref().expect("aero").flow.speed,
+        before.aero.as_ref().expect("aero").time.dt.expect("dt"),
+    );
+    // Exact algebra up to round-off in the products.
+    assert!((a.dt * 57.0 - dt0 * u0).abs() < 1e-15);
+    assert!((s.case.solver.output_dt - before.solver.output_dt * u0 / 57.0).abs() < 1e-15);
+    assert_eq!(a.output_every, 1);
+    assert_eq!(a.steps, (before.solver.t_end / a.dt).round() as usize);
+    assert!(plan.name.ends_with("(57 m/s)"), "{}", plan.name);
+}
+
+/// The bodies that carry the lattice of a `[system]` case are checked by name, and
+/// the span stations of a chain of them by count, order, and cover of the lattice.
+#[test]
+fn surface_bodies_are_named_and_their_stations_checked() {
+    let read = |n: &str| {
+        std::fs::read_to_string(format!("{}/cases/{n}.toml", env!("CARGO_MANIFEST_DIR")))
+            .expect("bundled")
+    };
+    let section = read("typical-section");
+    let with = |line: &str| section.replace("bodies = [\"wing\"]", line);
+    let wing =
+        read("paper-wing-heave-ground").replace("[coupling]", "[coupling]\nbodies = [\"x\"]");
+    let cases: Vec<(&str, String, &[&str])> = vec![
+        (
+            "unknown body",
+            with("bodies = [\"wng\"]"),
+            &[
+                "coupling.bodies[0]",
+                "\"wng\"",
+                "a body of [system]",
+                "carriage, wing",
+            ],
+        ),
+        (
+            "twice",
+            with("bodies = [\"wing\", \"wing\"]"),
+            &["coupling.bodies[1]", "listed once"],
+        ),
+        (
+            "chain without stations",
+            with("bodies = [\"carriage\", \"wing\"]"),
+            &["coupling.span_stations", "0 stations", "3 stations"],
+        ),
+        (
+            "stations out of order",
+            with("bodies = [\"carriage\", \"wing\"]\nspan_stations = [0.0, 10.0, 5.0]"),
+            &[
+                "coupling.span_stations[2]",
+                "5",
+                "greater than the one before",
+            ],
+        ),
+        (
+            "lattice beyond the stations",
+            with("bodies = [\"carriage\", \"wing\"]\nspan_stations = [0.0, 4.0, 8.0]"),
+            &["aero lattice node", "inside the structure's span [0, 8] m"],
+        ),
+        (
+            "bodies with [wing]",
+            wing,
+            &[
+                "coupling.bodies / coupling.span_stations",
+                "given with [wing]",
+            ],
+        ),
+    ];
+    for (name, text, words) in cases {
+        let err = match CaseFile::parse(&text) {
+            Err(e) => e.to_string(),
+            Ok(file) => Plan::build(file, &text, name)
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_else(|| panic!("{name} accepted")),
+        };
+        for w in words {
+            assert!(err.contains(w), "{name}: {err}");
+        }
+    }
 }

@@ -373,7 +373,7 @@ fn paper_wing_released_tip_load_joint_vs_index1() {
 /// do the same virtual work as the forces themselves (exact: C is linear).
 #[test]
 fn lattice_map_velocities_and_virtual_work() {
-    use wingdyn::coupling::LatticeMap;
+    use wingdyn::coupling::{LatticeMap, SurfaceBodies};
     let (model, _) = build_chain(&uniform_cantilever(3, 3.0, 1e5, 1e5, 10.0, 0.5)).unwrap();
     // Nodes on a chordwise x spanwise grid, including joint lines y = 1, 2.
     let mut nodes = vec![];
@@ -382,7 +382,8 @@ fn lattice_map_velocities_and_virtual_work() {
             nodes.push([-0.3 + 0.4 * i as f64, 0.5 * j as f64, 0.05]);
         }
     }
-    let map = LatticeMap::new(&model, &[0.0, 1.0, 2.0, 3.0], &nodes).unwrap();
+    let chain = SurfaceBodies::chain(vec![0, 1, 2], vec![0.0, 1.0, 2.0, 3.0], "stations").unwrap();
+    let map = LatticeMap::new(&model, &chain, &nodes).unwrap();
     let mut jc = JointCoordinates::new(model.clone()).unwrap();
     let th = [0.1, -0.05, 0.2, 0.1, -0.1, 0.05];
     let thd = [0.3, 0.2, -0.1, 0.4, 0.2, -0.3];

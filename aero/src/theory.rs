@@ -151,3 +151,108 @@ pub fn theodorsen_pitch(alpha0: f64, k: f64, a: f64) -> (f64, f64) {
     let im = alpha0 * (PI * k + ci);
     ((re * re + im * im).sqrt(), im.atan2(re))
 }
+
+/// A typical section (pitch and plunge about an elastic axis) in the nondimensional
+/// parameters of Bisplinghoff, Ashley & Halfman ch. 9 and Hodges & Pierce ch. 5;
+/// b is the semichord.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TypicalSection {
+    /// Elastic axis aft of mid-chord, in semichords (a = -1/2: quarter chord).
+    pub a: f64,
+    /// Centre of mass aft of the elastic axis, in semichords (x_theta = e - a).
+    pub x_theta: f64,
+    /// Squared radius of gyration about the elastic axis over b^2: I_theta / (m b^2).
+    pub r2: f64,
+    /// Uncoupled plunge over pitch frequency, omega_h / omega_theta.
+    pub sigma: f64,
+    /// Mass ratio m / (pi rho b^2), m the mass per unit span of the plunging part.
+    pub mu: f64,
+}
+
+/// The flutter point of a typical section: the lowest speed at which one of its
+/// aeroelastic modes is undamped.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlutterPoint {
+    /// Flutter speed over b omega_theta.
+    pub speed: f64,
+    /// Flutter frequency over omega_theta.
+    pub frequency: f64,
+    /// Reduced frequency omega b / U at flutter.
+    pub k: f64,
+}
+
+/// The structural damping g each mode of the section needs for neutral harmonic
+/// motion at reduced frequency `k`, with its frequency over omega_theta (the
+/// k-method): the roots Omega = (omega_theta / omega)^2 (1 + i g) of the flutter
+/// determinant of the section with Theodorsen's loads (h down, theta nose up):
+/// m h'' + S theta'' + k_h (1 + i g) h = -L, S h'' + I theta'' + k_theta (1 + i g) theta = M.
+/// g > 0: the mode needs damping it does not have; g = 0 at the flutter point.
+pub fn section_damping(s: &TypicalSection, k: f64) -> [(f64, f64); 2] {
+    use num_complex::Complex64 as C;
+    let (f, g) = theodorsen(k);
+    let c = C::new(f, g);
+    let i = C::i();
+    let a = s.a;
+    // Loads over pi rho b^3 omega^2 (lift) and pi rho b^4 omega^2 (moment), per unit
+    // amplitude of xi = h / b and theta (Theodorsen 1935, harmonic form).
+    let l_h = -1.0 + 2.0 * i * c / k;
+    let l_t = a + i / k + 2.0 * c / (k * k) + 2.0 * i * c * (0.5 - a) / k;
+    let m_h = -a + 2.0 * i * (a + 0.5) * c / k;
+    let m_t = (0.125 + a * a) - (0.5 - a) * i / k
+        + 2.0 * (a + 0.5) * c * (1.0 / (k * k) + (0.5 - a) * i / k);
+    // det [[sigma^2 Omega + p, q], [r, r2 Omega + t]] = 0, a quadratic in Omega.
+    let p = -1.0 + l_h / s.mu;
+    let q = -s.x_theta + l_t / s.mu;
+    let r = -s.x_theta - m_h / s.mu;
+    let t = -s.r2 - m_t / s.mu;
+    let (qa, qb, qc) = (
+        s.sigma * s.sigma * s.r2,
+        s.sigma * s.sigma * t + p * s.r2,
+        p * t - q * r,
+    );
+    let disc = (qb * qb - 4.0 * qa * qc).sqrt();
+    let roots = [(-qb + disc) / (2.0 * qa), (-qb - disc) / (2.0 * qa)];
+    roots.map(|om| (om.im / om.re, 1.0 / om.re.sqrt()))
+}
+
+/// The flutter point of a typical section by the k-method ([`section_damping`]):
+/// k swept down from 2 (low speed) in steps of 0.5 %, the first sign change of g
+/// from negative to positive on either mode refined by bisection. Modes are paired
+/// across k by frequency, which the k-method keeps apart for sections like the
+/// Hodges & Pierce example. `None` if no mode flutters for k down to 0.01.
+pub fn section_flutter(s: &TypicalSection) -> Option<FlutterPoint> {
+    let by_freq = |k: f64| {
+        let mut m = section_damping(s, k);
+        m.sort_by(|x, y| x.1.total_cmp(&y.1));
+        m
+    };
+    let mut k_hi = 2.0;
+    let mut prev = by_freq(k_hi);
+    while k_hi > 0.01 {
+        let k_lo = k_hi * 0.995;
+        let next = by_freq(k_lo);
+        for mode in 0..2 {
+            if prev[mode].0 < 0.0 && next[mode].0 >= 0.0 {
+                let (mut hi, mut lo) = (k_hi, k_lo);
+                for _ in 0..60 {
+                    let mid = 0.5 * (hi + lo);
+                    if by_freq(mid)[mode].0 < 0.0 {
+                        hi = mid;
+                    } else {
+                        lo = mid;
+                    }
+                }
+                let k = 0.5 * (hi + lo);
+                let frequency = by_freq(k)[mode].1;
+                return Some(FlutterPoint {
+                    speed: frequency / k,
+                    frequency,
+                    k,
+                });
+            }
+        }
+        prev = next;
+        k_hi = k_lo;
+    }
+    None
+}

@@ -133,3 +133,78 @@ fn one_minus_cosine_gust_follows_cs25_341() {
     assert_eq!(gust_velocity(&s, 10.0, 1.5, 0.0), 0.0);
     assert_eq!(gust_velocity(&s, 10.0, 1.5, 0.06), 2.0);
 }
+
+/// The Hodges & Pierce section (Introduction to Structural Dynamics and
+/// Aeroelasticity, 2002, sec. 5.5: a = -1/5, e = -1/10, r^2 = 6/25, sigma = 2/5,
+/// mu = 20).
+fn hodges_pierce() -> wingdyn_aero::theory::TypicalSection {
+    wingdyn_aero::theory::TypicalSection {
+        a: -0.2,
+        x_theta: 0.1,
+        r2: 0.24,
+        sigma: 0.4,
+        mu: 20.0,
+    }
+}
+
+#[test]
+fn typical_section_without_air_has_its_structural_frequencies() {
+    // As mu grows the air drops out of the flutter determinant: the roots tend to the
+    // free vibration of m h'' + S theta'' + k_h h = 0, S h'' + I theta'' + k_t theta = 0,
+    // whose frequencies (over omega_theta) solve
+    // (1 - x^2/r^2) w^4 - (1 + sigma^2) w^2 + sigma^2 = 0 with w^2 = omega^2/omega_theta^2
+    // (exact algebra), and g -> 0. Tolerance 1e-5: the air's share is O(1/mu), mu = 1e7.
+    use wingdyn_aero::theory::section_damping;
+    let s = wingdyn_aero::theory::TypicalSection {
+        mu: 1e7,
+        ..hodges_pierce()
+    };
+    let (x2, sg2) = (s.x_theta * s.x_theta / s.r2, s.sigma * s.sigma);
+    let (qa, qb) = (1.0 - x2, -(1.0 + sg2));
+    let d = (qb * qb - 4.0 * qa * sg2).sqrt();
+    let mut want = [
+        ((-qb - d) / (2.0 * qa)).sqrt(),
+        ((-qb + d) / (2.0 * qa)).sqrt(),
+    ];
+    want.sort_by(f64::total_cmp);
+    let mut got = section_damping(&s, 0.3);
+    got.sort_by(|x, y| x.1.total_cmp(&y.1));
+    for ((g, w), wv) in got.iter().zip(want) {
+        assert!(g.abs() < 1e-5, "g = {g}");
+        assert!((w - wv).abs() < 1e-5, "frequency {w}, closed form {wv}");
+    }
+}
+
+#[test]
+fn hodges_pierce_section_flutters_where_its_determinant_vanishes() {
+    // The k-method's flutter point is a root of the flutter determinant with real
+    // Omega = (omega_theta/omega_F)^2: g = 0 there to the bisection's precision, and
+    // the damping of that mode changes sign across it. The value itself is Hodges &
+    // Pierce's (Fig. 5.4: U_F / (b omega_theta) near 2.2, omega_F / omega_theta near
+    // 0.65, read off the plot); the tolerance, 3 %, is the plot's reading precision.
+    use wingdyn_aero::theory::{section_damping, section_flutter};
+    let s = hodges_pierce();
+    let f = section_flutter(&s).expect("the section flutters");
+    eprintln!("flutter: {f:?}");
+    let at = |k: f64| {
+        let mut m = section_damping(&s, k);
+        m.sort_by(|x, y| x.1.total_cmp(&y.1));
+        m
+    };
+    let mode = at(f.k)
+        .iter()
+        .position(|m| (m.1 - f.frequency).abs() < 1e-12)
+        .expect("flutter mode");
+    assert!(at(f.k)[mode].0.abs() < 1e-9);
+    assert!(at(f.k * 1.01)[mode].0 < 0.0 && at(f.k * 0.99)[mode].0 > 0.0);
+    assert!(
+        (f.speed / 2.2 - 1.0).abs() < 0.03,
+        "U_F / (b w_theta) = {}",
+        f.speed
+    );
+    assert!(
+        (f.frequency / 0.65 - 1.0).abs() < 0.03,
+        "w_F / w_theta = {}",
+        f.frequency
+    );
+}

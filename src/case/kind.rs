@@ -57,8 +57,8 @@ impl CaseKind {
                     return Err(ModelError::invalid(
                         "wing",
                         format!("missing (the file has [aero] and {})", found.join(", ")),
-                        "a [wing] table for a coupled case (the lattice rides on the wing's \
-                         bodies); an aerodynamics-only case has only name, description, [aero] \
+                        "a [wing] or [system] table for a coupled case (the lattice rides on \
+                         its bodies); an aerodynamics-only case has only name, description, [aero] \
                          and [output]",
                     )
                     .into());

@@ -6,6 +6,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use nalgebra::Vector3;
 
 use super::schema::{Case, MassConfig, StiffnessConfig};
+use crate::coupling::SurfaceBodies;
 use crate::model::wing::{
     build_chain, BodyMass, BoxSection, ChainSlots, ChainSpec, RootKind, Stiffness,
 };
@@ -20,15 +21,43 @@ pub fn model_builds() -> usize {
 }
 
 impl Case {
-    /// Span stations of the bodies along y (m): y_0 = 0 .. y_N = semi-span (empty for
-    /// a `[system]` case).
-    pub fn span_stations(&self) -> Vec<f64> {
-        match &self.wing {
-            Some(w) => {
-                let h = w.semi_span / w.bodies as f64;
-                (0..=w.bodies).map(|i| i as f64 * h).collect()
+    /// The bodies that carry the lattice of a coupled case: the wing generator's
+    /// chain between its span stations y_0 = 0 .. y_N = semi-span, or the
+    /// `coupling.bodies` of a `[system]` (rules in [`Case::placed_aero`]).
+    pub fn surface_bodies(&self, model: &Model) -> Result<SurfaceBodies, ModelError> {
+        if let Some(w) = &self.wing {
+            let h = w.semi_span / w.bodies as f64;
+            let stations = (0..=w.bodies).map(|i| i as f64 * h).collect();
+            return SurfaceBodies::chain((0..w.bodies).collect(), stations, "wing.bodies");
+        }
+        let c = &self.coupling;
+        let mut bodies = Vec::with_capacity(c.bodies.len());
+        for (i, name) in c.bodies.iter().enumerate() {
+            match model.bodies.iter().position(|b| &b.name == name) {
+                Some(b) if !bodies.contains(&b) => bodies.push(b),
+                found => {
+                    let names: Vec<&str> = model.bodies.iter().map(|b| b.name.as_str()).collect();
+                    let why = if found.is_some() {
+                        "listed once"
+                    } else {
+                        "a body of [system]"
+                    };
+                    return Err(ModelError::invalid(
+                        format!("coupling.bodies[{i}]"),
+                        format!("\"{name}\""),
+                        format!("{why} (bodies: {})", names.join(", ")),
+                    ));
+                }
             }
-            None => Vec::new(),
+        }
+        match (bodies.len(), c.span_stations.is_empty()) {
+            (0, _) => Err(ModelError::invalid(
+                "coupling.bodies",
+                "empty",
+                "the [system] bodies that carry the [aero] lattice, root to tip",
+            )),
+            (1, true) => Ok(SurfaceBodies::single(bodies[0])),
+            _ => SurfaceBodies::chain(bodies, c.span_stations.clone(), "coupling.span_stations"),
         }
     }
 

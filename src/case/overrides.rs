@@ -21,6 +21,8 @@ pub struct Overrides {
     pub free_air: bool,
     /// `--coupling`: replaces `coupling.scheme`.
     pub coupling: Option<Scheme>,
+    /// `--speed` (m/s): replaces `aero.flow.speed` of a coupled case ([`set_speed`]).
+    pub speed: Option<f64>,
 }
 
 fn refuse(flag: &str, kind: CaseKind, why: &str) -> CaseError {
@@ -41,12 +43,13 @@ impl Overrides {
                 if self.backend.is_some() {
                     return Err(refuse("--backend", kind, why));
                 }
-                if self.coupling.is_some() {
-                    return Err(refuse(
-                        "--coupling",
-                        kind,
-                        "coupled cases ([wing] with [aero])",
-                    ));
+                for (flag, given) in [
+                    ("--coupling", self.coupling.is_some()),
+                    ("--speed", self.speed.is_some()),
+                ] {
+                    if given {
+                        return Err(refuse(flag, kind, "coupled cases ([wing] with [aero])"));
+                    }
                 }
                 if let Some(t) = self.t_end {
                     c.aero.time.t_end = Some(t);
@@ -64,6 +67,9 @@ impl Overrides {
                     }
                     if self.coupling.is_some() {
                         return Err(refuse("--coupling", kind, why));
+                    }
+                    if self.speed.is_some() {
+                        return Err(refuse("--speed", kind, why));
                     }
                 }
                 if let Some(a) = &mut c.aero {
@@ -83,8 +89,34 @@ impl Overrides {
                 if let Some(t) = self.t_end {
                     c.solver.t_end = t;
                 }
+                if let Some(u) = self.speed {
+                    set_speed(c, u)?;
+                }
             }
         }
         Ok(())
     }
+}
+
+/// Fly a coupled case at `speed`: the aero step (where the case gives one) and the
+/// output interval scale with 1 / speed, so the wake panels keep their length and a
+/// record still falls every so many aero steps; the run keeps its length, rounded to
+/// a whole number of the new aero steps.
+fn set_speed(c: &mut super::Case, speed: f64) -> Result<(), CaseError> {
+    if !(speed.is_finite() && speed > 0.0) {
+        return Err(ModelError::invalid("--speed", speed, "a finite speed > 0 m/s").into());
+    }
+    let Some(a) = c.aero.as_mut() else {
+        return Ok(());
+    };
+    let ratio = a.flow.speed / speed;
+    a.flow.speed = speed;
+    if let Some(dt) = a.time.dt.as_mut() {
+        *dt *= ratio;
+    }
+    let dt = wingdyn_aero::time_grid(a).1;
+    c.solver.output_dt *= ratio;
+    c.solver.t_end = (c.solver.t_end / dt).round().max(1.0) * dt;
+    c.name.push_str(&format!(" ({speed} m/s)"));
+    Ok(())
 }

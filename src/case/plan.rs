@@ -208,7 +208,7 @@ impl CoupledAeroPlan {
         config: AeroConfig,
     ) -> Result<Self, CaseError> {
         let mesh = build_mesh(&config).map_err(aero_err)?;
-        let map = LatticeMap::new(model, &case.span_stations(), &mesh.nodes)?;
+        let map = LatticeMap::new(model, &case.surface_bodies(model)?, &mesh.nodes)?;
         let uvlm = UvlmSolver::from_config(&config).map_err(aero_err)?;
         count_uvlm_build();
         let dt = uvlm.dt();

@@ -90,9 +90,10 @@ impl Case {
     }
 
     /// The UVLM configuration of a coupled case, with the lattice placed on the
-    /// structure (the mesh's z raised to the wing's height where there is no ground;
-    /// with a ground plane the mesh is raised by `aero.ground.height`, which must be
-    /// the wing's height). `None` for a structure-only case.
+    /// structure. On a `[wing]`, see [`place_on_wing`]. On a `[system]`, the lattice
+    /// lies where `[aero]` builds it, in the system's coordinates (the ground plane,
+    /// if any, is z = 0 and the mesh is raised by `aero.ground.height`), carried by
+    /// `coupling.bodies`. `None` for a structure-only case.
     pub fn placed_aero(&self) -> Result<Option<AeroConfig>, ModelError> {
         let Some(a) = &self.aero else {
             return Ok(None);
@@ -119,26 +120,19 @@ impl Case {
                 "only dt in a coupled case (the run's length is solver.t_end)".into(),
             );
         }
-        let Some(wing) = &self.wing else {
-            return bad(
-                "aero",
-                "an [aero] table with [system]".into(),
-                "[aero] with the [wing] generator only: the lattice is attached to the \
-                 wing's bodies by their span stations"
-                    .into(),
-            );
-        };
         let mut a = a.clone();
-        match &a.ground {
-            Some(g) if (g.height - wing.height).abs() > 1e-9 => {
+        match &self.wing {
+            Some(wing) => place_on_wing(&mut a, wing, &self.coupling)?,
+            None if self.coupling.bodies.is_empty() => {
                 return bad(
-                    "aero.ground.height",
-                    format!("{} m", g.height),
-                    format!("the wing's height wing.height = {} m", wing.height),
-                );
+                    "coupling.bodies",
+                    "absent".into(),
+                    "the [system] bodies that carry the [aero] lattice, root to tip (e.g. \
+                     bodies = [\"wing\"])"
+                        .into(),
+                )
             }
-            Some(_) => {}
-            None => a.surface.origin[2] += wing.height,
+            None => {}
         }
         let (_, dt) = wingdyn_aero::time_grid(&a);
         aero_steps(self.solver.t_end, dt, "solver.t_end")?;
@@ -151,6 +145,36 @@ impl Case {
             );
         }
         Ok(Some(a))
+    }
+}
+
+/// The `[wing]` generator places the lattice: the mesh's z raised to the wing's
+/// height where there is no ground; with a ground plane, `aero.ground.height` must
+/// be the wing's height. The surface's bodies are the generator's.
+fn place_on_wing(
+    a: &mut AeroConfig,
+    wing: &WingConfig,
+    coupling: &crate::coupling::CouplingConfig,
+) -> Result<(), ModelError> {
+    if !(coupling.bodies.is_empty() && coupling.span_stations.is_empty()) {
+        return Err(ModelError::invalid(
+            "coupling.bodies / coupling.span_stations",
+            "given with [wing]",
+            "absent: the lattice rides on the [wing] generator's bodies ([system] cases name \
+             theirs)",
+        ));
+    }
+    match &a.ground {
+        Some(g) if (g.height - wing.height).abs() > 1e-9 => Err(ModelError::invalid(
+            "aero.ground.height",
+            format!("{} m", g.height),
+            format!("the wing's height wing.height = {} m", wing.height),
+        )),
+        Some(_) => Ok(()),
+        None => {
+            a.surface.origin[2] += wing.height;
+            Ok(())
+        }
     }
 }
 

@@ -78,6 +78,10 @@ enum Command {
         /// The coupling scheme (overrides coupling.scheme; coupled cases).
         #[arg(long, value_enum)]
         coupling: Option<CouplingArg>,
+        /// Flight speed in m/s (overrides aero.flow.speed; coupled cases). The aero
+        /// step and the output interval scale with 1 / speed.
+        #[arg(long)]
+        speed: Option<f64>,
     },
     /// Natural frequencies and mode shapes about the static equilibrium.
     Modes {
@@ -158,6 +162,7 @@ fn overrides(
     t_end: Option<f64>,
     free_air: bool,
     coupling: Option<CouplingArg>,
+    speed: Option<f64>,
 ) -> Result<Overrides, Failure> {
     let backend = match backend {
         Some(b) => Some(BackendConfig::from_name(
@@ -177,6 +182,7 @@ fn overrides(
             CouplingArg::Strong => Scheme::Strong,
             CouplingArg::Auto => Scheme::Auto,
         }),
+        speed,
     })
 }
 
@@ -196,7 +202,8 @@ pub fn main() -> ExitCode {
             quiet,
             free_air,
             coupling,
-        } => overrides(formulation, backend, t_end, free_air, coupling)
+            speed,
+        } => overrides(formulation, backend, t_end, free_air, coupling, speed)
             .and_then(|o| run::run(&case, output, &o, quiet)),
         Command::Modes {
             case,

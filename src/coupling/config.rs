@@ -77,6 +77,15 @@ pub struct CouplingConfig {
     /// rho dGamma/dt that it implies).
     #[serde(default)]
     pub spin_up: usize,
+    /// `[system]` cases: the bodies that carry the lattice, root to tip (one body
+    /// carries all of it; a chain splits it at `span_stations`). `[wing]` cases take
+    /// the generator's bodies and leave it empty.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub bodies: Vec<String>,
+    /// `[system]` cases with several surface bodies: the span stations y (m) between
+    /// which each of `bodies` carries the lattice, one more than `bodies`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub span_stations: Vec<f64>,
 }
 
 fn default_tolerance() -> f64 {
@@ -119,6 +128,8 @@ impl Default for CouplingConfig {
             modes: default_modes(),
             wake_every: 1,
             spin_up: 0,
+            bodies: Vec::new(),
+            span_stations: Vec::new(),
         }
     }
 }

@@ -15,6 +15,78 @@ use crate::model::{Model, ModelError, SlotSum};
 /// Tolerance (m) for a node to count as lying on a joint line.
 const ON_JOINT: f64 = 1e-9;
 
+/// The bodies a lattice rides on: one body that carries every node, or a chain
+/// along y whose body `bodies[i]` carries the nodes with `stations[i] <= y <=
+/// stations[i + 1]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SurfaceBodies {
+    /// Model body indices, root to tip.
+    pub bodies: Vec<usize>,
+    /// Span stations (m), one more than `bodies`, increasing; empty when a single
+    /// body carries every node.
+    pub stations: Vec<f64>,
+}
+
+impl SurfaceBodies {
+    /// A single body carrying the whole lattice.
+    pub fn single(body: usize) -> Self {
+        Self {
+            bodies: vec![body],
+            stations: Vec::new(),
+        }
+    }
+
+    /// A chain of bodies between span stations; `field` names the stations in errors.
+    pub fn chain(bodies: Vec<usize>, stations: Vec<f64>, field: &str) -> Result<Self, ModelError> {
+        if stations.len() != bodies.len() + 1 {
+            return Err(ModelError::invalid(
+                field,
+                format!("{} stations", stations.len()),
+                format!(
+                    "{} stations (one more than the surface's bodies)",
+                    bodies.len() + 1
+                ),
+            ));
+        }
+        let bad = |i: usize| {
+            let v: f64 = stations[i];
+            !v.is_finite() || (i > 0 && v <= stations[i - 1])
+        };
+        if let Some(i) = (0..stations.len()).find(|&i| bad(i)) {
+            return Err(ModelError::invalid(
+                format!("{field}[{i}]"),
+                stations[i],
+                "finite stations (m), each greater than the one before it",
+            ));
+        }
+        Ok(Self { bodies, stations })
+    }
+
+    /// The bodies that carry node `k` at span position `y`: one, or two on a joint
+    /// line between bodies of a chain.
+    fn owners(&self, k: usize, y: f64) -> Result<Vec<usize>, ModelError> {
+        let s = &self.stations;
+        if s.is_empty() {
+            return Ok(self.bodies.clone());
+        }
+        let (y_min, y_max) = (s[0], s[s.len() - 1]);
+        if y < y_min - ON_JOINT || y > y_max + ON_JOINT {
+            return Err(ModelError::invalid(
+                format!("aero lattice node {k}"),
+                format!("y = {y} m"),
+                format!("inside the structure's span [{y_min}, {y_max}] m"),
+            ));
+        }
+        Ok(self
+            .bodies
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| y >= s[i] - ON_JOINT && y <= s[i + 1] + ON_JOINT)
+            .map(|(_, &b)| b)
+            .collect())
+    }
+}
+
 /// Each lattice node's position as a linear combination of slots.
 #[derive(Debug, Clone)]
 pub struct LatticeMap {
@@ -28,41 +100,17 @@ pub struct LatticeMap {
 }
 
 impl LatticeMap {
-    /// Attach reference nodes to the bodies of a chain whose bodies span
-    /// `[y_b, y_b + L_b]` along y (`span_stations` = y_0 .. y_N).
+    /// Attach reference nodes to the bodies that carry the surface.
     pub fn new(
         model: &Model,
-        span_stations: &[f64],
+        carriers: &SurfaceBodies,
         nodes_ref: &[[f64; 3]],
     ) -> Result<Self, ModelError> {
-        let nb = model.bodies.len();
-        if span_stations.len() != nb + 1 {
-            return Err(ModelError::invalid(
-                "coupling.span_stations",
-                span_stations.len(),
-                format!("{} stations (bodies + 1)", nb + 1),
-            ));
-        }
-        let (y_min, y_max) = (span_stations[0], span_stations[nb]);
         let mut nodes = Vec::with_capacity(nodes_ref.len());
         let mut node_owners = Vec::with_capacity(nodes_ref.len());
         for (k, p) in nodes_ref.iter().enumerate() {
-            let y = p[1];
-            if y < y_min - ON_JOINT || y > y_max + ON_JOINT {
-                return Err(ModelError::invalid(
-                    format!("aero lattice node {k}"),
-                    format!("y = {y} m"),
-                    format!("inside the structure's span [{y_min}, {y_max}] m"),
-                ));
-            }
-            let mut owners: Vec<usize> = Vec::new();
-            for b in 0..nb {
-                let (a, c) = (span_stations[b], span_stations[b + 1]);
-                if y >= a - ON_JOINT && y <= c + ON_JOINT {
-                    owners.push(b);
-                }
-            }
-            // Interior joint lines: two owners; the wing's ends: one.
+            let owners = carriers.owners(k, p[1])?;
+            // Interior joint lines: two owners; the surface's ends: one.
             let w = 1.0 / owners.len() as f64;
             let mut dir = SlotSum::default();
             let r = Vector3::new(p[0], p[1], p[2]);

@@ -10,4 +10,4 @@ mod map;
 pub use accelerate::{Aitken, Iqn};
 pub use config::{aero_steps, Accelerator, CouplingConfig, Scheme};
 pub use guard::{Guard, Nyquist};
-pub use map::LatticeMap;
+pub use map::{LatticeMap, SurfaceBodies};

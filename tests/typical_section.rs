@@ -1,0 +1,146 @@
+//! The pitch-plunge typical section (cases/typical-section.toml): a rigid wing of
+//! aspect ratio 32 on a pitch and a plunge spring, its lattice carried by one body of
+//! a `[system]`, flutters by time marching where Theodorsen's 2-D theory says it
+//! should.
+use nalgebra::{DMatrix, DVector, Matrix4};
+use wingdyn::case::{Case, CaseFile, Overrides};
+use wingdyn::run::{run_case, Record};
+use wingdyn_aero::theory::{section_flutter, FlutterPoint, TypicalSection};
+use wingdyn_aero::ChordConfig;
+
+fn bundled() -> Case {
+    let path = format!("{}/cases/typical-section.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(path).expect("bundled case");
+    Case::from_toml(&text).expect("valid bundled case")
+}
+
+/// The case flown at `speed` through `wingdyn run --speed` (aero step c / (nc U)).
+fn at_speed(case: &Case, speed: f64) -> Case {
+    let mut file = CaseFile::Structure(case.clone());
+    Overrides {
+        speed: Some(speed),
+        ..Overrides::default()
+    }
+    .apply(&mut file)
+    .expect("--speed applies");
+    match file {
+        CaseFile::Structure(c) => c,
+        CaseFile::Aerodynamic(_) => unreachable!("a coupled case stays coupled"),
+    }
+}
+
+/// The section's nondimensional parameters, computed from the case's own numbers
+/// (Hodges & Pierce sec. 5.5 definitions, m the plunging mass: wing and carriage),
+/// with omega_theta (rad/s) and the semichord b (m).
+fn section_of(case: &Case) -> (TypicalSection, f64, f64) {
+    let sys = case.system.as_ref().expect("[system]");
+    let aero = case.aero.as_ref().expect("[aero]");
+    let body = |n: &str| sys.bodies.iter().find(|b| b.name == n).expect("body");
+    let joint = |n: &str| sys.joints.iter().find(|j| j.name == n).expect("joint");
+    let (wing, carriage) = (body("wing"), body("carriage"));
+    let ChordConfig::Linear { root, .. } = aero.surface.chord else {
+        panic!("a constant chord");
+    };
+    let b = 0.5 * root;
+    let x_ea = wing.points["axis_root"][0];
+    let a = (x_ea - (aero.surface.origin[0] + b)) / b;
+    let m = wing.mass + carriage.mass;
+    let arm = wing.cg[0] - x_ea;
+    let inertia = wing.principal_inertia.expect("principal inertia")[1] + wing.mass * arm * arm;
+    let omega_theta = (joint("pitch").stiffness[0] / inertia).sqrt();
+    let omega_h = (joint("plunge").stiffness[0] / m).sqrt();
+    // The modelled half-span carries the half-wing's mass (symmetry across y = 0).
+    let span = 0.5 * aero.surface.span;
+    let rho = aero.flow.density;
+    let s = TypicalSection {
+        a,
+        x_theta: wing.mass * arm / (m * b),
+        r2: inertia / (m * b * b),
+        sigma: omega_h / omega_theta,
+        mu: m / (std::f64::consts::PI * rho * b * b * span),
+    };
+    (s, omega_theta, b)
+}
+
+/// Growth rate (1/s) and frequency (rad/s) of the least-damped mode in the pitch
+/// angle's history after the first third of the run: a linear-prediction (Prony)
+/// fit of order 4 (two modes) on every third sample, the roots of its
+/// characteristic polynomial turned into s = ln(z) / dt.
+fn least_damped(records: &[Record]) -> (f64, f64) {
+    let keep: Vec<&Record> = records[records.len() / 3..].iter().step_by(3).collect();
+    let x: Vec<f64> = keep.iter().map(|r| r.angles[1]).collect();
+    let dt = keep[1].t - keep[0].t;
+    let order = 4;
+    let rows = x.len() - order;
+    let a = DMatrix::from_fn(rows, order, |i, j| x[i + order - 1 - j]);
+    let rhs = DVector::from_fn(rows, |i, _| x[i + order]);
+    let c = a.svd(true, true).solve(&rhs, 1e-14).expect("least squares");
+    // z^4 = c0 z^3 + c1 z^2 + c2 z + c3: companion matrix.
+    let mut comp = Matrix4::zeros();
+    for j in 0..order {
+        comp[(0, j)] = c[j];
+    }
+    for i in 1..order {
+        comp[(i, i - 1)] = 1.0;
+    }
+    comp.complex_eigenvalues()
+        .iter()
+        .filter(|z| z.im.abs() > 1e-9)
+        .map(|z| (z.norm().ln() / dt, z.arg().abs() / dt))
+        .fold((f64::NEG_INFINITY, 0.0), |best, m| {
+            if m.0 > best.0 {
+                m
+            } else {
+                best
+            }
+        })
+}
+
+fn march(case: &Case, speed: f64) -> (f64, f64) {
+    let mut records = Vec::new();
+    run_case(&at_speed(case, speed), &mut records).expect("coupled run");
+    least_damped(&records)
+}
+
+/// Reference: Theodorsen's 2-D flutter solution of the section the case describes,
+/// by the k-method in `wingdyn_aero::theory` (Hodges & Pierce 2002, sec. 5.5; their
+/// parameter set). The time-marching UVLM at aspect ratio 32 brackets it: the
+/// least-damped mode decays at 0.95 U_F and grows at 1.05 U_F, and the flutter speed
+/// and frequency interpolated between the two runs lie within 5 % of the 2-D values
+/// (the finite aspect ratio and the 8 chordwise panels account for about 1 % in
+/// speed and 4 % in frequency: the frequency falls towards Theodorsen's as the
+/// chordwise panels are refined, and does not move with a halved aero step or a
+/// wake twice as long). The frequency is that of a third run at the interpolated
+/// flutter speed.
+#[test]
+fn typical_section_flutters_at_theodorsens_speed() {
+    let case = bundled();
+    let (section, omega_theta, b) = section_of(&case);
+    let FlutterPoint {
+        speed, frequency, ..
+    } = section_flutter(&section).expect("the section flutters");
+    let (u_ref, w_ref) = (speed * b * omega_theta, frequency * omega_theta);
+    let (u_lo, u_hi) = (0.95 * u_ref, 1.05 * u_ref);
+    let (g_lo, w_lo) = march(&case, u_lo);
+    let (g_hi, w_hi) = march(&case, u_hi);
+    eprintln!(
+        "Theodorsen U_F = {u_ref:.3} m/s, w_F = {w_ref:.3} rad/s; UVLM: \
+         {u_lo:.3} m/s: {g_lo:.4} 1/s, {w_lo:.3} rad/s; {u_hi:.3} m/s: {g_hi:.4} 1/s, {w_hi:.3} rad/s"
+    );
+    assert!(
+        g_lo < 0.0,
+        "decays below flutter: growth {g_lo} 1/s at {u_lo} m/s"
+    );
+    assert!(
+        g_hi > 0.0,
+        "grows above flutter: growth {g_hi} 1/s at {u_hi} m/s"
+    );
+    let u_f = u_lo + g_lo / (g_lo - g_hi) * (u_hi - u_lo);
+    let (g_f, w_f) = march(&case, u_f);
+    eprintln!("UVLM flutter: {u_f:.3} m/s, {w_f:.3} rad/s (growth there {g_f:.4} 1/s)");
+    assert!((u_f / u_ref - 1.0).abs() < 0.05, "U_F {u_f} vs {u_ref} m/s");
+    assert!(
+        (w_f / w_ref - 1.0).abs() < 0.05,
+        "w_F {w_f} vs {w_ref} rad/s"
+    );
+}
