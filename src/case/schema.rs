@@ -151,6 +151,15 @@ pub enum Initial {
     },
     /// At rest in static equilibrium under gravity.
     Static,
+    /// In static equilibrium, moving in one structural mode: joint rates
+    /// `rate phi / max |phi_i|`, phi the mode's shape in joint coordinates (the mode
+    /// of `wingdyn modes`), added to a `[system]`'s joint `initial_rate`s.
+    ModalVelocity {
+        /// The mode, 1 = the lowest.
+        mode: usize,
+        /// The largest joint rate (rad/s or m/s).
+        rate: f64,
+    },
 }
 
 /// Formulation, backend and times.

@@ -5,6 +5,7 @@ use faer::linalg::solvers::Solve;
 
 use super::schema::{Case, Initial};
 use crate::formulation::kinematics::Kinematics;
+use crate::formulation::modes::modes;
 use crate::formulation::statics::static_equilibrium;
 use crate::formulation::{FormulationKind, Index1, JointCoordinates};
 use crate::model::{Model, ModelError};
@@ -80,7 +81,9 @@ pub fn initial_theta(case: &Case, model: &Model) -> Result<Vec<f64>, ModelError>
             Some(s) => s.initial_joint_state().0,
             None => vec![0.0; model.ndof()],
         }),
-        Initial::Static => static_equilibrium(&mut JointCoordinates::new(model.clone())?),
+        Initial::Static | Initial::ModalVelocity { .. } => {
+            static_equilibrium(&mut JointCoordinates::new(model.clone())?)
+        }
         Initial::ReleasedTipLoad { force } => {
             let mut loaded = model.clone();
             loaded.point_loads.push(case.tip_load(model, *force));
@@ -89,16 +92,34 @@ pub fn initial_theta(case: &Case, model: &Model) -> Result<Vec<f64>, ModelError>
     }
 }
 
-/// Initial joint rates: zero for `[wing]`, from the joints and bodies of `[system]`.
+/// Initial joint rates: zero for `[wing]`, from the joints and bodies of `[system]`;
+/// plus the initial modal velocity.
 pub fn initial_rates(
     case: &Case,
     jc: &mut JointCoordinates,
     theta0: &[f64],
 ) -> Result<Vec<f64>, ModelError> {
-    match &case.system {
-        Some(s) => s.initial_rates(jc, theta0, &s.initial_joint_state().1),
-        None => Ok(vec![0.0; theta0.len()]),
+    let mut rates = match &case.system {
+        Some(s) => s.initial_rates(jc, theta0, &s.initial_joint_state().1)?,
+        None => vec![0.0; theta0.len()],
+    };
+    if let Initial::ModalVelocity { mode, rate } = case.initial {
+        let d = theta0.len();
+        if mode == 0 || mode > d {
+            return Err(ModelError::invalid(
+                "initial.mode",
+                mode,
+                format!("1 ..= {d} (the structure's degrees of freedom)"),
+            ));
+        }
+        let shapes = modes(jc, mode)?.shapes;
+        let phi = &shapes[mode - 1];
+        let peak = phi.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        for (r, p) in rates.iter_mut().zip(phi) {
+            *r += rate * p / peak;
+        }
     }
+    Ok(rates)
 }
 
 /// The start of a model the joint coordinates cannot describe: at rest in the

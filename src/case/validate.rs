@@ -53,6 +53,15 @@ impl Case {
                 ))
             }
         }
+        if let Initial::ModalVelocity { rate, .. } = self.initial {
+            if !rate.is_finite() {
+                return Err(ModelError::invalid(
+                    "initial.rate",
+                    rate,
+                    "a finite joint rate (rad/s or m/s)",
+                ));
+            }
+        }
         self.motion.validate("motion")?;
         if self.aero.is_some() {
             self.coupling.validate()?;

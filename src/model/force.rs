@@ -35,6 +35,23 @@ pub enum TimeFn {
         #[serde(default = "one")]
         after: f64,
     },
+    /// A half-sine pulse of peak 1 from `time` to `time + duration`, 0 elsewhere:
+    /// `f(t) = sin(pi (t - time) / duration)`.
+    Pulse {
+        /// Start (s).
+        time: f64,
+        /// Duration (s, > 0).
+        duration: f64,
+    },
+    /// A half-sine pulse of unit area (1 s) from `time` to `time + duration`:
+    /// `f(t) = pi / (2 duration) sin(pi (t - time) / duration)`, so that the load's
+    /// value is its impulse (N s, or N m s on a joint).
+    Impulse {
+        /// Start (s).
+        time: f64,
+        /// Duration (s, > 0).
+        duration: f64,
+    },
     /// Piecewise-linear interpolation of `(t_i, value_i)`; constant outside.
     Table {
         /// Times (s), strictly increasing.
@@ -46,6 +63,16 @@ pub enum TimeFn {
 
 fn one() -> f64 {
     1.0
+}
+
+/// `sin(pi (t - start) / duration)` on `[start, start + duration)`, 0 elsewhere.
+fn half_sine(t: f64, start: f64, duration: f64) -> f64 {
+    let u = (t - start) / duration;
+    if (0.0..1.0).contains(&u) {
+        (std::f64::consts::PI * u).sin()
+    } else {
+        0.0
+    }
 }
 
 impl Default for TimeFn {
@@ -95,15 +122,29 @@ impl TimeFn {
                 finite("before", *before)?;
                 finite("after", *after)
             }
+            Self::Pulse { time, duration } | Self::Impulse { time, duration } => {
+                finite("time", *time)?;
+                if !(duration.is_finite() && *duration > 0.0) {
+                    return Err(ModelError::invalid(
+                        format!("{field}.duration"),
+                        duration,
+                        "a finite duration > 0 s",
+                    ));
+                }
+                Ok(())
+            }
             Self::Table { t, value } => super::motion::table_check(field, t, value, 1),
         }
     }
 
     /// Times where the function or its slope jumps: a step's switching time, a
-    /// table's knots.
+    /// pulse's start and end, a table's knots.
     pub fn breaks(&self) -> Vec<f64> {
         match self {
             Self::Step { time, .. } => vec![*time],
+            Self::Pulse { time, duration } | Self::Impulse { time, duration } => {
+                vec![*time, time + duration]
+            }
             Self::Table { t, .. } => t.clone(),
             _ => Vec::new(),
         }
@@ -128,6 +169,10 @@ impl TimeFn {
                 } else {
                     *after
                 }
+            }
+            Self::Pulse { time, duration } => half_sine(t, *time, *duration),
+            Self::Impulse { time, duration } => {
+                std::f64::consts::FRAC_PI_2 / duration * half_sine(t, *time, *duration)
             }
             Self::Table { t: ts, value } => {
                 let n = ts.len();
