@@ -123,3 +123,46 @@ fn guard_warning_reaches_stderr_and_the_file() {
     std::fs::remove_file(&out).ok();
     std::fs::remove_file(out.with_extension("xdmf")).ok();
 }
+
+/// `wingdyn identify` on the bundled slider-spring run: after its step force the
+/// block rings about its new equilibrium. Reference: the case's closed form,
+/// omega_n = sqrt(k / m) = 10 rad/s and zeta = c / (2 sqrt(k m)) = 0.01, so the
+/// damped frequency is 10 sqrt(1 - 1e-4) / 2 pi Hz. Tolerance 1e-5 relative
+/// (frequency) and 1e-5 absolute (zeta): Dopri5 at rtol 1e-9, 400 records of a
+/// linear response.
+#[test]
+fn identify_finds_the_slider_springs_damping() {
+    let dir = std::env::temp_dir().join(format!("wingdyn-identify-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let out = dir.join("slider.h5");
+    let out = out.to_str().expect("utf-8 path");
+    let o = wingdyn(&["run", "cases/slider-spring.toml", "-o", out, "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let args = [
+        "identify",
+        out,
+        "--channel",
+        "structure/joint_angles:0",
+        "--from",
+        "1",
+    ];
+    let o = wingdyn(&[&args[..], &["--json"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let mode = &v["result"]["modes"][0];
+    let f = mode["frequency_hz"].as_f64().expect("frequency");
+    let zeta = mode["damping_ratio"].as_f64().expect("damping");
+    let want = 10.0 * (1.0 - 1e-4_f64).sqrt() / (2.0 * std::f64::consts::PI);
+    assert!((f / want - 1.0).abs() < 1e-5, "{f} Hz vs {want}");
+    assert!((zeta - 0.01).abs() < 1e-5, "zeta {zeta}");
+    // The table names the channel; a channel that is not a history is refused.
+    let o = wingdyn(&args);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("structure/joint_angles:0"));
+    let o = wingdyn(&["identify", out, "--channel", "structure/nothing"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("structure/nothing") && err.contains("no dataset"),
+        "{err}"
+    );
+}

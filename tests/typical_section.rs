@@ -2,7 +2,7 @@
 //! aspect ratio 32 on a pitch and a plunge spring, its lattice carried by one body of
 //! a `[system]`, flutters by time marching where Theodorsen's 2-D theory says it
 //! should.
-use nalgebra::{DMatrix, DVector, Matrix4};
+use wingdyn::analysis::identify::{identify, IdentifiedMode, IdentifyOptions};
 use wingdyn::case::{Case, CaseFile, Overrides};
 use wingdyn::run::{run_case, Record};
 use wingdyn_aero::theory::{section_flutter, FlutterPoint, TypicalSection};
@@ -62,38 +62,30 @@ fn section_of(case: &Case) -> (TypicalSection, f64, f64) {
     (s, omega_theta, b)
 }
 
-/// Growth rate (1/s) and frequency (rad/s) of the least-damped mode in the pitch
-/// angle's history after the first third of the run: a linear-prediction (Prony)
-/// fit of order 4 (two modes) on every third sample, the roots of its
-/// characteristic polynomial turned into s = ln(z) / dt.
+/// Growth rate (1/s) and frequency (rad/s) of the least-damped mode in the plunge and
+/// pitch histories after the first third of the run (every third sample), by the
+/// matrix pencil of `wingdyn identify`, among the modes of at least 1 % of the
+/// largest amplitude.
 fn least_damped(records: &[Record]) -> (f64, f64) {
     let keep: Vec<&Record> = records[records.len() / 3..].iter().step_by(3).collect();
-    let x: Vec<f64> = keep.iter().map(|r| r.angles[1]).collect();
-    let dt = keep[1].t - keep[0].t;
-    let order = 4;
-    let rows = x.len() - order;
-    let a = DMatrix::from_fn(rows, order, |i, j| x[i + order - 1 - j]);
-    let rhs = DVector::from_fn(rows, |i, _| x[i + order]);
-    let c = a.svd(true, true).solve(&rhs, 1e-14).expect("least squares");
-    // z^4 = c0 z^3 + c1 z^2 + c2 z + c3: companion matrix.
-    let mut comp = Matrix4::zeros();
-    for j in 0..order {
-        comp[(0, j)] = c[j];
-    }
-    for i in 1..order {
-        comp[(i, i - 1)] = 1.0;
-    }
-    comp.complex_eigenvalues()
+    let channels: Vec<Vec<f64>> = (0..2)
+        .map(|j| keep.iter().map(|r| r.angles[j]).collect())
+        .collect();
+    let id = identify(
+        &channels,
+        keep[1].t - keep[0].t,
+        &IdentifyOptions::default(),
+    )
+    .expect("identified");
+    let size = |m: &IdentifiedMode| m.amplitudes.iter().fold(0.0_f64, |a, b| a.max(*b));
+    let largest = id.modes.iter().map(size).fold(0.0, f64::max);
+    let m = id
+        .modes
         .iter()
-        .filter(|z| z.im.abs() > 1e-9)
-        .map(|z| (z.norm().ln() / dt, z.arg().abs() / dt))
-        .fold((f64::NEG_INFINITY, 0.0), |best, m| {
-            if m.0 > best.0 {
-                m
-            } else {
-                best
-            }
-        })
+        .filter(|m| size(m) >= 1e-2 * largest)
+        .max_by(|a, b| a.growth_rate.total_cmp(&b.growth_rate))
+        .expect("a mode");
+    (m.growth_rate, 2.0 * std::f64::consts::PI * m.frequency_hz)
 }
 
 fn march(case: &Case, speed: f64) -> (f64, f64) {

@@ -18,6 +18,7 @@ macro_rules! out {
 
 mod check;
 mod compare;
+mod identify;
 mod modes;
 mod plot;
 mod run;
@@ -133,6 +134,32 @@ enum Command {
         #[arg(short, long)]
         output: Option<String>,
     },
+    /// Damping and frequency of the modes in an output file's time histories (matrix
+    /// pencil over one or more channels sharing their poles).
+    Identify {
+        /// Output file (HDF5).
+        file: String,
+        /// A channel, DATASET[:COLUMN] (repeat for several; default every modal
+        /// amplitude, or every joint coordinate).
+        #[arg(long = "channel")]
+        channels: Vec<String>,
+        /// Start of the window (s; default the first record).
+        #[arg(long)]
+        from: Option<f64>,
+        /// End of the window (s; default the last record).
+        #[arg(long)]
+        to: Option<f64>,
+        /// Use every this many records.
+        #[arg(long, default_value_t = 1)]
+        every: usize,
+        /// Model order (poles, two per oscillating mode; default from the singular
+        /// values).
+        #[arg(long)]
+        order: Option<usize>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Parse, validate and build a case's plan, and summarize it, without running.
     Check {
         /// Case file (TOML).
@@ -226,6 +253,25 @@ pub fn main() -> ExitCode {
             output,
         } => plot::plot(&file, other, output),
         Command::Check { case } => check::check(&case),
+        Command::Identify {
+            file,
+            channels,
+            from,
+            to,
+            every,
+            order,
+            json,
+        } => identify::identify(
+            &file,
+            &identify::IdentifyArgs {
+                channels,
+                from,
+                to,
+                every,
+                order,
+                json,
+            },
+        ),
     };
     match r {
         Ok(()) => ExitCode::SUCCESS,

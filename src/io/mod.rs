@@ -1,6 +1,8 @@
 //! What runs leave on disk and on screen: the HDF5 output file, the XDMF file
-//! beside it for ParaView, the aerodynamics-only file, runs into files, and plots.
+//! beside it for ParaView, the aerodynamics-only file, runs into files, plots, and
+//! time histories read back for analysis.
 pub mod aero_file;
+pub mod channels;
 #[cfg(feature = "plot")]
 pub mod plot;
 pub mod runfile;
