@@ -279,7 +279,7 @@ fn flags_apply_to_the_case_kind_or_are_refused() {
 }
 
 /// `--speed` keeps the wake panels' length: the aero step and the output interval
-/// scale with 1 / U, and the run keeps its length in whole aero steps.
+/// scale with 1 / U, and the run keeps its length in whole output intervals.
 #[test]
 fn speed_scales_the_aero_step_and_keeps_the_run_length() {
     let path = format!("{}/cases/typical-section.toml", env!("CARGO_MANIFEST_DIR"));
@@ -306,7 +306,9 @@ fn speed_scales_the_aero_step_and_keeps_the_run_length() {
     assert!((a.dt * 57.0 - dt0 * u0).abs() < 1e-15);
     assert!((s.case.solver.output_dt - before.solver.output_dt * u0 / 57.0).abs() < 1e-15);
     assert_eq!(a.output_every, 1);
-    assert_eq!(a.steps, (before.solver.t_end / a.dt).round() as usize);
+    let records = (before.solver.t_end / s.case.solver.output_dt).round();
+    assert!((s.case.solver.t_end - records * s.case.solver.output_dt).abs() < 1e-12);
+    assert_eq!(a.steps, (s.case.solver.t_end / a.dt).round() as usize);
     assert!(plan.name.ends_with("(57 m/s)"), "{}", plan.name);
 }
 

@@ -101,7 +101,7 @@ impl Overrides {
 /// Fly a coupled case at `speed`: the aero step (where the case gives one) and the
 /// output interval scale with 1 / speed, so the wake panels keep their length and a
 /// record still falls every so many aero steps; the run keeps its length, rounded to
-/// a whole number of the new aero steps.
+/// a whole number of the new output intervals (so the records stay evenly spaced).
 fn set_speed(c: &mut super::Case, speed: f64) -> Result<(), CaseError> {
     if !(speed.is_finite() && speed > 0.0) {
         return Err(ModelError::invalid("--speed", speed, "a finite speed > 0 m/s").into());
@@ -114,9 +114,9 @@ fn set_speed(c: &mut super::Case, speed: f64) -> Result<(), CaseError> {
     if let Some(dt) = a.time.dt.as_mut() {
         *dt *= ratio;
     }
-    let dt = wingdyn_aero::time_grid(a).1;
     c.solver.output_dt *= ratio;
-    c.solver.t_end = (c.solver.t_end / dt).round().max(1.0) * dt;
+    let every = c.solver.output_dt;
+    c.solver.t_end = (c.solver.t_end / every).round().max(1.0) * every;
     c.name.push_str(&format!(" ({speed} m/s)"));
     Ok(())
 }

@@ -1,0 +1,117 @@
+//! The Goland-type cantilever (cases/goland-wing.toml) flutters at a speed that
+//! converges with the chordwise lattice.
+use wingdyn::analysis::identify::{identify, IdentifyOptions};
+use wingdyn::case::{Case, CaseFile, Initial, Overrides};
+use wingdyn::coupling::Scheme;
+use wingdyn::formulation::modes::{modes, ModalProjection};
+use wingdyn::formulation::JointCoordinates;
+use wingdyn::run::{run_case, Record};
+use wingdyn_aero::TimeConfig;
+
+/// The bundled wing at `nc` chordwise panels and aero step c / (nc U), flying at
+/// `speed` with no incidence and a flat wake 30 chords long, strongly coupled,
+/// started moving in its first mode.
+fn goland(nc: usize, speed: f64) -> Case {
+    let path = format!("{}/cases/goland-wing.toml", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(path).expect("bundled case");
+    let mut c = Case::from_toml(&text).expect("valid bundled case");
+    let a = c.aero.as_mut().expect("[aero]");
+    let chord = 1.8288;
+    a.surface.nc = nc;
+    a.surface.incidence_deg = 0.0;
+    a.wake =
+        toml::from_str(&format!("kind = \"prescribed\"\nmax_rows = {}", 30 * nc)).expect("wake");
+    let dt = chord / (nc as f64 * a.flow.speed);
+    a.time = TimeConfig {
+        dt: Some(dt),
+        ..TimeConfig::default()
+    };
+    c.solver.output_dt = chord / (4.0 * a.flow.speed);
+    c.solver.t_end = 250.0 * c.solver.output_dt;
+    c.coupling.scheme = Scheme::Strong;
+    c.coupling.spin_up = 0;
+    c.coupling.wake_every = 0;
+    c.initial = Initial::ModalVelocity {
+        mode: 1,
+        rate: 0.01,
+    };
+    let mut file = CaseFile::Structure(c);
+    Overrides {
+        speed: Some(speed),
+        ..Overrides::default()
+    }
+    .apply(&mut file)
+    .expect("--speed");
+    match file {
+        CaseFile::Structure(c) => c,
+        CaseFile::Aerodynamic(_) => unreachable!("coupled"),
+    }
+}
+
+/// Growth rate (1/s) and frequency (Hz) of the flutter mode (the least damped of the two modes with
+/// the largest amplitudes) in the first two modal amplitudes after the first 30 %
+/// of the run, by the matrix pencil of `wingdyn identify` (order 8).
+fn growth(case: &Case) -> (f64, f64) {
+    let mut records: Vec<Record> = Vec::new();
+    run_case(case, &mut records).expect("coupled run");
+    let (model, _) = case.model().expect("model");
+    let mut jc = JointCoordinates::new(model).expect("open chain");
+    let m = modes(&mut jc, 2).expect("modes");
+    let proj = ModalProjection::new(&mut jc, &m);
+    let keep = &records[records.len() * 3 / 10..];
+    let eta: Vec<Vec<f64>> = keep.iter().map(|r| proj.amplitudes(&r.angles)).collect();
+    let channels: Vec<Vec<f64>> = (0..2).map(|j| eta.iter().map(|e| e[j]).collect()).collect();
+    let opts = IdentifyOptions {
+        order: Some(8),
+        ..IdentifyOptions::default()
+    };
+    let id = identify(&channels, keep[1].t - keep[0].t, &opts).expect("identified");
+    id.modes[..2]
+        .iter()
+        .map(|m| (m.growth_rate, m.frequency_hz))
+        .fold(
+            (f64::NEG_INFINITY, 0.0),
+            |a, b| if b.0 > a.0 { b } else { a },
+        )
+}
+
+/// Flutter speed (m/s) and frequency (Hz) of the lattice with `nc` chordwise panels:
+/// growth rates at `lo` and `hi` m/s (two runs in parallel), interpolated to zero.
+fn flutter_speed(nc: usize, lo: f64, hi: f64) -> (f64, f64) {
+    let (g_lo, g_hi) = std::thread::scope(|s| {
+        let a = s.spawn(|| growth(&goland(nc, lo)));
+        let b = growth(&goland(nc, hi));
+        (a.join().expect("run"), b)
+    });
+    eprintln!("{nc} x 16: {lo} m/s: {g_lo:?}, {hi} m/s: {g_hi:?} (1/s, Hz)");
+    let ((g_lo, f_lo), (g_hi, f_hi)) = (g_lo, g_hi);
+    assert!(
+        g_lo < 0.0 && g_hi > 0.0,
+        "{nc} x 16 does not flutter between {lo} and {hi} m/s"
+    );
+    let x = g_lo / (g_lo - g_hi);
+    (lo + x * (hi - lo), f_lo + x * (f_hi - f_lo))
+}
+
+/// Reference: the UVLM's own convergence with the chordwise panels. With 16 spanwise
+/// panels, the flutter speed moves by 6.4 % from 4 to 8 chordwise panels (133.4 to
+/// 141.9 m/s, docs/stability.md) and by 1.3 % from 8 to 12 (143.8 m/s): the
+/// unsteady pitching moment converges slowly with uniform chordwise panels, about as
+/// nc^-1.4 here. The test asserts the 8 -> 12 change below 2 % (the bound,
+/// which the 4 -> 8 step does not meet) and the flutter frequency near 11 Hz (Goland's
+/// 11.25 Hz by strip theory; torsion at 14.2 Hz instead of Goland's 15.2 Hz lowers
+/// both).
+#[test]
+fn goland_flutter_speed_converges_with_the_chordwise_lattice() {
+    let (u8, f8) = flutter_speed(8, 135.0, 145.0);
+    let (u12, f12) = flutter_speed(12, 135.0, 145.0);
+    eprintln!("flutter: 8 x 16 {u8:.2} m/s {f8:.3} Hz, 12 x 16 {u12:.2} m/s {f12:.3} Hz");
+    assert!((u12 / u8 - 1.0).abs() < 0.02, "{u8} vs {u12} m/s");
+    assert!(
+        u12 > u8,
+        "the flutter speed rises with the chordwise panels"
+    );
+    for f in [f8, f12] {
+        assert!((f / 11.0 - 1.0).abs() < 0.05, "flutter frequency {f} Hz");
+    }
+}
