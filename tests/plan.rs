@@ -313,9 +313,10 @@ fn speed_scales_the_aero_step_and_keeps_the_run_length() {
 }
 
 /// The bodies that carry the lattice of a `[system]` case are checked by name, and
-/// the span stations of a chain of them by count, order, and cover of the lattice.
+/// the span stations of a chain of them by count, order, and cover of the lattice; a
+/// coupling scheme that does not fit the formulation is refused.
 #[test]
-fn surface_bodies_are_named_and_their_stations_checked() {
+fn surface_bodies_and_schemes_are_checked() {
     let read = |n: &str| {
         std::fs::read_to_string(format!("{}/cases/{n}.toml", env!("CARGO_MANIFEST_DIR")))
             .expect("bundled")
@@ -366,6 +367,22 @@ fn surface_bodies_are_named_and_their_stations_checked() {
                 "coupling.bodies / coupling.span_stations",
                 "given with [wing]",
             ],
+        ),
+        (
+            "linearized on natural coordinates",
+            section
+                .replace("scheme = \"strong\"", "scheme = \"linearized\"")
+                .replace("kind = \"joint-coordinates\"", "kind = \"index-1\""),
+            &[
+                "coupling.scheme",
+                "linearized with the index-1 formulation",
+                "joint-coordinates",
+            ],
+        ),
+        (
+            "no Jacobian refresh",
+            with("bodies = [\"wing\"]\njacobian_every = 0"),
+            &["coupling.jacobian_every", ">= 1"],
         ),
     ];
     for (name, text, words) in cases {

@@ -136,3 +136,111 @@ fn typical_section_flutters_at_theodorsens_speed() {
         "w_F {w_f} vs {w_ref} rad/s"
     );
 }
+
+/// The bundled section strongly coupled, and with `scheme`, over `t_end` with the
+/// aero step divided by `refine`: the largest difference of the plunge and pitch
+/// histories relative to their largest value, and the warnings of the second run.
+fn against_strong(text: &str, scheme: &str, refine: usize, t_end: f64) -> (f64, Vec<String>) {
+    let dt = 0.0025 / refine as f64;
+    let text = text
+        .replace("\ndt = 0.0025", &format!("\ndt = {dt}"))
+        .replace("output_dt = 0.0025", &format!("output_dt = {dt}"))
+        .replace("max_rows = 240", &format!("max_rows = {}", 240 * refine))
+        .replace("t_end = 2.0", &format!("t_end = {t_end}"));
+    let run = |s: &str| {
+        let c = Case::from_toml(&text.replace("scheme = \"strong\"", &format!("scheme = \"{s}\"")))
+            .expect("valid case");
+        let plan = wingdyn::case::Plan::from_case(&c).expect("plan");
+        let mut records: Vec<Record> = Vec::new();
+        let ended = wingdyn::run::run(&plan, &mut records);
+        (records, ended)
+    };
+    let (strong, _) = run("strong");
+    let (other, ended) = run(scheme);
+    assert!(ended.stop.completed(), "{scheme}: {}", ended.stop);
+    let scale = strong
+        .iter()
+        .flat_map(|r| r.angles.iter())
+        .fold(0.0_f64, |a, v| a.max(v.abs()));
+    let diff = strong
+        .iter()
+        .zip(&other)
+        .flat_map(|(a, b)| a.angles.iter().zip(&b.angles).map(|(x, y)| (x - y).abs()))
+        .fold(0.0, f64::max);
+    (diff / scale, ended.summary.warnings)
+}
+
+fn bundled_text() -> String {
+    std::fs::read_to_string(format!(
+        "{}/cases/typical-section.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("bundled case")
+}
+
+/// Linearized coupling (one load solve per step, the loads' Jacobian in the
+/// equations of motion) against strong coupling on the section at 50 m/s, 0.5 s.
+/// Reference: strong coupling at the same aero step. Measured: 4.1e-3 of the
+/// amplitude at the bundled step and 1.2e-3 at half of it (strong coupling itself
+/// moves by 2.8e-2 between the two steps): the schemes differ by a time
+/// discretization error that falls faster than the coupled solution's own. Bounds:
+/// 6e-3 and 2e-3.
+#[test]
+fn linearized_coupling_follows_strong_coupling() {
+    let text = bundled_text();
+    let (d1, w1) = against_strong(&text, "linearized", 1, 0.5);
+    let (d2, _) = against_strong(&text, "linearized", 2, 0.5);
+    eprintln!("linearized vs strong: {d1:.2e} at dt, {d2:.2e} at dt / 2");
+    assert!(d1 < 6e-3 && d2 < 2e-3 && d2 < 0.5 * d1, "{d1:e}, {d2:e}");
+    assert!(w1.is_empty(), "{w1:?}");
+}
+
+/// The section made 100 times lighter (mass ratio 0.2: the air's added mass five
+/// times the wing's) at 5 m/s: loose coupling diverges (the held load's added-mass
+/// reaction overshoots each step) and ends in a typed error; strong coupling runs;
+/// linearized coupling runs but warns that it treats the added mass as a damping
+/// within the step and names strong coupling as the remedy (it is off by the
+/// response's whole amplitude there: the scheme is for structures heavier than the air
+/// they move).
+#[test]
+fn a_light_section_defeats_loose_coupling_and_is_flagged_for_linearized() {
+    let text = bundled_text()
+        .replace("mass = 0.30787608", "mass = 0.0030787608")
+        .replace("mass = 307.87608", "mass = 3.0787608")
+        .replace(
+            "[6568.02, 17.702875, 6585.72]",
+            "[65.6802, 0.17702875, 65.8572]",
+        )
+        .replace("[1e-3, 1e-3, 1e-3]", "[1e-5, 1e-5, 1e-5]")
+        .replace("stiffness = [123273.58]", "stiffness = [1232.7358]")
+        .replace("stiffness = [46181.412]", "stiffness = [461.81412]")
+        .replace("speed = 50.0", "speed = 5.0")
+        .replace("\ndt = 0.0025", "\ndt = 0.025")
+        .replace("output_dt = 0.0025", "output_dt = 0.025");
+    let run = |scheme: &str| {
+        let c = Case::from_toml(
+            &text.replace("scheme = \"strong\"", &format!("scheme = \"{scheme}\"")),
+        )
+        .expect("valid case");
+        let plan = wingdyn::case::Plan::from_case(&c).expect("plan");
+        let mut records: Vec<Record> = Vec::new();
+        wingdyn::run::run(&plan, &mut records)
+    };
+    let loose = run("loose");
+    assert!(
+        !loose.stop.completed(),
+        "loose coupling ran through: {}",
+        loose.stop
+    );
+    let strong = run("strong");
+    assert!(strong.stop.completed(), "{}", strong.stop);
+    let linearized = run("linearized");
+    assert!(linearized.stop.completed(), "{}", linearized.stop);
+    let w = &linearized.summary.warnings;
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains("added mass") && w[0].contains("coupling.scheme = \"strong\""),
+        "{}",
+        w[0]
+    );
+}

@@ -66,6 +66,9 @@ pub struct StepLoads {
     /// trailing ones): total force and moment are preserved exactly. Node order as the
     /// input nodes.
     pub node_forces: Vec<[f64; 3]>,
+    /// The share of `node_forces` from the unsteady term rho dGamma/dt of the
+    /// pressure jump (the added-mass and circulation-rate part), distributed alike.
+    pub node_forces_unsteady: Vec<[f64; 3]>,
     /// Total force of the modelled surfaces (doubled, side force zeroed, under symmetry), N.
     pub force: [f64; 3],
     /// Total moment about the reference point, N m (symmetry as for `force`).
@@ -136,6 +139,7 @@ pub fn compute_loads(
         panel_forces: vec![[0.0; 3]; np],
         panel_points: geom.force_point.clone(),
         node_forces: vec![[0.0; 3]; nnodes],
+        node_forces_unsteady: vec![[0.0; 3]; nnodes],
         ..Default::default()
     };
     let mut poff = 0;
@@ -204,9 +208,11 @@ pub fn compute_loads(
                     noff + (i + 1) * nn + j + 1,
                     noff + (i + 1) * nn + j,
                 ];
+                let du = rho * dgamma_dt[p] * geom.area[p];
                 for (c, w) in corners.iter().zip(FORCE_WEIGHTS) {
                     for k in 0..3 {
                         out.node_forces[*c][k] += w * f[k];
+                        out.node_forces_unsteady[*c][k] += w * du * n[k];
                     }
                 }
             }

@@ -7,7 +7,7 @@ use wingdyn_aero::{AeroConfig, MotionConfig};
 
 use super::schema::{Case, Initial, MassConfig, StiffnessConfig, WingConfig};
 use super::BackendConfig;
-use crate::coupling::aero_steps;
+use crate::coupling::{aero_steps, Scheme};
 use crate::formulation::FormulationKind;
 use crate::model::ModelError;
 
@@ -65,6 +65,17 @@ impl Case {
         self.motion.validate("motion")?;
         if self.aero.is_some() {
             self.coupling.validate()?;
+            let form = self.solver.formulation;
+            if self.coupling.scheme == Scheme::Linearized
+                && form != FormulationKind::JointCoordinates
+            {
+                return Err(ModelError::invalid(
+                    "coupling.scheme",
+                    format!("linearized with the {} formulation", form.name()),
+                    "linearized with the joint-coordinates formulation (the load's Jacobian \
+                     acts in joint coordinates); loose, strong or auto with any",
+                ));
+            }
         }
         Ok(())
     }

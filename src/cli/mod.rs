@@ -39,6 +39,7 @@ enum CouplingArg {
     Loose,
     Strong,
     Auto,
+    Linearized,
 }
 
 /// The formulation names of case files and output (`index1` / `index3` also
@@ -208,6 +209,7 @@ fn overrides(
             CouplingArg::Loose => Scheme::Loose,
             CouplingArg::Strong => Scheme::Strong,
             CouplingArg::Auto => Scheme::Auto,
+            CouplingArg::Linearized => Scheme::Linearized,
         }),
         speed,
     })

@@ -15,6 +15,11 @@ pub enum Scheme {
     Strong,
     /// Loose until the guard trips (docs/coupling.md), strong from then on.
     Auto,
+    /// One load solve per step, the loads' dependence on the structure linearized
+    /// within the step (docs/coupling.md): `F(t, y) = F_n + s (F*_n+1 - F_n) +
+    /// J (y - y_n)`, `F*` the loads at the step's end with the structure held at
+    /// `y_n`, `J` their finite-difference Jacobian.
+    Linearized,
 }
 
 /// How strong coupling updates the loads between its iterations.
@@ -77,6 +82,11 @@ pub struct CouplingConfig {
     /// rho dGamma/dt that it implies).
     #[serde(default)]
     pub spin_up: usize,
+    /// Linearized coupling: the Jacobian of the loads is computed again after this
+    /// many aero steps, or sooner when it explains less than half of a step's change
+    /// of the loads.
+    #[serde(default = "default_jacobian_every")]
+    pub jacobian_every: usize,
     /// `[system]` cases: the bodies that carry the lattice, root to tip (one body
     /// carries all of it; a chain splits it at `span_stations`). `[wing]` cases take
     /// the generator's bodies and leave it empty.
@@ -96,6 +106,9 @@ fn default_iterations() -> usize {
 }
 fn default_guard() -> f64 {
     0.1
+}
+fn default_jacobian_every() -> usize {
+    20
 }
 fn default_reuse() -> usize {
     8
@@ -128,6 +141,7 @@ impl Default for CouplingConfig {
             modes: default_modes(),
             wake_every: 1,
             spin_up: 0,
+            jacobian_every: default_jacobian_every(),
             bodies: Vec::new(),
             span_stations: Vec::new(),
         }
@@ -149,6 +163,13 @@ impl CouplingConfig {
                 "coupling.guard_residual",
                 self.guard_residual,
                 "a finite number >= 0 (0: no guard)",
+            ));
+        }
+        if self.jacobian_every == 0 {
+            return Err(ModelError::invalid(
+                "coupling.jacobian_every",
+                0,
+                ">= 1 aero step",
             ));
         }
         if self.max_iterations == 0 {

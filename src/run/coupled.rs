@@ -27,7 +27,8 @@ use super::{AeroRecord, AeroSample, Record, RunError};
 use crate::coupling::{
     Accelerator, Aitken, CouplingConfig, Guard, Iqn, LatticeMap, Nyquist, Scheme,
 };
-use crate::formulation::Structural;
+use crate::formulation::{LinearLoad, Structural};
+use faer::Mat;
 
 /// The lattice on the structure at the last pose.
 struct Lattice<'a> {
@@ -46,11 +47,12 @@ impl Lattice<'_> {
     }
 
     fn generalized(&self, t: f64, loads: &StepLoads) -> Result<Vec<f64>, RunError> {
-        if let Some(k) = loads
-            .node_forces
-            .iter()
-            .position(|f| f.iter().any(|v| !v.is_finite()))
-        {
+        self.generalized_of(t, &loads.node_forces)
+    }
+
+    /// The generalized forces of node forces `forces` (checked finite).
+    fn generalized_of(&self, t: f64, forces: &[[f64; 3]]) -> Result<Vec<f64>, RunError> {
+        if let Some(k) = forces.iter().position(|f| f.iter().any(|v| !v.is_finite())) {
             return Err(RunError::Aero(AeroFailure {
                 t,
                 source: AeroError::NonFinite {
@@ -60,7 +62,7 @@ impl Lattice<'_> {
             }));
         }
         let mut g = vec![0.0; self.n];
-        self.map.add_forces(&loads.node_forces, &mut g);
+        self.map.add_forces(forces, &mut g);
         Ok(g)
     }
 }
@@ -105,7 +107,32 @@ pub(crate) struct CoupledStep<'a, P: Structural, S: Stepper<P>> {
     switched: bool,
     /// Warnings not yet taken by the run loop.
     warnings: Vec<String>,
+    /// Linearized coupling: the loads' Jacobian and its age in aero steps.
+    jacobian: Option<LoadJacobian>,
+    /// Linearized coupling: the added-mass warning was given.
+    warned_added_mass: bool,
     _problem: std::marker::PhantomData<P>,
+}
+
+/// Linearized coupling warns when the air's added mass exceeds this fraction of the
+/// structure's mass on a joint coordinate (docs/coupling.md: the light typical
+/// section, added mass 5 times its own, is off by its whole amplitude; at 1/20 the
+/// scheme follows strong coupling).
+const ADDED_MASS_WARNING: f64 = 0.25;
+
+/// The finite-difference Jacobian of the end-of-step loads with respect to the
+/// structural state, in natural coordinates (for the interface residual) and in the
+/// formulation's own (for the equations of motion).
+struct LoadJacobian {
+    natural: Mat<f64>,
+    reduced: Mat<f64>,
+    /// The largest ratio, over the joint coordinates, of the added mass (the share
+    /// of the velocity Jacobian from rho dGamma/dt, times dt) to the structure's
+    /// own mass on that coordinate.
+    added_mass_ratio: f64,
+    age: usize,
+    /// The last step's unexplained share of the change of the loads.
+    drift: f64,
 }
 
 impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
@@ -160,6 +187,8 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             guard: Guard::new(cfg.guard_residual, nyquist),
             switched: false,
             warnings: Vec::new(),
+            jacobian: None,
+            warned_added_mass: false,
             _problem: std::marker::PhantomData,
         })
     }
@@ -293,6 +322,156 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             g = self.accelerator.next(&g, &f_new);
         }
     }
+    /// Linearized coupling: one load solve per step. Over the step the structure
+    /// feels `F_n + s (F* - F_n) + J (y - y_n)`, s = (t - t_n) / dt, where `F*`
+    /// are the loads at `t_n+1` with the structure held at `y_n` and `J` their
+    /// Jacobian there (finite differences, refreshed every `coupling.jacobian_every`
+    /// steps or when it explains less than half of a step's change of the loads).
+    fn linearized(
+        &mut self,
+        t: f64,
+        y_start: &[f64],
+        t_next: f64,
+        breaks: &[f64],
+    ) -> Result<(), RunError> {
+        let (f_star, u_star) = self.loads_at(t_next, y_start)?;
+        let due = self
+            .jacobian
+            .as_ref()
+            .is_none_or(|j| j.age >= self.cfg.jacobian_every || j.drift > 0.5);
+        if due {
+            self.jacobian = Some(self.load_jacobian(t_next, y_start, (&f_star, &u_star))?);
+        }
+        let Some(jac) = self.jacobian.as_mut() else {
+            return Ok(());
+        };
+        jac.age += 1;
+        if jac.added_mass_ratio > ADDED_MASS_WARNING && !self.warned_added_mass {
+            self.warned_added_mass = true;
+            self.warnings.push(format!(
+                "linearized coupling at t = {t:.4} s: the air's added mass is {:.2} times the \
+                 structure's own on some joint coordinate (above {ADDED_MASS_WARNING}); within a \
+                 step the linearized load treats it as a damping, which is only accurate for \
+                 structures much heavier than the air they move. Remedy: coupling.scheme = \
+                 \"strong\"",
+                jac.added_mass_ratio
+            ));
+        }
+        let linear = LinearLoad {
+            y0: y_start.to_vec(),
+            jac: jac.reduced.clone(),
+        };
+        if self.cfg.apply_loads {
+            let dt = t_next - t;
+            let problem = self.stepper.problem_mut();
+            problem.set_linear_load(Some(linear));
+            let model = problem.model_mut();
+            model.external.copy_from_slice(&self.f_now);
+            model.external_rate = f_star
+                .iter()
+                .zip(&self.f_now)
+                .map(|(a, b)| (a - b) / dt)
+                .collect();
+            model.external_t0 = t;
+            self.stepper.inputs_changed()?;
+        }
+        advance_structure(&mut self.stepper, t_next, breaks)?;
+        self.probe.pose(&mut self.stepper);
+        self.lattice.carry(&self.probe.q, &self.probe.qd);
+        // The loads the step assumed at its end, and their trapezoidal mean for the
+        // work: F* + J (y_n+1 - y_n) in natural coordinates.
+        let y_end = self.stepper.y().to_vec();
+        let mut assumed = f_star;
+        let dy: Vec<f64> = y_end.iter().zip(y_start).map(|(a, b)| a - b).collect();
+        LinearLoad {
+            y0: vec![0.0; dy.len()],
+            jac: jac.natural.clone(),
+        }
+        .add_to(&dy, &mut assumed);
+        self.held = assumed
+            .iter()
+            .zip(&self.f_now)
+            .map(|(a, b)| 0.5 * (a + b))
+            .collect();
+        self.assumed = assumed;
+        self.iterations = 1;
+        Ok(())
+    }
+
+    /// The generalized loads of the lattice at `t` for the structure at state `y`,
+    /// and their share from rho dGamma/dt (a trial solve: the UVLM's wake is not
+    /// advanced); the lattice is left there.
+    fn loads_at(&mut self, t: f64, y: &[f64]) -> Result<(Vec<f64>, Vec<f64>), RunError> {
+        let (mut q, mut qd) = (vec![0.0; self.lattice.n], vec![0.0; self.lattice.n]);
+        self.stepper.problem_mut().natural(t, y, &mut q, &mut qd);
+        self.lattice.carry(&q, &qd);
+        let loads = self
+            .aero
+            .trial_step(t, &self.lattice.nodes, &self.lattice.vel)
+            .map_err(|e| aero_err(t, e))?;
+        Ok((
+            self.lattice.generalized(t, &loads)?,
+            self.lattice
+                .generalized_of(t, &loads.node_forces_unsteady)?,
+        ))
+    }
+
+    /// Forward differences of [`CoupledStep::loads_at`] about `y` (loads `f0`
+    /// there), one state component at a time, with steps of 1e-7 (1 + |y_j|).
+    fn load_jacobian(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        (f0, u0): (&[f64], &[f64]),
+    ) -> Result<LoadJacobian, RunError> {
+        let (n, m) = (f0.len(), y.len());
+        let (mut natural, mut unsteady) = (Mat::zeros(n, m), Mat::zeros(n, m));
+        let mut yp = y.to_vec();
+        for j in 0..m {
+            let h = 1e-7 * (1.0 + y[j].abs());
+            yp[j] = y[j] + h;
+            let (f, u) = self.loads_at(t, &yp)?;
+            yp[j] = y[j];
+            for i in 0..n {
+                natural[(i, j)] = (f[i] - f0[i]) / h;
+                unsteady[(i, j)] = (u[i] - u0[i]) / h;
+            }
+        }
+        let reduced = self.reduce(t, y, &natural)?;
+        let unsteady = self.reduce(t, y, &unsteady)?;
+        let dt = self.aero.dt();
+        let d = reduced.nrows();
+        let added_mass_ratio = match self.stepper.problem_mut().reduced_mass(t, y) {
+            Some(mass) => (0..d)
+                .map(|i| {
+                    (dt * unsteady[(i, d + i)]).abs() / mass[(i, i)].abs().max(f64::MIN_POSITIVE)
+                })
+                .fold(0.0, f64::max),
+            None => 0.0,
+        };
+        Ok(LoadJacobian {
+            natural,
+            reduced,
+            added_mass_ratio,
+            age: 0,
+            drift: 0.0,
+        })
+    }
+
+    /// The columns of a natural-coordinate force matrix in the formulation's own
+    /// coordinates ([`Structural::reduce_force`]).
+    fn reduce(&mut self, t: f64, y: &[f64], natural: &Mat<f64>) -> Result<Mat<f64>, RunError> {
+        let problem = self.stepper.problem_mut();
+        let mut cols = Vec::with_capacity(natural.ncols());
+        for j in 0..natural.ncols() {
+            let col: Vec<f64> = (0..natural.nrows()).map(|i| natural[(i, j)]).collect();
+            cols.push(problem.reduce_force(t, y, &col).ok_or(RunError::Unsupported {
+                what: "coupling.scheme = \"linearized\" with a formulation other than joint coordinates",
+            })?);
+        }
+        let d = cols.first().map_or(0, Vec::len);
+        Ok(Mat::from_fn(d, cols.len(), |i, j| cols[j][i]))
+    }
 }
 
 /// The accelerator of a strongly coupled step.
@@ -342,6 +521,7 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
             (Scheme::Strong, _) | (Scheme::Auto, true) => {
                 self.strong(t, &y_start, t_next, breaks)?
             }
+            (Scheme::Linearized, _) => self.linearized(t, &y_start, t_next, breaks)?,
         }
         // Work of the held load over the step, exact for a constant force.
         self.work += self
@@ -363,6 +543,10 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
                 .map(|(a, b)| a - b)
                 .collect();
             self.residual = norm(&r) / norm(&f_next).max(f64::MIN_POSITIVE);
+            if let Some(j) = self.jacobian.as_mut() {
+                let change: Vec<f64> = f_next.iter().zip(&self.f_now).map(|(a, b)| a - b).collect();
+                j.drift = norm(&r) / norm(&change).max(1e-12 * norm(&f_next));
+            }
         }
         self.watch(t_next);
         self.f_prev = Some(std::mem::replace(&mut self.f_now, f_next));

@@ -39,6 +39,13 @@ pub enum RunError {
         /// Tolerance asked.
         tolerance: f64,
     },
+    /// The run asks for something its formulation cannot do (the plan refuses
+    /// such cases; this guards the library path).
+    #[error("not supported: {what}")]
+    Unsupported {
+        /// What.
+        what: &'static str,
+    },
     /// The output sink failed.
     #[error("output failed at t = {t}: {message}")]
     Output {
