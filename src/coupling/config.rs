@@ -108,7 +108,7 @@ fn default_guard() -> f64 {
     0.1
 }
 fn default_jacobian_every() -> usize {
-    20
+    100
 }
 fn default_reuse() -> usize {
     8

@@ -14,9 +14,16 @@
 //!   by default, or Aitken's dynamic relaxation; `coupling::accelerate`) until the relative change of the loads is below the tolerance
 //!   (non-convergence is [`RunError::Coupling`]).
 //!
-//! The air loads are constant over each step, so their work on the structure is
-//! exactly `F_hold . (q_n+1 - q_n)`; the run records it beside the mechanical energy,
-//! so that `E(t) + D(t) - E(0) = W(t)` can be checked (for a root at rest).
+//! - linearized coupling (joint coordinates) takes one load solve per step: the
+//!   loads `F*` at `t_n+1` with the structure held at `y_n` (a trial solve) and,
+//!   every so often, their finite-difference Jacobian `J`; the structure feels
+//!   `F_n + s (F* - F_n) + J (y - y_n)` over the step (`CoupledStep::linearized`).
+//!
+//! Loose and strong coupling hold their loads constant over each step, so their work
+//! on the structure is exactly `F_hold . (q_n+1 - q_n)` (linearized coupling: the
+//! trapezoidal rule on the loads at the step's ends); the run records it beside the
+//! mechanical energy, so that `E(t) + D(t) - E(0) = W(t)` can be checked (for a root
+//! at rest).
 use wingdyn_aero::{AeroError, StepLoads, UvlmSolver};
 use wingdyn_solver::{Stats, Stepper};
 
