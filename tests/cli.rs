@@ -130,6 +130,7 @@ fn guard_warning_reaches_stderr_and_the_file() {
 /// damped frequency is 10 sqrt(1 - 1e-4) / 2 pi Hz. Tolerance 1e-5 relative
 /// (frequency) and 1e-5 absolute (zeta): Dopri5 at rtol 1e-9, 400 records of a
 /// linear response.
+#[cfg(feature = "hdf5")]
 #[test]
 fn identify_finds_the_slider_springs_damping() {
     let dir = std::env::temp_dir().join(format!("wingdyn-identify-{}", std::process::id()));

@@ -2,7 +2,9 @@
 //! histories (matrix pencil, `wingdyn::analysis::identify`), as a table or JSON.
 use super::Failure;
 
-/// The window and fit options of `wingdyn identify`.
+/// The window and fit options of `wingdyn identify` (read only by the HDF5 build,
+/// which can open the files they apply to).
+#[cfg_attr(not(feature = "hdf5"), allow(dead_code))]
 pub(crate) struct IdentifyArgs {
     pub channels: Vec<String>,
     pub from: Option<f64>,
