@@ -508,3 +508,65 @@ fn generalized_alpha_options() {
     );
     assert_mentions(&error_of(&t), &["rtol"]);
 }
+
+/// Sizes and counts are bounded before anything is allocated: records, bodies,
+/// panels, aero steps and spin-up steps beyond the documented limits, and a tip load
+/// that is not finite, are refused with the field, the value and the limit (never a
+/// capacity overflow, an allocation abort or a load silently dropped).
+#[test]
+fn sizes_counts_and_non_finite_loads_are_refused_up_front() {
+    let read = |n: &str| {
+        std::fs::read_to_string(format!("{}/cases/{n}.toml", env!("CARGO_MANIFEST_DIR")))
+            .expect("bundled")
+    };
+    let plan_error = |text: &str| match Case::from_toml(text) {
+        Err(e) => e.to_string(),
+        Ok(c) => wingdyn::case::Plan::from_case(&c)
+            .err()
+            .map(|e| e.to_string())
+            .expect("refused"),
+    };
+    let cantilever = read("cantilever");
+    let section = read("typical-section");
+    let goland = read("goland-wing");
+    let cases: Vec<(String, &[&str])> = vec![
+        (
+            cantilever.replace("t_end = 2.0", "t_end = 1e300"),
+            &[
+                "solver.t_end / solver.output_dt",
+                "1e300 s",
+                "at most 1e7 records",
+            ],
+        ),
+        (
+            cantilever.replace("bodies = 24", "bodies = 100000"),
+            &["wing.bodies", "100000", "1 ..= 500"],
+        ),
+        (
+            cantilever.replace("force = [0.0, 0.0, 1000.0]", "force = [0.0, 0.0, nan]"),
+            &["initial.force[2]", "NaN", "finite"],
+        ),
+        (
+            section.replace("nc = 8", "nc = 4611686018427387904"),
+            &["surface.nc x surface.ns", "at most 10000 panels"],
+        ),
+        (
+            section.replace("\ndt = 0.0025", "\ndt = 1e-300"),
+            &[
+                "solver.t_end",
+                "aero steps of 1e-300 s",
+                "at most 1e6 aero steps",
+            ],
+        ),
+        (
+            goland.replace("spin_up = 20", "spin_up = 100000000"),
+            &["coupling.spin_up", "100000000", "0 ..= 1e6"],
+        ),
+    ];
+    for (text, words) in cases {
+        let e = plan_error(&text);
+        for w in words {
+            assert_mentions(&e, &[w]);
+        }
+    }
+}

@@ -167,3 +167,33 @@ fn identify_finds_the_slider_springs_damping() {
         "{err}"
     );
 }
+
+/// A coupled run that fails at its first step reports its own cause, not the XDMF
+/// file it could not write for lack of records (exit 1, the HDF5 file kept).
+#[cfg(feature = "hdf5")]
+#[test]
+fn a_run_failing_at_its_start_reports_its_cause() {
+    let dir = std::env::temp_dir().join(format!("wingdyn-cause-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/typical-section.toml"
+    ))
+    .expect("case")
+    .replace("speed = 50.0", "speed = 1e300");
+    let case = dir.join("fast.toml");
+    std::fs::write(&case, text).expect("write case");
+    let out = dir.join("fast.h5");
+    let o = wingdyn(&[
+        "run",
+        case.to_str().expect("utf-8"),
+        "-o",
+        out.to_str().expect("utf-8"),
+        "--quiet",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("error: aerodynamics failed at t = 0"), "{err}");
+    assert!(!err.contains("error: cannot write"), "{err}");
+    assert!(out.exists());
+}

@@ -34,7 +34,7 @@ pub mod runner;
 pub mod solver;
 mod table;
 pub mod theory;
-mod validate;
+pub mod validate;
 pub mod wake;
 
 pub use config::{

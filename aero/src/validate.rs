@@ -141,8 +141,28 @@ fn check_surface(s: &SurfaceConfig) -> Result<(), AeroError> {
     if s.ns < 1 {
         return Err(AeroError::invalid("surface.ns", s.ns, ">= 1"));
     }
+    let panels = s.nc.saturating_mul(s.ns);
+    if panels > MAX_PANELS {
+        return Err(AeroError::invalid(
+            "surface.nc x surface.ns",
+            format!("{} x {} = {panels} panels", s.nc, s.ns),
+            &format!(
+                "at most {MAX_PANELS} panels (the dense influence matrix of {panels} panels \
+                 would take {:.1e} bytes)",
+                8.0 * panels as f64 * panels as f64
+            ),
+        ));
+    }
     Ok(())
 }
+
+/// The most panels of a lattice: its dense influence matrix and LU factor (10 000
+/// panels: 800 MB each).
+pub const MAX_PANELS: usize = 10_000;
+
+/// The most aero steps of a run (each keeps a wake row; 1e6 steps of a 16-panel span
+/// are already 16 million wake rings).
+pub const MAX_STEPS: f64 = 1e6;
 
 /// The `[motion]` table: amplitudes, frequency and tables.
 fn check_motion(motion: &MotionConfig) -> Result<(), AeroError> {
@@ -291,6 +311,22 @@ fn check_time(time: &TimeConfig) -> Result<(), AeroError> {
     }
     if time.steps == Some(0) {
         return Err(AeroError::invalid("time.steps", 0, ">= 1"));
+    }
+    if let Some(n) = time.steps.filter(|&n| n as f64 > MAX_STEPS) {
+        return Err(AeroError::invalid(
+            "time.steps",
+            n,
+            &format!("1 ..= {MAX_STEPS:e} aero steps"),
+        ));
+    }
+    if let (Some(dt), Some(t)) = (time.dt, time.t_end) {
+        if t / dt > MAX_STEPS {
+            return Err(AeroError::invalid(
+                "time.t_end / time.dt",
+                format!("{t} s / {dt} s = {:.3e} steps", t / dt),
+                &format!("at most {MAX_STEPS:e} aero steps"),
+            ));
+        }
     }
     if let Some(t) = time.t_end {
         check_pos("time.t_end", t)?;

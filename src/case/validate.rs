@@ -9,7 +9,7 @@ use super::schema::{Case, Initial, MassConfig, StiffnessConfig, WingConfig};
 use super::BackendConfig;
 use crate::coupling::{aero_steps, Scheme};
 use crate::formulation::FormulationKind;
-use crate::model::ModelError;
+use crate::model::{readable, ModelError};
 
 fn positive(field: &str, v: f64, unit: &str) -> Result<(), ModelError> {
     if v.is_finite() && v > 0.0 {
@@ -36,7 +36,14 @@ impl Case {
         self.validate_solver()?;
         match (&self.wing, &self.system) {
             (Some(w), None) => w.validate()?,
-            (None, Some(_)) => {
+            (None, Some(sys)) => {
+                if sys.bodies.len() > MAX_BODIES {
+                    return Err(ModelError::invalid(
+                        "system.bodies",
+                        sys.bodies.len(),
+                        format!("at most {MAX_BODIES} bodies (dense matrices of the natural coordinates)"),
+                    ));
+                }
                 if let Initial::ReleasedTipLoad { .. } = self.initial {
                     return Err(ModelError::invalid(
                         "initial.kind",
@@ -51,6 +58,15 @@ impl Case {
                     if w.is_some() { "both" } else { "neither" },
                     "exactly one of [wing] (the chain generator) and [system] (general bodies and joints)",
                 ))
+            }
+        }
+        if let Initial::ReleasedTipLoad { force } = self.initial {
+            if let Some(i) = force.iter().position(|f| !f.is_finite()) {
+                return Err(ModelError::invalid(
+                    format!("initial.force[{i}]"),
+                    force[i],
+                    "a finite force (N)",
+                ));
             }
         }
         if let Initial::ModalVelocity { rate, .. } = self.initial {
@@ -84,6 +100,20 @@ impl Case {
         let s = &self.solver;
         positive("solver.t_end", s.t_end, "s")?;
         positive("solver.output_dt", s.output_dt, "s")?;
+        let records = s.t_end / s.output_dt;
+        if records > MAX_RECORDS {
+            return Err(ModelError::invalid(
+                "solver.t_end / solver.output_dt",
+                format!(
+                    "{} s / {} s = {records:.3e} records",
+                    readable(s.t_end),
+                    readable(s.output_dt)
+                ),
+                format!(
+                    "at most {MAX_RECORDS:e} records (a longer output interval or a shorter run)"
+                ),
+            ));
+        }
         s.backend.validate()?;
         if let BackendConfig::GeneralizedAlpha { dt: None, .. } = s.backend {
             if self.aero.is_none() {
@@ -198,11 +228,30 @@ fn place_on_wing(
     }
 }
 
+/// The most records a run may write: 1e7 records of a few hundred coordinates are
+/// tens of GB, beyond any use of one file.
+pub const MAX_RECORDS: f64 = 1e7;
+
+/// The most bodies of a model: its dense mass and iteration matrices grow with the
+/// square of the natural coordinates (12 per body; 500 bodies: 6000 coordinates, a
+/// 288 MB matrix).
+pub const MAX_BODIES: usize = 500;
+
 impl WingConfig {
     fn validate(&self) -> Result<(), ModelError> {
         let w = self;
-        if w.bodies == 0 {
-            return Err(ModelError::invalid("wing.bodies", 0, ">= 1"));
+        if w.bodies == 0 || w.bodies > MAX_BODIES {
+            let n = 12.0 * w.bodies as f64;
+            return Err(ModelError::invalid(
+                "wing.bodies",
+                w.bodies,
+                format!(
+                    "1 ..= {MAX_BODIES} (dense matrices of the natural coordinates: {:.1e} \
+                     coordinates would need {:.1e} bytes each)",
+                    n,
+                    8.0 * n * n
+                ),
+            ));
         }
         positive("wing.semi_span", w.semi_span, "m")?;
         if w.root != "welded" && w.root != "ground" {

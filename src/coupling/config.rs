@@ -165,6 +165,13 @@ impl CouplingConfig {
                 "a finite number >= 0 (0: no guard)",
             ));
         }
+        if self.spin_up as f64 > wingdyn_aero::validate::MAX_STEPS {
+            return Err(ModelError::invalid(
+                "coupling.spin_up",
+                self.spin_up,
+                format!("0 ..= {:e} aero steps", wingdyn_aero::validate::MAX_STEPS),
+            ));
+        }
         if self.jacobian_every == 0 {
             return Err(ModelError::invalid(
                 "coupling.jacobian_every",
@@ -189,6 +196,17 @@ impl CouplingConfig {
 /// Number of aero steps in `t_end`, or the error naming `field`.
 pub fn aero_steps(t_end: f64, dt: f64, field: &str) -> Result<usize, ModelError> {
     let steps = (t_end / dt).round();
+    if steps > wingdyn_aero::validate::MAX_STEPS {
+        return Err(ModelError::invalid(
+            field,
+            format!(
+                "{} s, {steps:.3e} aero steps of {} s",
+                crate::model::readable(t_end),
+                crate::model::readable(dt)
+            ),
+            format!("at most {:e} aero steps", wingdyn_aero::validate::MAX_STEPS),
+        ));
+    }
     if !(steps >= 1.0 && (steps * dt - t_end).abs() <= 1e-9 * t_end.max(dt)) {
         return Err(ModelError::invalid(
             field,

@@ -99,10 +99,16 @@ pub fn run_to_hdf5(plan: &Plan, path: &str, opts: &RunOptions) -> Result<Ended, 
     }
     .map_err(out_err)?;
     if !matches!(plan.kind, PlanKind::Structure(_)) {
-        // The lattice and wake for ParaView, also for a run that stopped early.
+        // The lattice and wake for ParaView, also for a run that stopped early. A run
+        // that failed may have recorded too little for one: its own error is the one
+        // reported, the missing XDMF only noted.
         let h5 = std::path::Path::new(path);
-        super::xdmf::write_xdmf(h5, &h5.with_extension("xdmf"))
-            .map_err(|e| out_err(e.to_string()))?;
+        if let Err(e) = super::xdmf::write_xdmf(h5, &h5.with_extension("xdmf")) {
+            if ended.stop.completed() {
+                return Err(out_err(e.to_string()));
+            }
+            eprintln!("note: no XDMF file for the failed run ({e})");
+        }
     }
     Ok(ended)
 }

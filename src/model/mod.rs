@@ -71,6 +71,16 @@ impl ModelError {
     }
 }
 
+/// A number for a message: plain digits in the usual range, scientific notation for
+/// the very large and the very small (1e300 is not 301 digits).
+pub fn readable(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-3..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// A bilinear constraint `a(q) . b(q) = c`.
 #[derive(Debug, Clone)]
 pub struct Bilinear {
