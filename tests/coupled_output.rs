@@ -132,3 +132,31 @@ fn interrupted_run_says_so() {
     assert_eq!(status(&f).0, "interrupted");
     assert_eq!(f.dataset("time").expect("time").shape()[0], 1);
 }
+
+/// `/structure/tip` of a `[system]` case is the last body's outboard point, not a
+/// slot of the ground: for the typical section, the wing's elastic axis at the tip,
+/// (0, 16, 0) m at rest, moving with the plunge. Reference: the case's geometry and
+/// the plunge joint coordinate in the same file (exact: the wing translates with the
+/// carriage and the axis point lies on the pitch axis).
+#[test]
+fn the_tip_of_a_system_case_is_its_last_bodys_point() {
+    let text = case_text("typical-section").replace("t_end = 2.0", "t_end = 0.1");
+    let c = Case::from_toml(&text).expect("case");
+    let path = tmp("system-tip.h5");
+    let ended = run_file(&c, &text, &path, &RunOptions::default());
+    assert!(ended.stop.completed());
+    let f = hdf5::File::open(&path).expect("file");
+    let tip: Vec<f64> = f
+        .dataset("structure/tip")
+        .and_then(|d| d.read_raw())
+        .expect("tip");
+    let h: Vec<f64> = f
+        .dataset("structure/joint_angles")
+        .and_then(|d| d.read_raw())
+        .expect("angles");
+    assert_eq!(&tip[..3], &[0.0, 16.0, 0.0]);
+    let n = tip.len() / 3;
+    let (z, plunge) = (tip[3 * (n - 1) + 2], h[2 * (n - 1)]);
+    assert!(plunge.abs() > 1e-4, "the section moved: {plunge}");
+    assert!((z - plunge).abs() < 1e-12, "tip z {z} vs plunge {plunge}");
+}

@@ -184,8 +184,8 @@ fn structure_writer(plan: &Plan, s: &StructurePlan, path: &str) -> hdf5::Result<
             .collect();
         w.add_drives(&labels)?;
     }
-    if let Some(tip) = model.bodies.last() {
-        w.add_tip(tip.generators[0])?;
+    if let Some(slot) = model.tip_slot() {
+        w.add_tip(slot)?;
     }
     // Modes (and the modal amplitudes) are those of the joint-coordinate
     // linearization: an open tree without drives. A closed loop or a driven system

@@ -192,6 +192,20 @@ pub struct Model {
 }
 
 impl Model {
+    /// The slot of the tip point (`/structure/tip`): of the last body that is not
+    /// the root, its first generator that is a point (the wing chain's outboard
+    /// point), or its origin; `None` for a model whose only body is the root.
+    pub fn tip_slot(&self) -> Option<usize> {
+        let (_, body) = self
+            .bodies
+            .iter()
+            .enumerate()
+            .rev()
+            .find(|(i, _)| Some(*i) != self.root_body)?;
+        let point = (0..3).find(|&k| body.generator_is_point[k]);
+        Some(point.map_or(body.origin, |k| body.generators[k]))
+    }
+
     /// Assemble a model; builds the mass matrix and the constraint rows once.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
