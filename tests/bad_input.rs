@@ -570,3 +570,37 @@ fn sizes_counts_and_non_finite_loads_are_refused_up_front() {
         }
     }
 }
+
+/// A field under a kind that has no place for it (a unit kind such as `ggl`,
+/// `static` or `fixed` takes none) is refused by name instead of dropped.
+#[test]
+fn fields_a_kind_does_not_take_are_refused() {
+    let cantilever = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/cantilever.toml"
+    ))
+    .unwrap();
+    for (text, field) in [
+        (
+            cantilever.replace(
+                "formulation = { kind = \"joint-coordinates\" }",
+                "formulation = { kind = \"ggl\", tolerance = 1e-3 }",
+            ),
+            "solver.formulation.tolerance",
+        ),
+        (
+            cantilever.replace("kind = \"released-tip-load\"", "kind = \"static\""),
+            "initial.force",
+        ),
+        (
+            format!("{cantilever}\n[motion]\nkind = \"fixed\"\namplitude = 0.1\n"),
+            "motion.amplitude",
+        ),
+    ] {
+        let e = match wingdyn::case::CaseFile::parse(&text) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("{field} accepted"),
+        };
+        assert_mentions(&e, &[field, "would be ignored"]);
+    }
+}

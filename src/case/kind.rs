@@ -107,14 +107,30 @@ impl CaseFile {
             .parse()
             .map_err(|e: toml::de::Error| CaseError::Parse(e.to_string()))?;
         let parse_err = |e: toml::de::Error| CaseError::Parse(e.to_string());
-        match CaseKind::of(&table)? {
+        let file = match CaseKind::of(&table)? {
             CaseKind::Structural | CaseKind::Coupled => {
-                Ok(Self::Structure(toml::from_str(text).map_err(parse_err)?))
+                Self::Structure(toml::from_str(text).map_err(parse_err)?)
             }
-            CaseKind::Aerodynamic => {
-                Ok(Self::Aerodynamic(toml::from_str(text).map_err(parse_err)?))
+            CaseKind::Aerodynamic => Self::Aerodynamic(toml::from_str(text).map_err(parse_err)?),
+        };
+        let read_back = match &file {
+            Self::Structure(c) => toml::Table::try_from(c),
+            Self::Aerodynamic(c) => toml::Table::try_from(c),
+        };
+        // A field the schema has no place for under the kind given (a unit kind
+        // such as `static` or `ggl` takes none) is dropped by serde without a word;
+        // what the parsed case does not write back was not read.
+        if let Ok(back) = read_back {
+            if let Some(path) = ignored_key(&table, &back, "") {
+                return Err(ModelError::invalid(
+                    path,
+                    "given",
+                    "only the fields of the kind given (docs/cases.md); this one would be ignored",
+                )
+                .into());
             }
         }
+        Ok(file)
     }
 
     /// Read and parse a case file.
@@ -142,4 +158,38 @@ impl CaseFile {
             Self::Aerodynamic(c) => &c.name,
         }
     }
+}
+
+/// The first key of `input` (dotted path under `at`) that `parsed` does not hold:
+/// input the schema dropped. Empty arrays are skipped (the schema may leave out an
+/// empty list when it writes the case back).
+fn ignored_key(input: &toml::Table, parsed: &toml::Table, at: &str) -> Option<String> {
+    use toml::Value;
+    for (k, v) in input {
+        let path = if at.is_empty() {
+            k.clone()
+        } else {
+            format!("{at}.{k}")
+        };
+        match (v, parsed.get(k)) {
+            (Value::Array(a), None) if a.is_empty() => {}
+            (_, None) => return Some(path),
+            (Value::Table(t), Some(Value::Table(p))) => {
+                if let Some(found) = ignored_key(t, p, &path) {
+                    return Some(found);
+                }
+            }
+            (Value::Array(a), Some(Value::Array(p))) => {
+                for (i, (x, y)) in a.iter().zip(p).enumerate() {
+                    if let (Value::Table(t), Value::Table(q)) = (x, y) {
+                        if let Some(found) = ignored_key(t, q, &format!("{path}[{i}]")) {
+                            return Some(found);
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    None
 }
