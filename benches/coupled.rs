@@ -4,7 +4,9 @@
 //! and with the far-wake options: rows older than 20 steps frozen (convected with the
 //! free stream, no mutual induction), and the wake truncated at 40 rows. Before the
 //! timings it prints the wall time per step against the number of wake rows and the
-//! change of the peak lift each option makes.
+//! change of the peak lift each option makes. A second group runs the Goland-type
+//! wing (cases/goland-wing.toml, 0.5 s at 140 m/s) loosely, linearized and strongly
+//! coupled, with Dopri5 and with generalized-alpha at the aero step.
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use wingdyn::case::Case;
@@ -82,5 +84,41 @@ fn coupled(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, coupled);
+fn goland(scheme: wingdyn::coupling::Scheme, backend: Option<&str>) -> Case {
+    let text = include_str!("../cases/goland-wing.toml");
+    let mut c = Case::from_toml(text).expect("bundled case");
+    c.coupling.scheme = scheme;
+    c.coupling.wake_every = 0;
+    if let Some(b) = backend {
+        c.solver.backend =
+            wingdyn::case::BackendConfig::from_name(b, (1e-6, 1e-9), 1e-4).expect("backend");
+    }
+    c
+}
+
+fn coupling_schemes(c: &mut Criterion) {
+    use wingdyn::coupling::Scheme;
+    faer::set_global_parallelism(faer::Par::Seq);
+    let mut g = c.benchmark_group("goland_wing_0_5s");
+    g.sample_size(10);
+    for (name, scheme, backend) in [
+        ("loose_dopri5", Scheme::Loose, None),
+        ("linearized_dopri5", Scheme::Linearized, None),
+        ("strong_dopri5", Scheme::Strong, None),
+        ("loose_galpha", Scheme::Loose, Some("generalized-alpha")),
+        (
+            "linearized_galpha",
+            Scheme::Linearized,
+            Some("generalized-alpha"),
+        ),
+    ] {
+        let cs = goland(scheme, backend);
+        g.bench_function(name, |b| {
+            b.iter(|| run_case(&cs, &mut Trace::default()).expect("run"))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, coupled, coupling_schemes);
 criterion_main!(benches);
