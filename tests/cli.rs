@@ -197,3 +197,56 @@ fn a_run_failing_at_its_start_reports_its_cause() {
     assert!(!err.contains("error: cannot write"), "{err}");
     assert!(out.exists());
 }
+
+/// An existing output file is not overwritten without `--force` (refused, the file
+/// untouched), is with it, and the output never goes onto the case file.
+#[cfg(feature = "hdf5")]
+#[test]
+fn existing_output_needs_force_and_the_case_file_is_never_written() {
+    let dir = std::env::temp_dir().join(format!("wingdyn-force-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let out = dir.join("kept.h5");
+    std::fs::write(&out, b"not yet a wingdyn file").expect("write");
+    let o = out.to_str().expect("utf-8");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            "cases/slider-spring.toml",
+            "--t-end",
+            "0.1",
+            "--quiet",
+            "-o",
+            o,
+        ];
+        args.extend_from_slice(extra);
+        wingdyn(&args)
+    };
+    let refused = run(&[]);
+    assert!(!refused.status.success());
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(err.contains("exists") && err.contains("--force"), "{err}");
+    assert_eq!(
+        std::fs::read(&out).expect("read"),
+        b"not yet a wingdyn file"
+    );
+    let forced = run(&["--force"]);
+    assert!(
+        forced.status.success(),
+        "{}",
+        String::from_utf8_lossy(&forced.stderr)
+    );
+    assert!(std::fs::metadata(&out).expect("file").len() > 1000);
+    let case = dir.join("case.toml");
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/cases/slider-spring.toml"),
+        &case,
+    )
+    .expect("copy");
+    let c = case.to_str().expect("utf-8");
+    let onto = wingdyn(&["run", c, "--quiet", "--force", "-o", c]);
+    assert!(!onto.status.success());
+    assert!(String::from_utf8_lossy(&onto.stderr).contains("onto the case file"));
+    assert!(std::fs::read_to_string(&case)
+        .expect("case")
+        .contains("slider-spring"));
+}

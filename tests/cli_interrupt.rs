@@ -15,7 +15,7 @@ fn sigint_closes_the_file_and_exits_130() {
     );
     // 20 s of free wake takes far longer than the second we wait.
     let mut child = Command::new(env!("CARGO_BIN_EXE_wingdyn"))
-        .args(["run", &case, "--quiet", "--t-end", "20", "-o"])
+        .args(["run", &case, "--quiet", "--force", "--t-end", "20", "-o"])
         .arg(&out)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())

@@ -13,6 +13,6 @@ for c in cases/*.toml; do
   case "$n" in
     paper-wing|cantilever|double-pendulum|driven-cart-pendulum|shaken-pendulum|slider-spring|spherical-pendulum) extra=(--t-end 2) ;;
   esac
-  "$bin" run "$c" -o "$dir/$n.h5" --quiet "${extra[@]}" || echo "FAILED: $n"
+  "$bin" run "$c" -o "$dir/$n.h5" --quiet --force "${extra[@]}" || echo "FAILED: $n"
 done
-"$bin" run cases/paper-wing-gust.toml --free-air -o "$dir/paper-wing-gust-free-air.h5" --quiet
+"$bin" run cases/paper-wing-gust.toml --free-air -o "$dir/paper-wing-gust-free-air.h5" --quiet --force

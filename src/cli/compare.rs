@@ -17,8 +17,12 @@ pub(crate) fn compare(
     (rtol, rk4_dt, ref_rtol): Accuracy,
     t_end: Option<f64>,
     json: bool,
-    output: Option<String>,
+    output: Option<(String, bool)>,
 ) -> Result<(), Failure> {
+    if let Some((path, force)) = &output {
+        super::check_output(path, case_path, *force)?;
+    }
+    let output = output.map(|(p, _)| p);
     for (field, v) in [
         ("--rtol", rtol),
         ("--rk4-dt", rk4_dt),

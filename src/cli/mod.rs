@@ -84,6 +84,9 @@ enum Command {
         /// step and the output interval scale with 1 / speed.
         #[arg(long)]
         speed: Option<f64>,
+        /// Overwrite the output file if it exists.
+        #[arg(long)]
+        force: bool,
     },
     /// Natural frequencies and mode shapes about the static equilibrium.
     Modes {
@@ -98,6 +101,9 @@ enum Command {
         /// Also write the modes to this HDF5 file.
         #[arg(short, long)]
         output: Option<String>,
+        /// Overwrite the output file if it exists.
+        #[arg(long)]
+        force: bool,
     },
     /// Run every sensible formulation x backend pair on a case and tabulate work,
     /// constraint violation, energy error and difference from a tight reference.
@@ -123,6 +129,9 @@ enum Command {
         /// Also write the table to this HDF5 file (group /compare).
         #[arg(short, long)]
         output: Option<String>,
+        /// Overwrite the output file if it exists.
+        #[arg(long)]
+        force: bool,
     },
     /// Plot lift, tip displacement and modal amplitudes of one or two output files
     /// (PNG; datasets a file lacks are skipped with a note).
@@ -232,14 +241,16 @@ pub fn main() -> ExitCode {
             free_air,
             coupling,
             speed,
+            force,
         } => overrides(formulation, backend, t_end, free_air, coupling, speed)
-            .and_then(|o| run::run(&case, output, &o, quiet)),
+            .and_then(|o| run::run(&case, output, &o, (quiet, force))),
         Command::Modes {
             case,
             count,
             json,
             output,
-        } => modes::modes(&case, count, json, output),
+            force,
+        } => modes::modes(&case, count, json, output.map(|o| (o, force))),
         Command::Compare {
             case,
             rtol,
@@ -248,7 +259,14 @@ pub fn main() -> ExitCode {
             t_end,
             json,
             output,
-        } => compare::compare(&case, (rtol, rk4_dt, ref_rtol), t_end, json, output),
+            force,
+        } => compare::compare(
+            &case,
+            (rtol, rk4_dt, ref_rtol),
+            t_end,
+            json,
+            output.map(|o| (o, force)),
+        ),
         Command::Plot {
             file,
             other,
@@ -282,6 +300,29 @@ pub fn main() -> ExitCode {
             ExitCode::from(f.code)
         }
     }
+}
+
+/// Refuse to write the output `path` onto the case file `case`, or onto an existing
+/// file without `force`.
+pub(crate) fn check_output(path: &str, case: &str, force: bool) -> Result<(), Failure> {
+    let (p, c) = (std::path::Path::new(path), std::path::Path::new(case));
+    let same = match (p.canonicalize(), c.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if same {
+        return Err(format!(
+            "refusing to write the output onto the case file {case}: give another -o"
+        )
+        .into());
+    }
+    if p.exists() && !force {
+        return Err(format!(
+            "the output file {path} exists: give --force to overwrite it, or another -o"
+        )
+        .into());
+    }
+    Ok(())
 }
 
 /// The file name without directory and extension: the default case name.

@@ -9,9 +9,13 @@ pub(crate) fn modes(
     case_path: &str,
     count: usize,
     json: bool,
-    output: Option<String>,
+    output: Option<(String, bool)>,
 ) -> Result<(), Failure> {
     let plan = super::run::plan(case_path, &Default::default())?;
+    if let Some((path, force)) = &output {
+        super::check_output(path, case_path, *force)?;
+    }
+    let output = output.map(|(p, _)| p);
     let Some(structure) = plan.structure() else {
         return Err("an aerodynamics-only case has no structure to take modes of".into());
     };

@@ -16,10 +16,11 @@ pub(crate) fn run(
     case_path: &str,
     output: Option<String>,
     overrides: &Overrides,
-    quiet: bool,
+    (quiet, force): (bool, bool),
 ) -> Result<(), Failure> {
     let plan = plan(case_path, overrides)?;
     let path = output.unwrap_or_else(|| plan.output.path.clone());
+    super::check_output(&path, case_path, force)?;
     let ended = run_into(&plan, &path, quiet)?;
     if !ended.stop.completed() {
         let t = ended.stop.time();
