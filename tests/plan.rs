@@ -26,6 +26,23 @@ fn tmp(name: &str) -> PathBuf {
     dir.join(name)
 }
 
+/// Each case (name, text, words) is refused, by the parser or the plan, with an
+/// error holding every one of its words.
+fn assert_refused(cases: &[(&str, String, &[&str])]) {
+    for (name, text, words) in cases {
+        let err = match CaseFile::parse(text) {
+            Err(e) => e.to_string(),
+            Ok(file) => Plan::build(file, text, name)
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_else(|| panic!("{name} accepted")),
+        };
+        for w in words.iter() {
+            assert!(err.contains(w), "{name}: {err}");
+        }
+    }
+}
+
 fn bundled() -> Vec<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("cases");
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
@@ -185,18 +202,7 @@ fn wrong_table_combinations_say_what_they_found() {
             &["none of them", "[aero] alone"],
         ),
     ];
-    for (name, text, words) in cases {
-        let err = match CaseFile::parse(&text) {
-            Err(e) => e.to_string(),
-            Ok(file) => Plan::build(file, &text, name)
-                .err()
-                .map(|e| e.to_string())
-                .unwrap_or_else(|| panic!("{name} accepted")),
-        };
-        for w in words {
-            assert!(err.contains(w), "{name}: {err}");
-        }
-    }
+    assert_refused(&cases);
 }
 
 /// Flags a case's kind does not take are refused with the reason; those it takes
@@ -385,16 +391,5 @@ fn surface_bodies_and_schemes_are_checked() {
             &["coupling.jacobian_every", ">= 1"],
         ),
     ];
-    for (name, text, words) in cases {
-        let err = match CaseFile::parse(&text) {
-            Err(e) => e.to_string(),
-            Ok(file) => Plan::build(file, &text, name)
-                .err()
-                .map(|e| e.to_string())
-                .unwrap_or_else(|| panic!("{name} accepted")),
-        };
-        for w in words {
-            assert!(err.contains(w), "{name}: {err}");
-        }
-    }
+    assert_refused(&cases);
 }

@@ -147,16 +147,8 @@ fn against_strong(text: &str, scheme: &str, refine: usize, t_end: f64) -> (f64, 
         .replace("output_dt = 0.0025", &format!("output_dt = {dt}"))
         .replace("max_rows = 240", &format!("max_rows = {}", 240 * refine))
         .replace("t_end = 2.0", &format!("t_end = {t_end}"));
-    let run = |s: &str| {
-        let c = Case::from_toml(&text.replace("scheme = \"strong\"", &format!("scheme = \"{s}\"")))
-            .expect("valid case");
-        let plan = wingdyn::case::Plan::from_case(&c).expect("plan");
-        let mut records: Vec<Record> = Vec::new();
-        let ended = wingdyn::run::run(&plan, &mut records);
-        (records, ended)
-    };
-    let (strong, _) = run("strong");
-    let (other, ended) = run(scheme);
+    let (strong, _) = run_scheme(&text, "strong");
+    let (other, ended) = run_scheme(&text, scheme);
     assert!(ended.stop.completed(), "{scheme}: {}", ended.stop);
     let scale = strong
         .iter()
@@ -168,6 +160,17 @@ fn against_strong(text: &str, scheme: &str, refine: usize, t_end: f64) -> (f64, 
         .flat_map(|(a, b)| a.angles.iter().zip(&b.angles).map(|(x, y)| (x - y).abs()))
         .fold(0.0, f64::max);
     (diff / scale, ended.summary.warnings)
+}
+
+/// The case `text` (strongly coupled as written) run with coupling `scheme`: its
+/// records and how it ended.
+fn run_scheme(text: &str, scheme: &str) -> (Vec<Record>, wingdyn::run::Ended) {
+    let text = text.replace("scheme = \"strong\"", &format!("scheme = \"{scheme}\""));
+    let c = Case::from_toml(&text).expect("valid case");
+    let plan = wingdyn::case::Plan::from_case(&c).expect("plan");
+    let mut records: Vec<Record> = Vec::new();
+    let ended = wingdyn::run::run(&plan, &mut records);
+    (records, ended)
 }
 
 fn bundled_text() -> String {
@@ -217,24 +220,15 @@ fn a_light_section_defeats_loose_coupling_and_is_flagged_for_linearized() {
         .replace("speed = 50.0", "speed = 5.0")
         .replace("\ndt = 0.0025", "\ndt = 0.025")
         .replace("output_dt = 0.0025", "output_dt = 0.025");
-    let run = |scheme: &str| {
-        let c = Case::from_toml(
-            &text.replace("scheme = \"strong\"", &format!("scheme = \"{scheme}\"")),
-        )
-        .expect("valid case");
-        let plan = wingdyn::case::Plan::from_case(&c).expect("plan");
-        let mut records: Vec<Record> = Vec::new();
-        wingdyn::run::run(&plan, &mut records)
-    };
-    let loose = run("loose");
+    let (_, loose) = run_scheme(&text, "loose");
     assert!(
         !loose.stop.completed(),
         "loose coupling ran through: {}",
         loose.stop
     );
-    let strong = run("strong");
+    let (_, strong) = run_scheme(&text, "strong");
     assert!(strong.stop.completed(), "{}", strong.stop);
-    let linearized = run("linearized");
+    let (_, linearized) = run_scheme(&text, "linearized");
     assert!(linearized.stop.completed(), "{}", linearized.stop);
     let w = &linearized.summary.warnings;
     assert_eq!(w.len(), 1, "{w:?}");

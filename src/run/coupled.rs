@@ -34,7 +34,7 @@ use super::{AeroRecord, AeroSample, Record, RunError};
 use crate::coupling::{
     Accelerator, Aitken, CouplingConfig, Guard, Iqn, LatticeMap, Nyquist, Scheme,
 };
-use crate::formulation::{LinearLoad, Structural};
+use crate::formulation::{matvec, LinearLoad, Structural};
 use faer::Mat;
 
 /// The lattice on the structure at the last pose.
@@ -387,14 +387,18 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         self.lattice.carry(&self.probe.q, &self.probe.qd);
         // The loads the step assumed at its end, and their trapezoidal mean for the
         // work: F* + J (y_n+1 - y_n) in natural coordinates.
-        let y_end = self.stepper.y().to_vec();
-        let mut assumed = f_star;
-        let dy: Vec<f64> = y_end.iter().zip(y_start).map(|(a, b)| a - b).collect();
-        LinearLoad {
-            y0: vec![0.0; dy.len()],
-            jac: jac.natural.clone(),
+        let dy: Vec<f64> = self
+            .stepper
+            .y()
+            .iter()
+            .zip(y_start)
+            .map(|(a, b)| a - b)
+            .collect();
+        let mut assumed = vec![0.0; f_star.len()];
+        matvec(&jac.natural, &dy, &mut assumed);
+        for (a, f) in assumed.iter_mut().zip(&f_star) {
+            *a += f;
         }
-        .add_to(&dy, &mut assumed);
         self.held = assumed
             .iter()
             .zip(&self.f_now)
