@@ -46,5 +46,5 @@ pub use geometry::{build_mesh, Mesh};
 pub use lattice::SurfaceDims;
 pub use loads::{StepLoads, StripLoads};
 pub use runner::{run_prescribed, time_grid, AeroHistory};
-pub use solver::{SolverSettings, SolverStats, UvlmSolver};
+pub use solver::{LinearState, LinearUvlm, ModalAero, SolverSettings, SolverStats, UvlmSolver};
 pub use wake::WakeSnapshot;

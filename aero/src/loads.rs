@@ -113,6 +113,33 @@ pub struct LoadRefs {
     pub symmetry: bool,
 }
 
+/// The lattice nodes at the corners of panel (i, j) of a surface whose nodes start at
+/// `noff` with `nn` nodes per chordwise line: [(i,j), (i,j+1), (i+1,j+1), (i+1,j)], the
+/// order of [`FORCE_WEIGHTS`].
+pub fn ring_corners(noff: usize, nn: usize, i: usize, j: usize) -> [usize; 4] {
+    [
+        noff + i * nn + j,
+        noff + i * nn + j + 1,
+        noff + (i + 1) * nn + j + 1,
+        noff + (i + 1) * nn + j,
+    ]
+}
+
+/// The corner nodes of every panel, global panel order (see [`ring_corners`]).
+pub fn panel_corners(dims: &[SurfaceDims]) -> Vec<[usize; 4]> {
+    let mut out = Vec::new();
+    let mut noff = 0;
+    for d in dims {
+        for i in 0..d.nc {
+            for j in 0..d.ns {
+                out.push(ring_corners(noff, d.ns + 1, i, j));
+            }
+        }
+        noff += d.nodes();
+    }
+    out
+}
+
 /// Loads from circulations and local velocities (see module docs): `v_tc`, `v_ts` are the
 /// local velocity's components along tau_c and tau_s at the collocation points, `w_tr`
 /// the trailing-system velocity normal to the panel at the force points.
@@ -201,13 +228,7 @@ pub fn compute_loads(
                 st.induced_drag += drag;
                 st.pitching_moment += m[1];
                 st.y += geom.force_point[p][1] / d.nc as f64;
-                // Corners [(i,j), (i,j+1), (i+1,j+1), (i+1,j)].
-                let corners = [
-                    noff + i * nn + j,
-                    noff + i * nn + j + 1,
-                    noff + (i + 1) * nn + j + 1,
-                    noff + (i + 1) * nn + j,
-                ];
+                let corners = ring_corners(noff, nn, i, j);
                 let du = rho * dgamma_dt[p] * geom.area[p];
                 for (c, w) in corners.iter().zip(FORCE_WEIGHTS) {
                     for k in 0..3 {

@@ -16,11 +16,14 @@
 //! - `wash`: the wake's induced velocity on the wing (age-cached or direct);
 //! - `step`: [`UvlmSolver::step`] and [`UvlmSolver::trial_step`] (circulations, loads);
 //! - `convect`: shedding, wake convection and [`UvlmSolver::velocity_at`];
-//! - `steady`: [`UvlmSolver::solve_steady`].
+//! - `steady`: [`UvlmSolver::solve_steady`];
+//! - `linear`: [`UvlmSolver::linearize`], the discrete-time linear model about a
+//!   steady reference ([`LinearUvlm`]) and its modal transfer function ([`ModalAero`]).
 
 mod caches;
 mod convect;
 mod influence;
+mod linear;
 mod segments;
 mod settings;
 mod state;
@@ -28,5 +31,6 @@ mod steady;
 mod step;
 mod wash;
 
+pub use linear::{LinearState, LinearUvlm, ModalAero};
 pub use settings::{SolverSettings, SolverStats};
 pub use state::UvlmSolver;

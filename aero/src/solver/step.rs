@@ -71,7 +71,7 @@ impl UvlmSolver {
 
     /// Geometry, circulations and loads at `t` (the state is not advanced; only the
     /// reusable LU and age caches are updated).
-    fn solve_at(
+    pub(super) fn solve_at(
         &mut self,
         t: f64,
         nodes: &[[f64; 3]],

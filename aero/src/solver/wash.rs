@@ -10,7 +10,7 @@ use super::state::UvlmSolver;
 impl UvlmSolver {
     /// Velocities of ring row `row` of surface `s` (unit circulation, with images) at the
     /// evaluation points (collocation, then force points): ring-major (ring j at j * npts + p).
-    fn row_influence(&self, geom: &PanelGeometry, s: usize, row: usize) -> Wash {
+    pub(super) fn row_influence(&self, geom: &PanelGeometry, s: usize, row: usize) -> Wash {
         let d = self.dims[s];
         let nn = d.ns + 1;
         let noff: usize = self.dims[..s].iter().map(|d| d.nodes()).sum();
