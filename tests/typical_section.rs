@@ -3,6 +3,7 @@
 //! a `[system]`, flutters by time marching where Theodorsen's 2-D theory says it
 //! should.
 use wingdyn::analysis::identify::{identify, IdentifiedMode, IdentifyOptions};
+use wingdyn::analysis::stability::{sweep, AeroelasticModel, CrossingKind, Discrete};
 use wingdyn::case::{Case, CaseFile, Overrides};
 use wingdyn::run::{run_case, Record};
 use wingdyn_aero::theory::{section_flutter, FlutterPoint, TypicalSection};
@@ -127,6 +128,23 @@ fn typical_section_flutters_at_theodorsens_speed() {
         g_hi > 0.0,
         "grows above flutter: growth {g_hi} 1/s at {u_hi} m/s"
     );
+    // The linear analysis at the same speeds finds the same roots: the issue asks
+    // zeta = -g / |lambda| within 0.003 and the frequency within 0.5 %; measured
+    // 1.9e-7 and 3.3e-6 in zeta, 3e-5 in frequency (the linear model is the time
+    // marching's own linearization, with its trapezoidal load hold), so the bounds
+    // are 1e-4 for both.
+    let model = linear_model(&case, 2);
+    let rho = case.aero.as_ref().expect("[aero]").flow.density;
+    for (u, g, w) in [(u_lo, g_lo, w_lo), (u_hi, g_hi, w_hi)] {
+        let (gl, wl) = linear_least_damped(&model, u, rho);
+        let dz = (gl - g).abs() / w.hypot(g);
+        eprintln!("{u:.3} m/s: linear {gl:.4} 1/s, {wl:.3} rad/s; zeta differs by {dz:.2e}");
+        assert!(dz < 1e-4, "zeta differs by {dz} at {u} m/s");
+        assert!(
+            (wl / w - 1.0).abs() < 1e-4,
+            "frequency {wl} vs {w} rad/s at {u} m/s"
+        );
+    }
     let u_f = u_lo + g_lo / (g_lo - g_hi) * (u_hi - u_lo);
     let (g_f, w_f) = march(&case, u_f);
     eprintln!("UVLM flutter: {u_f:.3} m/s, {w_f:.3} rad/s (growth there {g_f:.4} 1/s)");
@@ -135,6 +153,63 @@ fn typical_section_flutters_at_theodorsens_speed() {
         (w_f / w_ref - 1.0).abs() < 0.05,
         "w_F {w_f} vs {w_ref} rad/s"
     );
+}
+
+/// The linear aeroelastic model of a case (its plan's structure and lattice) with
+/// `modes` modes and the case's own wake.
+fn linear_model(case: &Case, modes: usize) -> AeroelasticModel {
+    let plan = wingdyn::case::Plan::from_case(case).expect("plan");
+    let (Some(s), Some(a)) = (plan.structure(), plan.coupled_aero()) else {
+        panic!("a coupled case");
+    };
+    AeroelasticModel::build(s, a, modes, None).expect("linear model")
+}
+
+/// Growth rate (1/s) and frequency (rad/s) of the linear model's least-damped root
+/// at `speed`.
+fn linear_least_damped(model: &AeroelasticModel, speed: f64, density: f64) -> (f64, f64) {
+    let disc = Discrete::new(model, speed, density).expect("structure");
+    let root = disc
+        .in_vacuo
+        .iter()
+        .map(|s| disc.root(model, *s))
+        .max_by(|a, b| a.lambda.re.total_cmp(&b.lambda.re))
+        .expect("a root");
+    assert!(root.converged);
+    (root.lambda.re, root.lambda.im)
+}
+
+/// Reference: Theodorsen's flutter solution of the section (as above). The linear
+/// analysis (`wingdyn stability`: the section's two modes on the linearized UVLM with
+/// the case's 240-row wake) sweeps 0.8 to 1.2 U_F and finds one flutter crossing
+/// within 3 % of U_F (the issue's bound at aspect ratio >= 20) and 5 % of omega_F.
+#[test]
+fn linear_analysis_finds_theodorsens_flutter_speed() {
+    let case = bundled();
+    let (section, omega_theta, b) = section_of(&case);
+    let fp = section_flutter(&section).expect("the section flutters");
+    let (u_ref, w_ref) = (fp.speed * b * omega_theta, fp.frequency * omega_theta);
+    let model = linear_model(&case, 2);
+    let speeds: Vec<f64> = (0..=20).map(|k| u_ref * (0.8 + 0.02 * k as f64)).collect();
+    let rho = case.aero.as_ref().expect("[aero]").flow.density;
+    let result = sweep(&model, &speeds, rho).expect("sweep");
+    let flutter: Vec<_> = result
+        .crossings
+        .iter()
+        .filter(|c| c.kind == CrossingKind::Flutter && c.onset)
+        .collect();
+    assert_eq!(flutter.len(), 1, "{:?}", result.crossings);
+    let (u_f, w_f) = (
+        flutter[0].speed,
+        2.0 * std::f64::consts::PI * flutter[0].frequency_hz,
+    );
+    eprintln!(
+        "linear: U_F {u_f:.3} m/s ({:+.2} %), w_F {w_f:.3} rad/s ({:+.2} %)",
+        100.0 * (u_f / u_ref - 1.0),
+        100.0 * (w_f / w_ref - 1.0)
+    );
+    assert!((u_f / u_ref - 1.0).abs() < 0.03, "U_F {u_f} vs {u_ref}");
+    assert!((w_f / w_ref - 1.0).abs() < 0.05, "w_F {w_f} vs {w_ref}");
 }
 
 /// The bundled section strongly coupled, and with `scheme`, over `t_end` with the
