@@ -9,7 +9,8 @@
 //! * [`coupling`]: the vortex lattice on the bodies and the coupling options;
 //! * [`case`]: case files, their validation and the [`case::Plan`] built from them;
 //! * [`run`]: the one run loop and its step strategies;
-//! * [`analysis`]: modes and comparisons of formulations and backends;
+//! * [`analysis`]: modes, comparisons of formulations and backends, damping
+//!   identification, and the linear aeroelastic stability over speeds;
 //! * `io`: the HDF5 and XDMF files, runs into files, plots.
 #![warn(missing_docs)]
 

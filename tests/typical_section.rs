@@ -3,7 +3,7 @@
 //! a `[system]`, flutters by time marching where Theodorsen's 2-D theory says it
 //! should.
 use wingdyn::analysis::identify::{identify, IdentifiedMode, IdentifyOptions};
-use wingdyn::analysis::stability::{sweep, AeroelasticModel, CrossingKind, Discrete};
+use wingdyn::analysis::stability::{sweep, AeroelasticModel, CrossingKind, Discrete, ModelBuilder};
 use wingdyn::case::{Case, CaseFile, Overrides};
 use wingdyn::run::{run_case, Record};
 use wingdyn_aero::theory::{section_flutter, FlutterPoint, TypicalSection};
@@ -158,11 +158,19 @@ fn typical_section_flutters_at_theodorsens_speed() {
 /// The linear aeroelastic model of a case (its plan's structure and lattice) with
 /// `modes` modes and the case's own wake.
 fn linear_model(case: &Case, modes: usize) -> AeroelasticModel {
+    with_builder(case, modes, |b| {
+        let (u, rho) = b.case_flow();
+        b.at(u, rho).expect("linear model")
+    })
+}
+
+/// `f` of the model builder of a coupled case.
+fn with_builder<T>(case: &Case, modes: usize, f: impl FnOnce(&ModelBuilder) -> T) -> T {
     let plan = wingdyn::case::Plan::from_case(case).expect("plan");
     let (Some(s), Some(a)) = (plan.structure(), plan.coupled_aero()) else {
         panic!("a coupled case");
     };
-    AeroelasticModel::build(s, a, modes, None).expect("linear model")
+    f(&ModelBuilder::new(s, a, modes, None).expect("builder"))
 }
 
 /// Growth rate (1/s) and frequency (rad/s) of the linear model's least-damped root
@@ -189,10 +197,13 @@ fn linear_analysis_finds_theodorsens_flutter_speed() {
     let (section, omega_theta, b) = section_of(&case);
     let fp = section_flutter(&section).expect("the section flutters");
     let (u_ref, w_ref) = (fp.speed * b * omega_theta, fp.frequency * omega_theta);
-    let model = linear_model(&case, 2);
     let speeds: Vec<f64> = (0..=20).map(|k| u_ref * (0.8 + 0.02 * k as f64)).collect();
     let rho = case.aero.as_ref().expect("[aero]").flow.density;
-    let result = sweep(&model, &speeds, rho).expect("sweep");
+    let (result, _) = with_builder(&case, 2, |b| sweep(b, &speeds, rho, &|| ()).expect("sweep"));
+    assert!(
+        !result.per_speed_reference,
+        "the section at zero incidence carries no steady load"
+    );
     let flutter: Vec<_> = result
         .crossings
         .iter()

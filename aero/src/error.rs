@@ -72,6 +72,17 @@ pub enum AeroError {
         /// Simulation time, s.
         time: f64,
     },
+    /// The linear model's steady reference is not where the solve settles (a lattice
+    /// the discrete steady state cannot be found for).
+    #[error("the steady reference does not hold: panel {panel}'s circulation {found} m^2/s against {expected} m^2/s")]
+    NotSteady {
+        /// Panel index.
+        panel: usize,
+        /// The solve's circulation there.
+        found: f64,
+        /// The reference's.
+        expected: f64,
+    },
     /// Time must increase from step to step by the solver's time step.
     #[error("step time {time} s does not follow the previous step {previous} s by dt = {dt} s")]
     TimeOrder {

@@ -23,6 +23,9 @@ pub struct Overrides {
     pub coupling: Option<Scheme>,
     /// `--speed` (m/s): replaces `aero.flow.speed` of a coupled case ([`set_speed`]).
     pub speed: Option<f64>,
+    /// `--height` (m): flies a coupled `[wing]` case at this height above the ground
+    /// (`wing.height` and `aero.ground.height` together).
+    pub height: Option<f64>,
 }
 
 fn refuse(flag: &str, kind: CaseKind, why: &str) -> CaseError {
@@ -46,6 +49,7 @@ impl Overrides {
                 for (flag, given) in [
                     ("--coupling", self.coupling.is_some()),
                     ("--speed", self.speed.is_some()),
+                    ("--height", self.height.is_some()),
                 ] {
                     if given {
                         return Err(refuse(flag, kind, "coupled cases ([wing] with [aero])"));
@@ -71,6 +75,12 @@ impl Overrides {
                     if self.speed.is_some() {
                         return Err(refuse("--speed", kind, why));
                     }
+                    if self.height.is_some() {
+                        return Err(refuse("--height", kind, why));
+                    }
+                }
+                if let Some(h) = self.height {
+                    set_height(c, h)?;
                 }
                 if let Some(a) = &mut c.aero {
                     if self.free_air && a.ground.take().is_some() {
@@ -96,6 +106,28 @@ impl Overrides {
         }
         Ok(())
     }
+}
+
+/// Fly a coupled `[wing]` case at `height` (m) above a ground plane: the wing and
+/// the lattice's ground both there. `[system]` cases place their bodies themselves.
+fn set_height(c: &mut super::Case, height: f64) -> Result<(), CaseError> {
+    if !(height.is_finite() && height > 0.0) {
+        return Err(ModelError::invalid("--height", height, "a finite height > 0 m").into());
+    }
+    let Some(w) = c.wing.as_mut() else {
+        return Err(ModelError::invalid(
+            "--height",
+            "given for a [system] case",
+            "coupled [wing] cases (a [system] places its bodies and aero.ground itself)",
+        )
+        .into());
+    };
+    w.height = height;
+    if let Some(a) = c.aero.as_mut() {
+        a.ground = Some(wingdyn_aero::GroundConfig { height });
+    }
+    c.name.push_str(&format!(" ({height} m above the ground)"));
+    Ok(())
 }
 
 /// Fly a coupled case at `speed`: the aero step (where the case gives one) and the

@@ -22,6 +22,7 @@ mod identify;
 mod modes;
 mod plot;
 mod run;
+mod stability;
 
 #[derive(Parser)]
 #[command(
@@ -170,6 +171,47 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Linear aeroelastic stability over a speed sweep: the structure's modes on the
+    /// linearized UVLM about the static aeroelastic equilibrium; damping and
+    /// frequency of every branch, flutter and divergence speeds.
+    Stability {
+        /// Case file (TOML; a coupled case).
+        case: String,
+        /// Speeds in m/s: FIRST:LAST:STEP or a comma-separated list (default 0.5 to
+        /// 1.5 times the case's speed in 21 steps). The aero step scales with 1 /
+        /// speed (the wake panels keep their length).
+        #[arg(long)]
+        speed: Option<String>,
+        /// Number of structural modes (default 6, or all the structure has).
+        #[arg(long)]
+        modes: Option<usize>,
+        /// Air density in kg/m^3 (default the case's).
+        #[arg(long)]
+        density: Option<f64>,
+        /// Wake rows of the linear model (default the case's aero.wake.max_rows, else
+        /// 10 chords).
+        #[arg(long)]
+        wake_rows: Option<usize>,
+        /// Heights above the ground in m, comma-separated, "free" for free air: one
+        /// sweep each ([wing] cases; default the case as written).
+        #[arg(long)]
+        height: Option<String>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Write the sweep to this HDF5 file (group /stability).
+        #[arg(short, long)]
+        output: Option<String>,
+        /// Draw the V-g and V-f plots into this PNG.
+        #[arg(long)]
+        plot: Option<String>,
+        /// Overwrite the output file if it exists.
+        #[arg(long)]
+        force: bool,
+        /// No table and no progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Parse, validate and build a case's plan, and summarize it, without running.
     Check {
         /// Case file (TOML).
@@ -221,6 +263,7 @@ fn overrides(
             CouplingArg::Linearized => Scheme::Linearized,
         }),
         speed,
+        height: None,
     })
 }
 
@@ -273,6 +316,33 @@ pub fn main() -> ExitCode {
             output,
         } => plot::plot(&file, other, output),
         Command::Check { case } => check::check(&case),
+        Command::Stability {
+            case,
+            speed,
+            modes,
+            density,
+            wake_rows,
+            height,
+            json,
+            output,
+            plot,
+            force,
+            quiet,
+        } => stability::stability(
+            &case,
+            &stability::StabilityArgs {
+                speed,
+                modes,
+                density,
+                wake_rows,
+                heights: height,
+                json,
+                output,
+                plot,
+                force,
+                quiet,
+            },
+        ),
         Command::Identify {
             file,
             channels,

@@ -266,7 +266,7 @@ fn draw_panel<DB: DrawingBackend>(
 }
 
 /// A PNG of one or more stacked panels: (caption, y description, lines) each.
-fn png(path: &Path, panels: &[(String, String, Vec<Line>)]) -> Result<(), PlotError> {
+fn png(path: &Path, x_desc: &str, panels: &[(String, String, Vec<Line>)]) -> Result<(), PlotError> {
     let err = |msg: String| PlotError::Draw {
         path: path.to_path_buf(),
         msg,
@@ -276,7 +276,7 @@ fn png(path: &Path, panels: &[(String, String, Vec<Line>)]) -> Result<(), PlotEr
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     let areas = root.split_evenly((panels.len(), 1));
     for (area, (caption, y_desc, lines)) in areas.iter().zip(panels) {
-        draw_panel(area, caption, "time t (s)", y_desc, lines).map_err(err)?;
+        draw_panel(area, caption, x_desc, y_desc, lines).map_err(err)?;
     }
     root.present().map_err(|e| err(e.to_string()))
 }
@@ -361,7 +361,11 @@ pub fn plot_files(paths: &[PathBuf], out_dir: &Path) -> Result<PlotReport, PlotE
     if !lift.is_empty() {
         let p = out_dir.join("lift.png");
         let t = title(&|h| h.lift.is_some());
-        png(&p, &[(format!("Lift, {t}"), "lift L (N)".into(), lift)])?;
+        png(
+            &p,
+            "time t (s)",
+            &[(format!("Lift, {t}"), "lift L (N)".into(), lift)],
+        )?;
         report.written.push(p);
     }
     if !tip.is_empty() {
@@ -378,7 +382,7 @@ pub fn plot_files(paths: &[PathBuf], out_dir: &Path) -> Result<PlotReport, PlotE
                 )
             })
             .collect();
-        png(&p, &panels)?;
+        png(&p, "time t (s)", &panels)?;
         report.written.push(p);
     }
     if !modal.is_empty() {
@@ -386,6 +390,7 @@ pub fn plot_files(paths: &[PathBuf], out_dir: &Path) -> Result<PlotReport, PlotE
         let t = title(&|h| h.modal.is_some());
         png(
             &p,
+            "time t (s)",
             &[(
                 format!("Modal amplitudes, {t}"),
                 "modal amplitude q_i".into(),
@@ -395,4 +400,76 @@ pub fn plot_files(paths: &[PathBuf], out_dir: &Path) -> Result<PlotReport, PlotE
         report.written.push(p);
     }
     Ok(report)
+}
+
+/// The V-g and V-f plots of stability sweeps: damping ratio and frequency of every
+/// branch against speed, one PNG with two panels; `sweeps` are (label, sweep), the
+/// label prefixed to each branch's legend where there are several.
+pub fn plot_stability(
+    path: &Path,
+    sweeps: &[(String, &crate::analysis::stability::Sweep)],
+) -> Result<(), PlotError> {
+    register_font()?;
+    let mut speeds: Vec<Vec<f64>> = Vec::new();
+    let mut damping: Vec<(String, Vec<f64>)> = Vec::new();
+    let mut frequency: Vec<Vec<f64>> = Vec::new();
+    for (label, sw) in sweeps {
+        for b in 0..sw.structural_hz.len() {
+            speeds.push(sw.points.iter().map(|p| p.speed).collect());
+            let name = format!(
+                "mode {} ({})",
+                b + 1,
+                sw.labels.get(b).copied().unwrap_or("")
+            );
+            let name = if sweeps.len() > 1 {
+                format!("{label}: {name}")
+            } else {
+                name
+            };
+            damping.push((
+                name,
+                sw.points
+                    .iter()
+                    .map(|p| p.roots[b].damping_ratio())
+                    .collect(),
+            ));
+            frequency.push(
+                sw.points
+                    .iter()
+                    .map(|p| p.roots[b].frequency_hz())
+                    .collect(),
+            );
+        }
+    }
+    let zeta: Vec<Line> = (0..speeds.len())
+        .map(|k| {
+            (
+                damping[k].0.clone(),
+                speeds[k].as_slice(),
+                damping[k].1.as_slice(),
+            )
+        })
+        .collect();
+    let freq: Vec<Line> = (0..speeds.len())
+        .map(|k| {
+            (
+                damping[k].0.clone(),
+                speeds[k].as_slice(),
+                frequency[k].as_slice(),
+            )
+        })
+        .collect();
+    let panels = [
+        (
+            "V-g: damping ratio of each branch".to_string(),
+            "damping ratio zeta".to_string(),
+            zeta,
+        ),
+        (
+            "V-f: frequency of each branch".to_string(),
+            "frequency (Hz)".to_string(),
+            freq,
+        ),
+    ];
+    png(path, "speed U (m/s)", &panels)
 }

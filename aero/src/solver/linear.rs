@@ -111,69 +111,22 @@ impl UvlmSolver {
                 found: shapes[k].len(),
             });
         }
-        let mut settings = self.settings.clone();
-        settings.wake = WakeConfig::Prescribed {
-            max_rows: Some(rows),
-            shed_fraction: settings.wake.shed_fraction(),
-        };
-        settings.gust = GustConfig::None;
-        settings.age_cache = true;
-        let mut r = UvlmSolver::new(settings, self.dims.clone())?;
-        // The wake geometry the time marching sheds at rest (rows cached by age).
-        let dt = r.settings.dt;
-        for n in 0..rows {
-            r.step(n as f64 * dt, nodes, &zero)?;
-        }
-        let t_ref = rows as f64 * dt;
-        let geom = build_geometry(
-            &r.dims,
-            nodes,
-            &zero,
-            r.v_inf(),
-            dt,
-            r.settings.wake.shed_fraction(),
+        let Reference {
+            mut r,
+            geom,
             t_ref,
-        )?;
-        let wash_rows = r.wake_rows_wash(&geom);
-        let layout = WakeLayout::new(&r.dims, rows);
-        let lu = r.factor_matrix(&geom, &[], t_ref)?;
+            wash_rows,
+            layout,
+            kw,
+            gamma0,
+            forces0,
+            ..
+        } = self.reference(nodes, rows)?;
         let np = r.n_panels;
         let nw = layout.source.len();
-        let mut kw = Mat::from_fn(np, nw, |p, w| -wash_rows.n[w * np + p]);
-        lu.solve_in_place(kw.as_mut());
-
-        // The discrete steady state: G0 = Gk + Kw P(1) E G0 with Gk the kinematic solve.
+        let dt = r.settings.dt;
         let v_inf = r.v_inf();
-        let mut gk = Mat::from_fn(np, 1, |p, _| {
-            let n = [geom.normals.x[p], geom.normals.y[p], geom.normals.z[p]];
-            -dot(v_inf, n)
-        });
-        lu.solve_in_place(gk.as_mut());
-        let gamma0 = layout.steady(&kw, &gk);
-        for (s, w) in r.wakes.iter_mut().enumerate() {
-            let cols = &layout.te_panels[layout.surface_columns[s]..layout.surface_columns[s + 1]];
-            w.gamma = (0..rows)
-                .flat_map(|_| cols.iter().map(|&p| gamma0[p]))
-                .collect();
-        }
-        r.gamma_prev = Some(gamma0.clone());
-        r.gamma_prev2 = Some(gamma0.clone());
-        r.last_trial = None;
-        r.settings.age_cache = false;
-
-        let (_, g_ref, loads_ref) = r.solve_at(t_ref, nodes, &zero)?;
-        let scale = gamma0
-            .iter()
-            .fold(r.settings.speed * r.settings.ref_chord * 1e-12, |m, g| {
-                m.max(g.abs())
-            });
-        if let Some(p) = (0..np).find(|&p| (g_ref[p] - gamma0[p]).abs() > 1e-8 * scale) {
-            return Err(AeroError::NonFinite {
-                field: format!("reference circulation of panel {p} (not steady)"),
-                time: t_ref,
-            });
-        }
-        let forces0 = flatten(&loads_ref.panel_forces);
+        let zero = vec![[0.0; 3]; self.n_nodes];
 
         // Inputs: central differences of the whole solve.
         let ni = shapes.len();
@@ -291,6 +244,104 @@ impl UvlmSolver {
         })
     }
 
+    /// The loads of the discrete steady state at rest at `nodes` with a frozen
+    /// prescribed wake of `rows` rows (where the time marching at rest settles; the
+    /// reference of [`linearize`](Self::linearize)).
+    pub fn steady_loads(
+        &self,
+        nodes: &[[f64; 3]],
+        rows: usize,
+    ) -> Result<crate::loads::StepLoads, AeroError> {
+        if rows == 0 {
+            return Err(AeroError::invalid("wake rows", rows, ">= 1"));
+        }
+        let zero = vec![[0.0; 3]; self.n_nodes];
+        self.check_inputs(0.0, nodes, &zero)?;
+        Ok(self.reference(nodes, rows)?.loads)
+    }
+
+    /// The steady reference (see the module docs), with the solver left at it:
+    /// wake and previous circulations steady, the next step at `t_ref`.
+    fn reference(&self, nodes: &[[f64; 3]], rows: usize) -> Result<Reference, AeroError> {
+        let zero = vec![[0.0; 3]; self.n_nodes];
+        let mut settings = self.settings.clone();
+        settings.wake = WakeConfig::Prescribed {
+            max_rows: Some(rows),
+            shed_fraction: settings.wake.shed_fraction(),
+        };
+        settings.gust = GustConfig::None;
+        settings.age_cache = true;
+        let mut r = UvlmSolver::new(settings, self.dims.clone())?;
+        // The wake geometry the time marching sheds at rest (rows cached by age).
+        let dt = r.settings.dt;
+        for n in 0..rows {
+            r.step(n as f64 * dt, nodes, &zero)?;
+        }
+        let t_ref = rows as f64 * dt;
+        let geom = build_geometry(
+            &r.dims,
+            nodes,
+            &zero,
+            r.v_inf(),
+            dt,
+            r.settings.wake.shed_fraction(),
+            t_ref,
+        )?;
+        let wash_rows = r.wake_rows_wash(&geom);
+        let layout = WakeLayout::new(&r.dims, rows);
+        let lu = r.factor_matrix(&geom, &[], t_ref)?;
+        let np = r.n_panels;
+        let nw = layout.source.len();
+        let mut kw = Mat::from_fn(np, nw, |p, w| -wash_rows.n[w * np + p]);
+        lu.solve_in_place(kw.as_mut());
+
+        // The discrete steady state: G0 = Gk + Kw P(1) E G0 with Gk the kinematic solve.
+        let v_inf = r.v_inf();
+        let mut gk = Mat::from_fn(np, 1, |p, _| {
+            let n = [geom.normals.x[p], geom.normals.y[p], geom.normals.z[p]];
+            -dot(v_inf, n)
+        });
+        lu.solve_in_place(gk.as_mut());
+        let gamma0 = layout.steady(&kw, &gk);
+        for (s, w) in r.wakes.iter_mut().enumerate() {
+            let cols = &layout.te_panels[layout.surface_columns[s]..layout.surface_columns[s + 1]];
+            w.gamma = (0..rows)
+                .flat_map(|_| cols.iter().map(|&p| gamma0[p]))
+                .collect();
+        }
+        r.gamma_prev = Some(gamma0.clone());
+        r.gamma_prev2 = Some(gamma0.clone());
+        r.last_trial = None;
+        r.settings.age_cache = false;
+
+        let (_, g_ref, loads_ref) = r.solve_at(t_ref, nodes, &zero)?;
+        let scale = gamma0
+            .iter()
+            .fold(r.settings.speed * r.settings.ref_chord * 1e-12, |m, g| {
+                m.max(g.abs())
+            });
+        if let Some(p) = (0..np).find(|&p| (g_ref[p] - gamma0[p]).abs() > 1e-8 * scale) {
+            return Err(AeroError::NotSteady {
+                panel: p,
+                found: g_ref[p],
+                expected: gamma0[p],
+            });
+        }
+        let forces0 = flatten(&loads_ref.panel_forces);
+
+        Ok(Reference {
+            r,
+            geom,
+            t_ref,
+            wash_rows,
+            layout,
+            kw,
+            gamma0,
+            forces0,
+            loads: loads_ref,
+        })
+    }
+
     /// The wash of every wake ring (unit circulation) on the wing, ring-major
     /// (ring w at w * np + p), surfaces and rows in the wakes' own order.
     fn wake_rows_wash(&self, geom: &crate::lattice::PanelGeometry) -> Wash {
@@ -306,6 +357,20 @@ impl UvlmSolver {
         }
         out
     }
+}
+
+/// The steady reference: the solver at it, its geometry, the wake rows' wash, the
+/// solve's wake matrix `Kw` and the steady circulations and panel forces.
+struct Reference {
+    r: UvlmSolver,
+    geom: crate::lattice::PanelGeometry,
+    t_ref: f64,
+    wash_rows: Wash,
+    layout: WakeLayout,
+    kw: Mat<f64>,
+    gamma0: Vec<f64>,
+    forces0: Vec<f64>,
+    loads: crate::loads::StepLoads,
 }
 
 /// Where each wake ring comes from: its trailing-edge panel, its row and its column.

@@ -8,7 +8,9 @@
 mod model;
 mod roots;
 
-pub use model::{AeroelasticModel, DEFAULT_WAKE_CHORDS, MAX_PANELS};
+pub use model::{
+    AeroelasticModel, ModelBuilder, DEFAULT_WAKE_CHORDS, MAX_PANELS, MAX_REFERENCE_ITERATIONS,
+};
 pub use roots::{Discrete, Root};
 
 use faer::c64;
@@ -28,6 +30,14 @@ pub enum StabilityError {
     /// The structure cannot be analysed.
     #[error("{0}")]
     Structure(String),
+    /// No static aeroelastic reference at this speed.
+    #[error("no static aeroelastic equilibrium at {speed} m/s: {reason}")]
+    Reference {
+        /// Speed, m/s.
+        speed: f64,
+        /// Why.
+        reason: String,
+    },
 }
 
 /// The roots of every branch at one speed.
@@ -87,6 +97,12 @@ pub struct Sweep {
     pub points: Vec<SpeedRoots>,
     /// Damping sign changes, by speed.
     pub crossings: Vec<Crossing>,
+    /// The structure's natural frequencies (the branches' starts), Hz.
+    pub structural_hz: Vec<f64>,
+    /// Their labels.
+    pub labels: Vec<&'static str>,
+    /// Whether each speed has its own reference (a steady air load).
+    pub per_speed_reference: bool,
 }
 
 /// The modal assurance criterion |a^H b|^2 / (|a|^2 |b|^2).
@@ -96,6 +112,44 @@ pub fn mac(a: &[c64], b: &[c64]) -> f64 {
     let nb: f64 = b.iter().map(|x| x.norm_sqr()).sum();
     ab.norm_sqr() / (na * nb).max(f64::MIN_POSITIVE)
 }
+
+/// Speeds from `--speed`: `FIRST:LAST:STEP` (LAST included when the steps reach it),
+/// or a comma-separated list; checked by [`check_speeds`]. At most
+/// [`MAX_SPEEDS`] speeds.
+pub fn parse_speeds(spec: &str) -> Result<Vec<f64>, ModelError> {
+    let bad = |why: &str| ModelError::invalid("--speed", spec, why);
+    let number = |s: &str| -> Result<f64, ModelError> {
+        s.trim()
+            .parse::<f64>()
+            .map_err(|_| bad("FIRST:LAST:STEP or a comma-separated list of speeds in m/s"))
+    };
+    let speeds = if spec.contains(':') {
+        let parts: Vec<f64> = spec.split(':').map(number).collect::<Result<_, _>>()?;
+        let [first, last, step] = parts[..] else {
+            return Err(bad("FIRST:LAST:STEP (three numbers)"));
+        };
+        if !(step > 0.0 && step.is_finite() && last >= first) {
+            return Err(bad("a STEP > 0 and LAST >= FIRST"));
+        }
+        let count = ((last - first) / step * (1.0 + 1e-12)).floor() + 1.0;
+        if count > MAX_SPEEDS as f64 {
+            return Err(bad(&format!("at most {MAX_SPEEDS} speeds")));
+        }
+        (0..count as usize)
+            .map(|k| first + k as f64 * step)
+            .collect()
+    } else {
+        spec.split(',').map(number).collect::<Result<Vec<_>, _>>()?
+    };
+    if speeds.len() > MAX_SPEEDS {
+        return Err(bad(&format!("at most {MAX_SPEEDS} speeds")));
+    }
+    check_speeds(&speeds)?;
+    Ok(speeds)
+}
+
+/// The most speeds of one sweep.
+pub const MAX_SPEEDS: usize = 10_000;
 
 /// Check a speed list: non-empty, positive, finite, increasing.
 pub fn check_speeds(speeds: &[f64]) -> Result<(), ModelError> {
@@ -123,23 +177,78 @@ pub fn check_speeds(speeds: &[f64]) -> Result<(), ModelError> {
     Ok(())
 }
 
+/// The models a sweep uses: one for every speed where the reference carries no air
+/// load (the linear UVLM scales exactly with speed and density), else one per speed.
+pub enum Models {
+    /// One model for every speed.
+    Shared(AeroelasticModel),
+    /// A model per speed (built in parallel), and the builder for speeds between.
+    PerSpeed(Vec<AeroelasticModel>),
+}
+
+impl Models {
+    /// The models for `speeds` at `density`; `done` is called once per model built.
+    pub fn build(
+        builder: &ModelBuilder,
+        speeds: &[f64],
+        density: f64,
+        done: &(dyn Fn() + Sync),
+    ) -> Result<Self, StabilityError> {
+        check_speeds(speeds)?;
+        check_density(density)?;
+        let first = builder.at(speeds[0], density)?;
+        done();
+        if !first.loaded {
+            return Ok(Models::Shared(first));
+        }
+        use rayon::prelude::*;
+        let rest: Vec<AeroelasticModel> = speeds[1..]
+            .par_iter()
+            .map(|&u| {
+                let m = builder.at(u, density);
+                done();
+                m
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Models::PerSpeed(
+            std::iter::once(first).chain(rest).collect(),
+        ))
+    }
+
+    /// The model of speed `k` of the sweep.
+    pub fn get(&self, k: usize) -> &AeroelasticModel {
+        match self {
+            Models::Shared(m) => m,
+            Models::PerSpeed(v) => &v[k.min(v.len() - 1)],
+        }
+    }
+}
+
+fn check_density(density: f64) -> Result<(), ModelError> {
+    if !density.is_finite() || density <= 0.0 {
+        return Err(ModelError::invalid(
+            "--density",
+            density,
+            "a positive density (kg/m^3)",
+        ));
+    }
+    Ok(())
+}
+
 /// Roots at every speed, each branch continued from its root at the previous speed
 /// (the first from the structure in vacuo), then checked by eigenvector correlation:
-/// a branch that lands on a root another branch holds better is restarted from its
-/// mode in vacuo.
+/// a branch that lands on a root another branch holds is restarted from its mode in
+/// vacuo. Returns the models with the roots.
 pub fn sweep(
-    model: &AeroelasticModel,
+    builder: &ModelBuilder,
     speeds: &[f64],
     density: f64,
-) -> Result<Sweep, StabilityError> {
-    check_speeds(speeds)?;
-    if !density.is_finite() || density <= 0.0 {
-        return Err(
-            ModelError::invalid("--density", density, "a positive density (kg/m^3)").into(),
-        );
-    }
+    done: &(dyn Fn() + Sync),
+) -> Result<(Sweep, Models), StabilityError> {
+    let models = Models::build(builder, speeds, density, done)?;
     let mut points: Vec<SpeedRoots> = Vec::with_capacity(speeds.len());
-    for &speed in speeds {
+    for (k, &speed) in speeds.iter().enumerate() {
+        let model = models.get(k);
         let disc = Discrete::new(model, speed, density).map_err(StabilityError::Structure)?;
         let starts: Vec<c64> = match points.last() {
             Some(p) => p.roots.iter().map(|r| r.lambda).collect(),
@@ -163,12 +272,16 @@ pub fn sweep(
             correlation,
         });
     }
-    let crossings = crossings(model, &points, density);
-    Ok(Sweep {
+    let crossings = crossings(&models, &points, density);
+    let sweep = Sweep {
         density,
         points,
         crossings,
-    })
+        structural_hz: models.get(0).frequencies_hz.clone(),
+        labels: models.get(0).labels.clone(),
+        per_speed_reference: matches!(models, Models::PerSpeed(_)),
+    };
+    Ok((sweep, models))
 }
 
 /// Two branches on one root: the later one restarts from its mode in vacuo.
@@ -185,9 +298,12 @@ fn separate(disc: &Discrete, model: &AeroelasticModel, roots: &mut [Root]) {
 
 /// Sign changes of Re(lambda) between neighbouring speeds on each branch, refined by
 /// the secant method on the speed.
-fn crossings(model: &AeroelasticModel, points: &[SpeedRoots], density: f64) -> Vec<Crossing> {
+fn crossings(models: &Models, points: &[SpeedRoots], density: f64) -> Vec<Crossing> {
     let mut out = Vec::new();
-    for w in points.windows(2) {
+    for (k, w) in points.windows(2).enumerate() {
+        // Between two speeds of per-speed references the lower one's model serves
+        // (the refined speed is then that of its linearization).
+        let model = models.get(k);
         for b in 0..w[0].roots.len() {
             let (r0, r1) = (&w[0].roots[b], &w[1].roots[b]);
             if !(r0.converged && r1.converged) || (r0.lambda.re < 0.0) == (r1.lambda.re < 0.0) {

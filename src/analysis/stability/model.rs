@@ -3,11 +3,12 @@
 //! lattice by the lattice map, and the linearized UVLM reduced to their generalized
 //! forces.
 use faer::Mat;
-use wingdyn_aero::ModalAero;
+use wingdyn_aero::{ModalAero, UvlmSolver};
 
 use super::StabilityError;
 use crate::case::{CoupledAeroPlan, StructurePlan};
 use crate::formulation::modes::modes;
+use crate::formulation::statics::static_equilibrium;
 use crate::formulation::{JointCoordinates, Structural};
 use crate::model::{ModelError, Motion};
 
@@ -40,21 +41,33 @@ pub struct AeroelasticModel {
     pub wake_rows: usize,
     /// States of the linearized UVLM (wake rings and two bound histories).
     pub aero_states: usize,
+    /// Whether the reference carries a steady air load (then it depends on the
+    /// speed and density, and a sweep builds a model per speed).
+    pub loaded: bool,
 }
 
-impl AeroelasticModel {
-    /// The model of a coupled case with `count` modes and `rows` wake rows (default:
-    /// the case's `max_rows`, else [`DEFAULT_WAKE_CHORDS`] chords).
-    pub fn build(
-        structure: &StructurePlan,
-        aero: &CoupledAeroPlan,
+/// Builds [`AeroelasticModel`]s of one coupled case at any speed and density.
+pub struct ModelBuilder<'a> {
+    structure: &'a StructurePlan,
+    aero: &'a CoupledAeroPlan,
+    count: usize,
+    rows: usize,
+}
+
+/// Iterations of the static aeroelastic reference (structure under the steady air
+/// load of its own shape) before it counts as not converging.
+pub const MAX_REFERENCE_ITERATIONS: usize = 100;
+
+impl<'a> ModelBuilder<'a> {
+    /// A builder with `count` modes and `rows` wake rows (default: the case's
+    /// `max_rows`, else [`DEFAULT_WAKE_CHORDS`] chords), checked here.
+    pub fn new(
+        structure: &'a StructurePlan,
+        aero: &'a CoupledAeroPlan,
         count: usize,
         rows: Option<usize>,
     ) -> Result<Self, StabilityError> {
-        let mut model = structure.model.clone();
-        // The analysis is about the structure at rest: a prescribed root is held.
-        model.root.motion = Motion::Fixed;
-        let d = model.ndof();
+        let d = structure.model.ndof();
         if count == 0 || count > d {
             return Err(StabilityError::Invalid(ModelError::invalid(
                 "--modes",
@@ -62,35 +75,125 @@ impl AeroelasticModel {
                 format!("1 ..= {d} (the structure's degrees of freedom)"),
             )));
         }
-        let mut jc = JointCoordinates::new(model)?;
-        let md = modes(&mut jc, count)?;
-        let theta = md.equilibrium.clone();
         let settings = aero.uvlm.settings();
         let rows = match rows.or(aero.config.wake.max_rows()) {
+            Some(0) => {
+                return Err(StabilityError::Invalid(ModelError::invalid(
+                    "--wake-rows",
+                    0,
+                    ">= 1",
+                )))
+            }
             Some(r) => r,
             None => (DEFAULT_WAKE_CHORDS * settings.ref_chord / (settings.speed * settings.dt))
                 .ceil() as usize,
         };
         check_size(aero, rows)?;
-        let nodes = lattice_at(&mut jc, aero, &theta, None);
+        Ok(Self {
+            structure,
+            aero,
+            count,
+            rows,
+        })
+    }
+
+    /// The case's own speed and density.
+    pub fn case_flow(&self) -> (f64, f64) {
+        let s = self.aero.uvlm.settings();
+        (s.speed, s.density)
+    }
+
+    /// The UVLM of the case at `speed` and `density`, its step scaled to keep the
+    /// wake panels' length.
+    fn solver_at(&self, speed: f64, density: f64) -> Result<UvlmSolver, StabilityError> {
+        let mut settings = self.aero.uvlm.settings().clone();
+        settings.dt *= settings.speed / speed;
+        settings.speed = speed;
+        settings.density = density;
+        Ok(UvlmSolver::new(settings, self.aero.uvlm.dims().to_vec())?)
+    }
+
+    /// The model about the static aeroelastic equilibrium at `speed` and `density`.
+    pub fn at(&self, speed: f64, density: f64) -> Result<AeroelasticModel, StabilityError> {
+        let mut model = self.structure.model.clone();
+        // The analysis is about the structure at rest: a prescribed root is held.
+        model.root.motion = Motion::Fixed;
+        let mut jc = JointCoordinates::new(model)?;
+        let uvlm = self.solver_at(speed, density)?;
+        let loaded = self.static_reference(&mut jc, &uvlm, speed)?;
+        let md = modes(&mut jc, self.count)?;
+        let theta = md.equilibrium.clone();
+        let nodes = lattice_at(&mut jc, self.aero, &theta, None);
         let shapes: Vec<Vec<[f64; 3]>> = md
             .shapes
             .iter()
-            .map(|phi| node_shape(&mut jc, aero, &theta, phi))
+            .map(|phi| node_shape(&mut jc, self.aero, &theta, phi))
             .collect();
-        let lin = aero.uvlm.linearize(&nodes, &shapes, rows)?;
-        Ok(Self {
+        let lin = uvlm.linearize(&nodes, &shapes, self.rows)?;
+        Ok(AeroelasticModel {
             frequencies_hz: md.frequencies_hz.clone(),
             labels: md.labels.clone(),
             damping: modal_damping(&mut jc, &theta, &md.shapes),
             aero: lin.project(&shapes),
             forces0: lin.forces0.clone(),
             aero_states: lin.states(),
-            wake_rows: rows,
+            wake_rows: self.rows,
+            loaded,
             nodes,
         })
     }
 
+    /// Set the structure's external load to the steady air load of its own static
+    /// shape (fixed-point iteration: load at the shape, shape under the load) and say
+    /// whether there is one. Past the divergence speed there is no such shape.
+    fn static_reference(
+        &self,
+        jc: &mut JointCoordinates,
+        uvlm: &UvlmSolver,
+        speed: f64,
+    ) -> Result<bool, StabilityError> {
+        let nq = jc.model().nq();
+        let mut external = vec![0.0; nq];
+        let mut change = f64::INFINITY;
+        for _ in 0..MAX_REFERENCE_ITERATIONS {
+            jc.model_mut().external.copy_from_slice(&external);
+            let theta = static_equilibrium(jc).map_err(|e| StabilityError::Reference {
+                speed,
+                reason: e.to_string(),
+            })?;
+            let nodes = lattice_at(jc, self.aero, &theta, None);
+            let loads = uvlm.steady_loads(&nodes, self.rows)?;
+            let mut next = vec![0.0; nq];
+            self.aero.map.add_forces(&loads.node_forces, &mut next);
+            let size = norm(&next);
+            change = norm(
+                &next
+                    .iter()
+                    .zip(&external)
+                    .map(|(a, b)| a - b)
+                    .collect::<Vec<_>>(),
+            );
+            external = next;
+            if change <= 1e-10 * size || size == 0.0 {
+                jc.model_mut().external.copy_from_slice(&external);
+                return Ok(size > 0.0);
+            }
+        }
+        Err(StabilityError::Reference {
+            speed,
+            reason: format!(
+                "the steady air load and the static shape did not settle in                  {MAX_REFERENCE_ITERATIONS} iterations (last change {} N): past the                  divergence speed, or too near it",
+                crate::model::readable(change)
+            ),
+        })
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+impl AeroelasticModel {
     /// Number of modes.
     pub fn modes(&self) -> usize {
         self.frequencies_hz.len()
