@@ -115,3 +115,81 @@ fn goland_flutter_speed_converges_with_the_chordwise_lattice() {
         assert!((f / 11.0 - 1.0).abs() < 0.05, "flutter frequency {f} Hz");
     }
 }
+
+/// The linear analysis against the time marching it linearizes, on the 4 x 16
+/// lattice at zero incidence (a 120-row prescribed wake, strong coupling), at
+/// 110, 125 and 140 m/s. The first two aeroelastic modes by the matrix pencil of
+/// `wingdyn identify` on the modal amplitudes (order 8) against the linear roots of
+/// the same branches (matched by frequency). The bounds: zeta within 0.003,
+/// frequency within 0.5 %.
+#[test]
+fn linear_analysis_matches_the_time_marching() {
+    use wingdyn::analysis::stability::{Discrete, ModelBuilder};
+    let speeds = [110.0, 125.0, 140.0];
+    let marched: Vec<Vec<(f64, f64)>> = std::thread::scope(|s| {
+        let runs: Vec<_> = speeds
+            .iter()
+            .map(|&u| s.spawn(move || identified(&goland(4, u))))
+            .collect();
+        runs.into_iter().map(|r| r.join().expect("run")).collect()
+    });
+    let case = goland(4, 125.0);
+    let plan = wingdyn::case::Plan::from_case(&case).expect("plan");
+    let (Some(st), Some(ae)) = (plan.structure(), plan.coupled_aero()) else {
+        panic!("a coupled case");
+    };
+    let builder = ModelBuilder::new(st, ae, 6, None).expect("builder");
+    let (u0, rho) = builder.case_flow();
+    let model = builder.at(u0, rho).expect("model");
+    assert!(!model.loaded, "no steady load at zero incidence");
+    for (&u, found) in speeds.iter().zip(&marched) {
+        let disc = Discrete::new(&model, u, rho).expect("structure");
+        for start in &disc.in_vacuo[..2] {
+            let r = disc.root(&model, *start);
+            let (g, f) = found
+                .iter()
+                .copied()
+                .min_by(|a, b| {
+                    (a.1 - r.frequency_hz())
+                        .abs()
+                        .total_cmp(&(b.1 - r.frequency_hz()).abs())
+                })
+                .expect("an identified mode");
+            let w = 2.0 * std::f64::consts::PI * f;
+            let zeta = -g / g.hypot(w);
+            eprintln!(
+                "{u} m/s: linear zeta {:.5} f {:.4} Hz; marched zeta {zeta:.5} f {f:.4} Hz",
+                r.damping_ratio(),
+                r.frequency_hz()
+            );
+            assert!((zeta - r.damping_ratio()).abs() < 3e-3, "zeta at {u} m/s");
+            assert!(
+                (f / r.frequency_hz() - 1.0).abs() < 5e-3,
+                "frequency at {u} m/s"
+            );
+        }
+    }
+}
+
+/// Growth rate (1/s) and frequency (Hz) of the identified modes in the first two
+/// modal amplitudes after the first 30 % of the run (order 8).
+fn identified(case: &Case) -> Vec<(f64, f64)> {
+    let mut records: Vec<Record> = Vec::new();
+    run_case(case, &mut records).expect("coupled run");
+    let (model, _) = case.model().expect("model");
+    let mut jc = JointCoordinates::new(model).expect("open chain");
+    let m = modes(&mut jc, 2).expect("modes");
+    let proj = ModalProjection::new(&mut jc, &m);
+    let keep = &records[records.len() * 3 / 10..];
+    let eta: Vec<Vec<f64>> = keep.iter().map(|r| proj.amplitudes(&r.angles)).collect();
+    let channels: Vec<Vec<f64>> = (0..2).map(|j| eta.iter().map(|e| e[j]).collect()).collect();
+    let opts = IdentifyOptions {
+        order: Some(8),
+        ..IdentifyOptions::default()
+    };
+    let id = identify(&channels, keep[1].t - keep[0].t, &opts).expect("identified");
+    id.modes
+        .iter()
+        .map(|m| (m.growth_rate, m.frequency_hz))
+        .collect()
+}

@@ -63,7 +63,9 @@ impl Root {
 }
 
 const MAX_ITERATIONS: usize = 60;
-const TOLERANCE: f64 = 1e-12;
+/// Convergence of |sigma(z) - z| (the eigenvalues' round-off is about 1e-11 on
+/// lattices of a few hundred panels; 1e-10 in z is 1e-10 / dt in lambda).
+const TOLERANCE: f64 = 1e-10;
 
 fn czero() -> c64 {
     c64::new(0.0, 0.0)
