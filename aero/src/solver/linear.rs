@@ -117,13 +117,15 @@ impl UvlmSolver {
             t_ref,
             wash_rows,
             layout,
-            kw,
+            lu,
             gamma0,
             forces0,
             ..
         } = self.reference(nodes, rows)?;
         let np = r.n_panels;
         let nw = layout.source.len();
+        let mut kw = Mat::from_fn(np, nw, |p, w| -wash_rows.n[w * np + p]);
+        lu.solve_in_place(kw.as_mut());
         let dt = r.settings.dt;
         let v_inf = r.v_inf();
         let zero = vec![[0.0; 3]; self.n_nodes];
@@ -270,13 +272,9 @@ impl UvlmSolver {
             shed_fraction: settings.wake.shed_fraction(),
         };
         settings.gust = GustConfig::None;
-        settings.age_cache = true;
+        settings.age_cache = false;
         let mut r = UvlmSolver::new(settings, self.dims.clone())?;
-        // The wake geometry the time marching sheds at rest (rows cached by age).
         let dt = r.settings.dt;
-        for n in 0..rows {
-            r.step(n as f64 * dt, nodes, &zero)?;
-        }
         let t_ref = rows as f64 * dt;
         let geom = build_geometry(
             &r.dims,
@@ -287,13 +285,27 @@ impl UvlmSolver {
             r.settings.wake.shed_fraction(),
             t_ref,
         )?;
+        // The wake geometry the time marching sheds at rest: its shedding and
+        // convection, without the solves (the circulations are set below).
+        let none = vec![0.0; r.n_panels];
+        for n in 0..rows {
+            r.advance_wake(&geom, &none, n as f64 * dt)?;
+            r.stats.steps += 1;
+        }
+        r.t_prev = Some(t_ref - dt);
         let wash_rows = r.wake_rows_wash(&geom);
         let layout = WakeLayout::new(&r.dims, rows);
         let lu = r.factor_matrix(&geom, &[], t_ref)?;
         let np = r.n_panels;
-        let nw = layout.source.len();
-        let mut kw = Mat::from_fn(np, nw, |p, w| -wash_rows.n[w * np + p]);
-        lu.solve_in_place(kw.as_mut());
+        // K1 = Kw P(1): the solve's response to every row of a column at once (all
+        // the steady state needs).
+        let mut k1 = Mat::<f64>::zeros(np, layout.te_panels.len());
+        for (w, &c) in layout.column.iter().enumerate() {
+            for p in 0..np {
+                k1[(p, c)] -= wash_rows.n[w * np + p];
+            }
+        }
+        lu.solve_in_place(k1.as_mut());
 
         // The discrete steady state: G0 = Gk + Kw P(1) E G0 with Gk the kinematic solve.
         let v_inf = r.v_inf();
@@ -302,7 +314,7 @@ impl UvlmSolver {
             -dot(v_inf, n)
         });
         lu.solve_in_place(gk.as_mut());
-        let gamma0 = layout.steady(&kw, &gk);
+        let gamma0 = layout.steady(&k1, &gk);
         for (s, w) in r.wakes.iter_mut().enumerate() {
             let cols = &layout.te_panels[layout.surface_columns[s]..layout.surface_columns[s + 1]];
             w.gamma = (0..rows)
@@ -312,7 +324,6 @@ impl UvlmSolver {
         r.gamma_prev = Some(gamma0.clone());
         r.gamma_prev2 = Some(gamma0.clone());
         r.last_trial = None;
-        r.settings.age_cache = false;
 
         let (_, g_ref, loads_ref) = r.solve_at(t_ref, nodes, &zero)?;
         let scale = gamma0
@@ -335,7 +346,7 @@ impl UvlmSolver {
             t_ref,
             wash_rows,
             layout,
-            kw,
+            lu,
             gamma0,
             forces0,
             loads: loads_ref,
@@ -360,14 +371,14 @@ impl UvlmSolver {
 }
 
 /// The steady reference: the solver at it, its geometry, the wake rows' wash, the
-/// solve's wake matrix `Kw` and the steady circulations and panel forces.
+/// influence matrix's LU and the steady circulations and loads.
 struct Reference {
     r: UvlmSolver,
     geom: crate::lattice::PanelGeometry,
     t_ref: f64,
     wash_rows: Wash,
     layout: WakeLayout,
-    kw: Mat<f64>,
+    lu: faer::linalg::solvers::PartialPivLu<f64>,
     gamma0: Vec<f64>,
     forces0: Vec<f64>,
     loads: crate::loads::StepLoads,
@@ -414,16 +425,10 @@ impl WakeLayout {
         out
     }
 
-    /// The steady circulations G0 = Gk + Kw P(1) E G0, reduced to the trailing edge.
-    fn steady(&self, kw: &Mat<f64>, gk: &Mat<f64>) -> Vec<f64> {
-        let (np, nt) = (kw.nrows(), self.te_panels.len());
-        // K1 = Kw P(1): each ring's column added to its trailing-edge column.
-        let mut k1 = Mat::<f64>::zeros(np, nt);
-        for (w, &c) in self.column.iter().enumerate() {
-            for p in 0..np {
-                k1[(p, c)] += kw[(p, w)];
-            }
-        }
+    /// The steady circulations G0 = Gk + K1 E G0 (K1 = Kw P(1)), reduced to the
+    /// trailing edge.
+    fn steady(&self, k1: &Mat<f64>, gk: &Mat<f64>) -> Vec<f64> {
+        let (np, nt) = (k1.nrows(), self.te_panels.len());
         let a = Mat::from_fn(nt, nt, |i, j| {
             f64::from(u8::from(i == j)) - k1[(self.te_panels[i], j)]
         });

@@ -97,9 +97,10 @@ pub struct Sweep {
     pub points: Vec<SpeedRoots>,
     /// Damping sign changes, by speed.
     pub crossings: Vec<Crossing>,
-    /// The structure's natural frequencies (the branches' starts), Hz.
+    /// Each branch's start in vacuo: its undamped natural frequency |lambda| / 2 pi,
+    /// Hz (one branch per mode; two for an overdamped one, within the modes asked).
     pub structural_hz: Vec<f64>,
-    /// Their labels.
+    /// The label of the mode each branch starts from.
     pub labels: Vec<&'static str>,
     /// Whether each speed has its own reference (a steady air load).
     pub per_speed_reference: bool,
@@ -273,24 +274,54 @@ pub fn sweep(
         });
     }
     let crossings = crossings(&models, &points, density);
+    let first = models.get(0);
+    let starts = Discrete::new(first, speeds[0], density)
+        .map_err(StabilityError::Structure)?
+        .in_vacuo;
+    // Each branch's undamped frequency in vacuo, and the label of the mode nearest it.
+    let structural_hz: Vec<f64> = starts
+        .iter()
+        .map(|l| l.norm() / (2.0 * std::f64::consts::PI))
+        .collect();
+    let labels = structural_hz
+        .iter()
+        .map(|f| {
+            let k = (0..first.modes())
+                .min_by(|&a, &b| {
+                    (first.frequencies_hz[a] - f)
+                        .abs()
+                        .total_cmp(&(first.frequencies_hz[b] - f).abs())
+                })
+                .unwrap_or(0);
+            first.labels.get(k).copied().unwrap_or("")
+        })
+        .collect();
     let sweep = Sweep {
         density,
         points,
         crossings,
-        structural_hz: models.get(0).frequencies_hz.clone(),
-        labels: models.get(0).labels.clone(),
+        structural_hz,
+        labels,
         per_speed_reference: matches!(models, Models::PerSpeed(_)),
     };
     Ok((sweep, models))
 }
 
-/// Two branches on one root: the later one restarts from its mode in vacuo.
+/// Two branches on one root: the later one restarts from its own start in vacuo,
+/// then from every other start, until it lands on a root of its own.
 fn separate(disc: &Discrete, model: &AeroelasticModel, roots: &mut [Root]) {
+    let clash = |roots: &[Root], k: usize| {
+        (0..k).any(|j| (roots[j].lambda - roots[k].lambda).norm() < 1e-7 * roots[k].lambda.norm())
+    };
     for k in 1..roots.len() {
-        let clash = (0..k).any(|j| (roots[j].z - roots[k].z).norm() < 1e-8);
-        if clash {
-            if let Some(start) = disc.in_vacuo.get(k) {
-                roots[k] = disc.root(model, *start);
+        if !clash(roots, k) {
+            continue;
+        }
+        let order = std::iter::once(k).chain((0..disc.in_vacuo.len()).filter(|&j| j != k));
+        for j in order {
+            roots[k] = disc.root(model, disc.in_vacuo[j]);
+            if !clash(roots, k) {
+                break;
             }
         }
     }

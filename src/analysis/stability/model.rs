@@ -44,6 +44,8 @@ pub struct AeroelasticModel {
     /// Whether the reference carries a steady air load (then it depends on the
     /// speed and density, and a sweep builds a model per speed).
     pub loaded: bool,
+    /// Iterations of the static aeroelastic reference.
+    pub reference_iterations: usize,
 }
 
 /// Builds [`AeroelasticModel`]s of one coupled case at any speed and density.
@@ -120,7 +122,7 @@ impl<'a> ModelBuilder<'a> {
         model.root.motion = Motion::Fixed;
         let mut jc = JointCoordinates::new(model)?;
         let uvlm = self.solver_at(speed, density)?;
-        let loaded = self.static_reference(&mut jc, &uvlm, speed)?;
+        let (loaded, reference_iterations) = self.static_reference(&mut jc, &uvlm, speed)?;
         let md = modes(&mut jc, self.count)?;
         let theta = md.equilibrium.clone();
         let nodes = lattice_at(&mut jc, self.aero, &theta, None);
@@ -139,23 +141,25 @@ impl<'a> ModelBuilder<'a> {
             aero_states: lin.states(),
             wake_rows: self.rows,
             loaded,
+            reference_iterations,
             nodes,
         })
     }
 
     /// Set the structure's external load to the steady air load of its own static
-    /// shape (fixed-point iteration: load at the shape, shape under the load) and say
-    /// whether there is one. Past the divergence speed there is no such shape.
+    /// shape (fixed-point iteration: load at the shape, shape under the load); say
+    /// whether there is one, and the iterations taken. Past the divergence speed
+    /// there is no such shape.
     fn static_reference(
         &self,
         jc: &mut JointCoordinates,
         uvlm: &UvlmSolver,
         speed: f64,
-    ) -> Result<bool, StabilityError> {
+    ) -> Result<(bool, usize), StabilityError> {
         let nq = jc.model().nq();
         let mut external = vec![0.0; nq];
         let mut change = f64::INFINITY;
-        for _ in 0..MAX_REFERENCE_ITERATIONS {
+        for it in 1..=MAX_REFERENCE_ITERATIONS {
             jc.model_mut().external.copy_from_slice(&external);
             let theta = static_equilibrium(jc).map_err(|e| StabilityError::Reference {
                 speed,
@@ -176,7 +180,7 @@ impl<'a> ModelBuilder<'a> {
             external = next;
             if change <= 1e-10 * size || size == 0.0 {
                 jc.model_mut().external.copy_from_slice(&external);
-                return Ok(size > 0.0);
+                return Ok((size > 0.0, it));
             }
         }
         Err(StabilityError::Reference {

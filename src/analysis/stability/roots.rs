@@ -118,8 +118,22 @@ impl Discrete {
                         restrain it to analyse its stability"
                 .into());
         }
-        let mut in_vacuo: Vec<c64> = s.iter().copied().filter(|l| l.im > 0.0).collect();
+        // One branch per mode: the upper root of each oscillating pair (by
+        // frequency), then the real roots of overdamped modes (least damped first).
+        let mut in_vacuo: Vec<c64> = s
+            .iter()
+            .copied()
+            .filter(|l| l.im > 1e-9 * l.norm())
+            .collect();
         in_vacuo.sort_by(|a, b| a.im.total_cmp(&b.im));
+        let mut real: Vec<c64> = s
+            .iter()
+            .copied()
+            .filter(|l| l.im.abs() <= 1e-9 * l.norm())
+            .collect();
+        real.sort_by(|a, b| b.re.total_cmp(&a.re));
+        in_vacuo.extend(real);
+        in_vacuo.truncate(m);
         Ok(Self {
             dt,
             speed,
@@ -139,39 +153,60 @@ impl Discrete {
         lhs.partial_piv_lu().solve(&(&self.phi + &g))
     }
 
-    /// The eigenpair of the frozen problem at z nearest (in lambda) to `target`.
-    fn nearest(&self, model: &AeroelasticModel, z: c64, target: c64) -> Option<(c64, Vec<c64>)> {
+    /// The continuous eigenvalue of z on the branch nearest `near`: ln(z) / dt plus
+    /// the multiple of 2 pi i / dt that brings it nearest (a mode above the aero
+    /// step's Nyquist frequency aliases in z; continuation keeps its frequency).
+    fn unwrap(&self, z: c64, near: c64) -> c64 {
+        let l = z.ln() / self.dt;
+        let period = 2.0 * std::f64::consts::PI / self.dt;
+        let k = ((near.im - l.im) / period).round();
+        l + c64::new(0.0, k * period)
+    }
+
+    /// The eigenpair of the frozen problem at z nearest (in lambda) to `target`, with
+    /// its continuous eigenvalue, in the upper half plane (a root and its conjugate
+    /// are one mode; real roots belong to either).
+    fn nearest(
+        &self,
+        model: &AeroelasticModel,
+        z: c64,
+        target: c64,
+    ) -> Option<(c64, c64, Vec<c64>)> {
         let m = self.frozen(model, z);
         let evd = m.eigen().ok()?;
         let s = evd.S().column_vector();
         let u = evd.U();
-        let goal = target.ln() / self.dt;
-        let k = (0..s.nrows())
+        let (k, lam) = (0..s.nrows())
             .filter(|&k| s[k].norm() > 0.0)
-            .min_by(|&a, &b| {
-                let da = (s[a].ln() / self.dt - goal).norm();
-                let db = (s[b].ln() / self.dt - goal).norm();
-                da.total_cmp(&db)
-            })?;
+            .map(|k| (k, self.unwrap(s[k], target)))
+            .filter(|(_, l)| l.im >= -1e-9 * l.norm())
+            .min_by(|a, b| (a.1 - target).norm().total_cmp(&(b.1 - target).norm()))?;
         let mut vec: Vec<c64> = (0..u.nrows()).map(|i| u[(i, k)]).collect();
         let norm = vec.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
         vec.iter_mut().for_each(|v| *v /= norm);
-        Some((s[k], vec))
+        Some((s[k], lam, vec))
     }
 
     /// The root on the branch through `start` (a continuous eigenvalue, 1/s).
     pub fn root(&self, model: &AeroelasticModel, start: c64) -> Root {
+        let mut lam = start;
         let mut z = (start * self.dt).exp();
         let mut prev: Option<(c64, c64)> = None;
         let mut vector = Vec::new();
         for it in 1..=MAX_ITERATIONS {
-            let Some((sigma, vec)) = self.nearest(model, z, z) else {
+            let Some((sigma, sigma_lam, vec)) = self.nearest(model, z, lam) else {
                 break;
             };
             vector = vec;
             let f = sigma - z;
             if f.norm() <= TOLERANCE * z.norm().max(1.0) {
-                return self.finish(sigma, vector, true, it);
+                return Root {
+                    z: sigma,
+                    lambda: sigma_lam,
+                    vector,
+                    converged: true,
+                    iterations: it,
+                };
             }
             let next = match prev {
                 Some((zp, fp)) if (f - fp).norm() > 0.0 => z - f * (z - zp) / (f - fp),
@@ -179,17 +214,14 @@ impl Discrete {
             };
             prev = Some((z, f));
             z = next;
+            lam = self.unwrap(z, sigma_lam);
         }
-        self.finish(z, vector, false, MAX_ITERATIONS)
-    }
-
-    fn finish(&self, z: c64, vector: Vec<c64>, converged: bool, iterations: usize) -> Root {
         Root {
             z,
-            lambda: z.ln() / self.dt,
+            lambda: lam,
             vector,
-            converged,
-            iterations,
+            converged: false,
+            iterations: MAX_ITERATIONS,
         }
     }
 }
