@@ -482,6 +482,23 @@ impl LinearUvlm {
         }
     }
 
+    /// Set state component `k` (wake rings, then G1, then G2) of `x` to `v`.
+    pub fn set_state(&self, x: &mut LinearState, k: usize, v: f64) {
+        let (nw, np) = (self.wake_rings(), self.panels());
+        if k < nw {
+            x.wake[k] = v;
+        } else if k < nw + np {
+            x.g1[k - nw] = v;
+        } else {
+            x.g2[k - nw - np] = v;
+        }
+    }
+
+    /// The state as one vector: wake rings, then G1, then G2.
+    pub fn state_vector(&self, x: &LinearState) -> Vec<f64> {
+        x.wake.iter().chain(&x.g1).chain(&x.g2).copied().collect()
+    }
+
     /// One step: the panel force deviations (3 per panel) for inputs `u` (amplitudes,
     /// then rates, of the shapes), advancing `x` to the next step.
     pub fn step(&self, x: &mut LinearState, u: &[f64]) -> Vec<f64> {

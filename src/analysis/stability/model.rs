@@ -3,7 +3,7 @@
 //! lattice by the lattice map, and the linearized UVLM reduced to their generalized
 //! forces.
 use faer::Mat;
-use wingdyn_aero::{ModalAero, UvlmSolver};
+use wingdyn_aero::{LinearUvlm, ModalAero, UvlmSolver};
 
 use super::StabilityError;
 use crate::case::{CoupledAeroPlan, StructurePlan};
@@ -46,6 +46,10 @@ pub struct AeroelasticModel {
     pub loaded: bool,
     /// Iterations of the static aeroelastic reference.
     pub reference_iterations: usize,
+    /// The full linearized UVLM (for the dense check of small models).
+    pub linear: LinearUvlm,
+    /// The modes' node displacement shapes (its inputs and outputs).
+    pub shapes: Vec<Vec<[f64; 3]>>,
 }
 
 /// Builds [`AeroelasticModel`]s of one coupled case at any speed and density.
@@ -143,6 +147,8 @@ impl<'a> ModelBuilder<'a> {
             loaded,
             reference_iterations,
             nodes,
+            linear: lin,
+            shapes,
         })
     }
 
@@ -166,7 +172,12 @@ impl<'a> ModelBuilder<'a> {
                 reason: e.to_string(),
             })?;
             let nodes = lattice_at(jc, self.aero, &theta, None);
-            let loads = uvlm.steady_loads(&nodes, self.rows)?;
+            let loads =
+                uvlm.steady_loads(&nodes, self.rows)
+                    .map_err(|e| StabilityError::Reference {
+                        speed,
+                        reason: format!("the steady air load of a shape on the way: {e}"),
+                    })?;
             let mut next = vec![0.0; nq];
             self.aero.map.add_forces(&loads.node_forces, &mut next);
             let size = norm(&next);

@@ -153,6 +153,69 @@ impl Discrete {
         lhs.partial_piv_lu().solve(&(&self.phi + &g))
     }
 
+    /// Every eigenvalue z of the full coupled state space (modal structure, wake and
+    /// bound circulations), dense: the check of the branch roots on small models
+    /// (the states number 2 m + wake rings + 2 panels).
+    pub fn dense_eigenvalues(&self, model: &AeroelasticModel) -> Result<Vec<c64>, String> {
+        let lin = &model.linear;
+        let (m2, na) = (self.phi.nrows(), lin.states());
+        let proj = lin.panel_projection(&model.shapes);
+        let s = self.speed / lin.speed;
+        if (s - 1.0).abs() > 1e-12 || (self.density / lin.density - 1.0).abs() > 1e-12 {
+            return Err("the dense check runs at the model's own speed and density".into());
+        }
+        // The aero state space column by column: one step from each unit state/input.
+        let (mut a, mut b) = (Mat::<f64>::zeros(na, na), Mat::<f64>::zeros(na, m2));
+        let (mut cq, mut dq) = (Mat::<f64>::zeros(m2 / 2, na), Mat::<f64>::zeros(m2 / 2, m2));
+        for j in 0..na + m2 {
+            let mut x = lin.rest();
+            let mut u = vec![0.0; m2];
+            if j < na {
+                lin.set_state(&mut x, j, 1.0);
+            } else {
+                u[j - na] = 1.0;
+            }
+            let f = lin.step(&mut x, &u);
+            let next = lin.state_vector(&x);
+            let q: Vec<f64> = (0..m2 / 2)
+                .map(|k| (0..f.len()).map(|i| proj[(k, i)] * f[i]).sum())
+                .collect();
+            for i in 0..na {
+                if j < na {
+                    a[(i, j)] = next[i];
+                } else {
+                    b[(i, j - na)] = next[i];
+                }
+            }
+            for (k, v) in q.iter().enumerate() {
+                if j < na {
+                    cq[(k, j)] = *v;
+                } else {
+                    dq[(k, j - na)] = *v;
+                }
+            }
+        }
+        let cplx = |m: &Mat<f64>| {
+            Mat::<c64>::from_fn(m.nrows(), m.ncols(), |i, j| c64::new(m[(i, j)], 0.0))
+        };
+        let (a, b, cq, dq) = (cplx(&a), cplx(&b), cplx(&cq), cplx(&dq));
+        let h = &self.half_gamma;
+        // (I - H Dq) x_s' = (Phi + H Dq + H Cq B) x_s + H Cq (I + A) x_a.
+        let lhs = &Mat::<c64>::identity(m2, m2) - h * &dq;
+        let lu = lhs.partial_piv_lu();
+        let top_s = lu.solve(&(&self.phi + h * &dq + h * &cq * &b));
+        let top_a = lu.solve(&(h * &cq * &(&Mat::<c64>::identity(na, na) + &a)));
+        let n = m2 + na;
+        let full = Mat::<c64>::from_fn(n, n, |i, j| match (i < m2, j < m2) {
+            (true, true) => top_s[(i, j)],
+            (true, false) => top_a[(i, j - m2)],
+            (false, true) => b[(i - m2, j)],
+            (false, false) => a[(i - m2, j - m2)],
+        });
+        full.eigenvalues()
+            .map_err(|e| format!("dense eigenproblem: {e:?}"))
+    }
+
     /// The continuous eigenvalue of z on the branch nearest `near`: ln(z) / dt plus
     /// the multiple of 2 pi i / dt that brings it nearest (a mode above the aero
     /// step's Nyquist frequency aliases in z; continuation keeps its frequency).

@@ -1,0 +1,248 @@
+//! The linear stability analysis: its branch roots against the dense eigenvalues of
+//! the whole coupled state space, and `wingdyn stability` end to end (table, JSON,
+//! HDF5, plot) with its refusals of bad input.
+use std::process::Command;
+
+use wingdyn::analysis::stability::{parse_speeds, Discrete, ModelBuilder};
+use wingdyn::case::{Case, Plan};
+
+fn wingdyn(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_wingdyn"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run wingdyn")
+}
+
+fn section_text() -> String {
+    std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/typical-section.toml"
+    ))
+    .expect("bundled case")
+}
+
+/// The typical section on a 4 x 8 lattice with a 40-row wake (388 states in all),
+/// small enough for the dense eigenvalues.
+fn small_section() -> Case {
+    let text = section_text()
+        .replace("\nnc = 8", "\nnc = 4")
+        .replace("\nns = 16", "\nns = 8")
+        .replace("max_rows = 240", "max_rows = 40")
+        .replace("\ndt = 0.0025", "\ndt = 0.005")
+        .replace("output_dt = 0.0025", "output_dt = 0.005");
+    Case::from_toml(&text).expect("valid case")
+}
+
+/// The branch roots (the p-k iteration on the structure with the aero states
+/// eliminated by the wake's geometric series) are eigenvalues of the full coupled
+/// discrete system: each within 1e-9 of one of its 388 dense eigenvalues (the
+/// iteration stops at 1e-10 in z; the dense eigenvalues carry round-off of ~1e-12).
+#[test]
+fn branch_roots_are_eigenvalues_of_the_whole_coupled_system() {
+    let case = small_section();
+    let plan = Plan::from_case(&case).expect("plan");
+    let (Some(s), Some(a)) = (plan.structure(), plan.coupled_aero()) else {
+        panic!("a coupled case");
+    };
+    let builder = ModelBuilder::new(s, a, 2, None).expect("builder");
+    let (u, rho) = builder.case_flow();
+    let model = builder.at(u, rho).expect("model");
+    let disc = Discrete::new(&model, u, rho).expect("structure");
+    let dense = disc.dense_eigenvalues(&model).expect("dense");
+    assert_eq!(dense.len(), 4 + model.aero_states);
+    for start in &disc.in_vacuo {
+        let root = disc.root(&model, *start);
+        assert!(root.converged);
+        let gap = dense
+            .iter()
+            .map(|z| (z - root.z).norm())
+            .fold(f64::INFINITY, f64::min);
+        eprintln!(
+            "root z = {} (zeta {:.4}): nearest dense eigenvalue {gap:.1e} away",
+            root.z,
+            root.damping_ratio()
+        );
+        assert!(
+            gap < 1e-9,
+            "root {} is {gap:e} from the dense eigenvalues",
+            root.z
+        );
+    }
+    // And no dense eigenvalue outside the unit circle that the branches missed.
+    let unstable = dense.iter().filter(|z| z.norm() > 1.0 + 1e-9).count();
+    let unstable_branches = disc
+        .in_vacuo
+        .iter()
+        .filter(|s| disc.root(&model, **s).z.norm() > 1.0 + 1e-9)
+        .count();
+    assert_eq!(unstable, 2 * unstable_branches, "conjugate pairs");
+}
+
+#[test]
+fn speed_lists_and_ranges_parse_and_bad_ones_are_refused() {
+    assert_eq!(
+        parse_speeds("10:20:5").expect("range"),
+        vec![10.0, 15.0, 20.0]
+    );
+    assert_eq!(parse_speeds("1:2:0.1").expect("range").len(), 11);
+    assert_eq!(parse_speeds("30,40.5").expect("list"), vec![30.0, 40.5]);
+    for (bad, says) in [
+        ("", "comma-separated"),
+        ("10:5:1", "LAST >= FIRST"),
+        ("10:20:0", "STEP > 0"),
+        ("10:20", "three numbers"),
+        ("-5,10", "positive"),
+        ("0", "positive"),
+        ("20,10", "increasing"),
+        ("abc", "comma-separated"),
+        ("1:1e9:1", "at most"),
+    ] {
+        let e = parse_speeds(bad).expect_err(bad).to_string();
+        assert!(e.contains("--speed") && e.contains(says), "{bad}: {e}");
+    }
+}
+
+#[test]
+fn stability_writes_table_json_file_and_plot() {
+    let dir = std::env::temp_dir().join(format!("wingdyn-stability-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let h5 = dir.join("ts.h5");
+    let png = dir.join("ts.png");
+    let (h5s, pngs) = (h5.to_str().expect("utf-8"), png.to_str().expect("utf-8"));
+    let o = wingdyn(&[
+        "stability",
+        "cases/typical-section.toml",
+        "--speed",
+        "48:60:2",
+        "--modes",
+        "2",
+        "-o",
+        h5s,
+        "--plot",
+        pngs,
+    ]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.contains("flutter onset: branch 2"), "{out}");
+    assert!(png.exists() && h5.exists());
+    // Not overwritten without --force.
+    let again = wingdyn(&[
+        "stability",
+        "cases/typical-section.toml",
+        "--speed",
+        "50",
+        "-o",
+        h5s,
+    ]);
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+    let j = wingdyn(&[
+        "stability",
+        "cases/typical-section.toml",
+        "--speed",
+        "48:60:2",
+        "--modes",
+        "2",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&j.stdout).expect("JSON");
+    let sweep = &v["sweeps"][0];
+    assert_eq!(sweep["speeds"].as_array().map(Vec::len), Some(7));
+    assert_eq!(sweep["branches"].as_array().map(Vec::len), Some(2));
+    let c = &sweep["crossings"][0];
+    assert_eq!(c["kind"], "flutter");
+    let speed = c["speed"].as_f64().expect("speed");
+    assert!((52.0..56.0).contains(&speed), "{speed}");
+    #[cfg(feature = "hdf5")]
+    {
+        let f = hdf5::File::open(&h5).expect("open");
+        let g = f.group("stability").expect("/stability");
+        let speeds: Vec<f64> = g
+            .dataset("speeds")
+            .expect("speeds")
+            .read_raw()
+            .expect("read");
+        assert_eq!(speeds.len(), 7);
+        let ev = g.dataset("eigenvalues").expect("eigenvalues");
+        assert_eq!(ev.shape(), vec![7, 2, 2]);
+        let vec = g.dataset("eigenvectors").expect("eigenvectors");
+        assert_eq!(vec.shape(), vec![7, 2, 4, 2]);
+        let cs: Vec<f64> = g
+            .dataset("crossings/speed")
+            .expect("crossings")
+            .read_raw()
+            .expect("read");
+        assert!((cs[0] - speed).abs() < 1e-9);
+        assert!(g.dataset("reference/nodes").is_ok());
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Each bad input is refused before any work, naming the flag and what is allowed.
+#[test]
+fn bad_stability_input_is_refused_by_name() {
+    for (args, says) in [
+        (vec!["--speed=-3"], "--speed"),
+        (vec!["--speed", "50", "--modes", "9"], "--modes"),
+        (vec!["--speed", "50", "--modes", "0"], "--modes"),
+        (vec!["--speed", "50", "--density", "0"], "--density"),
+        (vec!["--speed", "50", "--wake-rows", "0"], "--wake-rows"),
+        (vec!["--speed", "50", "--height", "1.0"], "--height"),
+        (vec!["--speed", "50", "--height=-1"], "--height"),
+    ] {
+        let mut all = vec!["stability", "cases/typical-section.toml"];
+        all.extend(args.iter());
+        let o = wingdyn(&all);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?} ran");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    for (case, says) in [
+        ("cases/cantilever.toml", "coupled case"),
+        ("cases/aero-ar4-impulsive.toml", "coupled case"),
+    ] {
+        let o = wingdyn(&["stability", case, "--speed", "50"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(says), "{case}: {err}");
+    }
+}
+
+/// A lattice too large for the dense wake matrices is refused with the estimate.
+#[test]
+fn a_wake_too_large_for_the_analysis_is_refused() {
+    let o = wingdyn(&[
+        "stability",
+        "cases/typical-section.toml",
+        "--speed",
+        "50",
+        "--wake-rows",
+        "2000000",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(err.contains("--wake-rows") && err.contains("GB"), "{err}");
+}
+
+/// Past the divergence speed there is no static aeroelastic shape: a clear error.
+#[test]
+fn no_reference_past_divergence_is_an_error() {
+    let o = wingdyn(&[
+        "stability",
+        "cases/paper-wing-heave-ground.toml",
+        "--speed",
+        "1500",
+        "--modes",
+        "2",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("no static aeroelastic equilibrium at 1500 m/s"),
+        "{err}"
+    );
+}
