@@ -7,6 +7,9 @@ use wingdyn_aero::{build_mesh, AeroConfig, GroundConfig, LinearUvlm, UvlmSolver,
 
 const ROWS: usize = 40;
 
+/// A node displacement shape of the mesh nodes.
+type ShapeOf<'a> = &'a dyn Fn(&[[f64; 3]]) -> Vec<[f64; 3]>;
+
 /// AR 4 flat wing, 4 x 8, chord 1 m, U = 10 m/s, dt = c / (nc U), a prescribed wake
 /// of 40 rows (10 chords), optionally at height h (root pitch axis) above the ground.
 fn wing(alpha_deg: f64, ground: Option<f64>) -> AeroConfig {
@@ -46,16 +49,12 @@ fn rotated(nodes: &[[f64; 3]], z0: f64, angle: f64) -> Vec<[f64; 3]> {
 /// over a harmonic motion of amplitude `amp` (m, or rad) of `shape` at reduced
 /// frequency 0.3, started from the steady reference after ROWS steps at rest;
 /// relative to the largest z force deviation.
-fn harmonic_mismatch(
-    cfg: &AeroConfig,
-    shape_of: &dyn Fn(&[[f64; 3]]) -> Vec<[f64; 3]>,
-    amp: f64,
-) -> f64 {
+fn harmonic_mismatch(cfg: &AeroConfig, shape_of: ShapeOf, amp: f64) -> f64 {
     let mesh = build_mesh(cfg).unwrap();
     let mut solver = UvlmSolver::from_config(cfg).unwrap();
     let shape = shape_of(&mesh.nodes);
     let lin = solver
-        .linearize(&mesh.nodes, &[shape.clone()], ROWS)
+        .linearize(&mesh.nodes, std::slice::from_ref(&shape), ROWS)
         .unwrap();
     let dt = solver.dt();
     let still = vec![[0.0; 3]; mesh.nodes.len()];

@@ -182,8 +182,8 @@ pub fn check_speeds(speeds: &[f64]) -> Result<(), ModelError> {
 /// load (the linear UVLM scales exactly with speed and density), else one per speed.
 pub enum Models {
     /// One model for every speed.
-    Shared(AeroelasticModel),
-    /// A model per speed (built in parallel), and the builder for speeds between.
+    Shared(Box<AeroelasticModel>),
+    /// A model per speed (built in parallel).
     PerSpeed(Vec<AeroelasticModel>),
 }
 
@@ -200,7 +200,7 @@ impl Models {
         let first = builder.at(speeds[0], density)?;
         done();
         if !first.loaded {
-            return Ok(Models::Shared(first));
+            return Ok(Models::Shared(Box::new(first)));
         }
         use rayon::prelude::*;
         let rest: Vec<AeroelasticModel> = speeds[1..]
