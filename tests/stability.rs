@@ -246,3 +246,96 @@ fn no_reference_past_divergence_is_an_error() {
         "{err}"
     );
 }
+
+/// The `[stability]` table is checked with the case (`wingdyn check` refuses what the
+/// command would), each error naming its field.
+#[test]
+fn the_stability_table_is_checked_with_the_case() {
+    let goland = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/goland-wing.toml"
+    ))
+    .expect("bundled case");
+    let plan_of = |text: &str| {
+        Case::from_toml(text)
+            .map_err(|e| e.to_string())
+            .and_then(|c| Plan::from_case(&c).map(|_| ()).map_err(|e| e.to_string()))
+    };
+    plan_of(&goland).expect("the bundled table is valid");
+    for (from, to, says) in [
+        (
+            "speeds = \"110:160:2.5\"",
+            "speeds = \"160:110:2.5\"",
+            "stability.speeds",
+        ),
+        (
+            "speeds = \"110:160:2.5\"",
+            "speeds = [120.0, 110.0]",
+            "stability.speeds",
+        ),
+        ("modes = 4", "modes = 400", "stability.modes"),
+        ("modes = 4", "modes = 0", "stability.modes"),
+        ("\"free\"]", "\"ground\"]", "stability.heights"),
+        (
+            "heights = [0.4572,",
+            "heights = [-1.0,",
+            "stability.heights",
+        ),
+        (
+            "modes = 4",
+            "modes = 4\ndensities = [0.0]",
+            "stability.densities",
+        ),
+        ("modes = 4", "modes = 4\nmach = 0.3", "mach"),
+    ] {
+        let text = goland.replace(from, to);
+        assert_ne!(text, goland, "{from}");
+        let e = plan_of(&text).expect_err(to);
+        assert!(e.contains(says), "{to}: {e}");
+    }
+    let section = section_text() + "\n[stability]\nheights = [1.0]\n";
+    let e = plan_of(&section).expect_err("heights on a [system]");
+    assert!(
+        e.contains("stability.heights") && e.contains("[system]"),
+        "{e}"
+    );
+    let cantilever = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/cantilever.toml"
+    ))
+    .expect("bundled case")
+        + "\n[stability]\nmodes = 2\n";
+    let e = plan_of(&cantilever).expect_err("no air");
+    assert!(e.contains("stability") && e.contains("[aero]"), "{e}");
+}
+
+/// The bundled Goland-type case's table runs as written: five sweeps, flutter at
+/// each, falling towards the ground (docs/stability.md's table).
+#[test]
+fn the_bundled_table_sweeps_heights() {
+    let o = wingdyn(&[
+        "stability",
+        "cases/goland-wing.toml",
+        "--json",
+        "--modes",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let sweeps = v["sweeps"].as_array().expect("sweeps");
+    assert_eq!(sweeps.len(), 5);
+    let flutter: Vec<f64> = sweeps
+        .iter()
+        .map(|s| {
+            s["crossings"][0]["speed"]
+                .as_f64()
+                .expect("a flutter speed")
+        })
+        .collect();
+    eprintln!("flutter speeds by height: {flutter:?}");
+    assert!(flutter[0] < flutter[1] && flutter[1] < flutter[2] && flutter[2] < flutter[4]);
+    assert!(
+        (flutter[3] / flutter[4] - 1.0).abs() < 0.01,
+        "h/c = 4 within 1 % of free air"
+    );
+}

@@ -177,6 +177,9 @@ fn structure_kind(mut case: Case) -> Result<PlanKind, CaseError> {
         )
         .into());
     }
+    if let Some(st) = &case.stability {
+        check_stability_table(st, &case, placed.is_some(), model.ndof())?;
+    }
     let start = Start::new(&case, &model, f)?;
     let wanted = case.coupling.modes > 0 || placed.is_some();
     let modes = match JointCoordinates::new(model.clone()) {
@@ -198,6 +201,30 @@ fn structure_kind(mut case: Case) -> Result<PlanKind, CaseError> {
         Some(a) => PlanKind::Coupled(structure, Box::new(a)),
         None => PlanKind::Structure(structure),
     })
+}
+
+/// The `[stability]` table: coupled cases only, heights for `[wing]` ones only.
+fn check_stability_table(
+    st: &crate::analysis::stability::StabilityConfig,
+    case: &Case,
+    coupled: bool,
+    dof: usize,
+) -> Result<(), ModelError> {
+    if !coupled {
+        return Err(ModelError::invalid(
+            "stability",
+            "given for a case without [aero]",
+            "a coupled case (the analysis couples the structure to the air)",
+        ));
+    }
+    if st.heights.is_some() && case.wing.is_none() {
+        return Err(ModelError::invalid(
+            "stability.heights",
+            "given for a [system] case",
+            "coupled [wing] cases (a [system] places its bodies and aero.ground itself)",
+        ));
+    }
+    st.validate(dof)
 }
 
 impl CoupledAeroPlan {

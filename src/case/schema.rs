@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use wingdyn_aero::AeroConfig;
 
 use super::BackendConfig;
+use crate::analysis::stability::StabilityConfig;
 use crate::coupling::CouplingConfig;
 use crate::formulation::FormulationKind;
 use crate::model::Motion;
@@ -47,6 +48,9 @@ pub struct Case {
     /// How structure and air are coupled (coupled cases).
     #[serde(default)]
     pub coupling: CouplingConfig,
+    /// What `wingdyn stability` sweeps (coupled cases; docs/stability.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stability: Option<StabilityConfig>,
 }
 
 fn default_gravity() -> [f64; 3] {

@@ -185,9 +185,10 @@ enum Command {
         /// Number of structural modes (default 6, or all the structure has).
         #[arg(long)]
         modes: Option<usize>,
-        /// Air density in kg/m^3 (default the case's).
+        /// Air densities in kg/m^3, comma-separated: one sweep each (default the
+        /// case's).
         #[arg(long)]
-        density: Option<f64>,
+        density: Option<String>,
         /// Wake rows of the linear model (default the case's aero.wake.max_rows, else
         /// 10 chords).
         #[arg(long)]

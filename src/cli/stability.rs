@@ -2,7 +2,8 @@
 //! speed sweep, at one or more heights above the ground: a table (or JSON), an HDF5
 //! file and the V-g / V-f plots.
 use wingdyn::analysis::stability::{
-    parse_speeds, sweep, ModelBuilder, Models, Sweep, DEFAULT_WAKE_CHORDS,
+    parse_densities, parse_heights, parse_speeds, sweep, ModelBuilder, Models, Place, Sweep,
+    DEFAULT_WAKE_CHORDS,
 };
 use wingdyn::case::{Overrides, Plan};
 
@@ -12,7 +13,7 @@ use super::Failure;
 pub(crate) struct StabilityArgs {
     pub speed: Option<String>,
     pub modes: Option<usize>,
-    pub density: Option<f64>,
+    pub density: Option<String>,
     pub wake_rows: Option<usize>,
     pub heights: Option<String>,
     pub json: bool,
@@ -25,57 +26,58 @@ pub(crate) struct StabilityArgs {
 /// Default number of modes (fewer where the structure has fewer).
 const DEFAULT_MODES: usize = 6;
 
-/// One sweep's place: free air, the case as written, or a height above the ground.
-#[derive(Clone, Copy)]
-enum Place {
-    AsWritten,
-    FreeAir,
-    Height(f64),
-}
-
-impl Place {
-    fn label(self) -> String {
-        match self {
-            Place::AsWritten => "as written".into(),
-            Place::FreeAir => "free air".into(),
-            Place::Height(h) => format!("h = {h} m"),
-        }
-    }
-    fn overrides(self) -> Overrides {
-        match self {
-            Place::AsWritten => Overrides::default(),
-            Place::FreeAir => Overrides {
-                free_air: true,
-                ..Overrides::default()
-            },
-            Place::Height(h) => Overrides {
-                height: Some(h),
-                ..Overrides::default()
-            },
-        }
+/// The command-line overrides of a place.
+fn overrides_of(place: Place) -> Overrides {
+    match place {
+        Place::AsWritten => Overrides::default(),
+        Place::FreeAir => Overrides {
+            free_air: true,
+            ..Overrides::default()
+        },
+        Place::Height(h) => Overrides {
+            height: Some(h),
+            ..Overrides::default()
+        },
     }
 }
 
-fn places(spec: &Option<String>) -> Result<Vec<Place>, Failure> {
-    let Some(spec) = spec else {
-        return Ok(vec![Place::AsWritten]);
-    };
-    spec.split(',')
-        .map(|s| match s.trim() {
-            "free" => Ok(Place::FreeAir),
-            v => match v.parse::<f64>() {
-                Ok(h) if h.is_finite() && h > 0.0 => Ok(Place::Height(h)),
-                _ => Err(Failure::from(format!(
-                    "invalid --height = {v}: allowed heights > 0 m or \"free\", comma-separated"
-                ))),
-            },
-        })
-        .collect()
+/// What to sweep: the flags, else the case's `[stability]` table, else defaults.
+struct Wanted {
+    places: Vec<Place>,
+    densities: Option<Vec<f64>>,
+    speeds: Option<Vec<f64>>,
+    modes: Option<usize>,
+    wake_rows: Option<usize>,
+}
+
+fn wanted(case_path: &str, args: &StabilityArgs) -> Result<Wanted, Failure> {
+    let plan = super::run::plan(case_path, &Overrides::default())?;
+    let table = plan
+        .structure()
+        .and_then(|s| s.case.stability.clone())
+        .unwrap_or_default();
+    Ok(Wanted {
+        places: match &args.heights {
+            Some(h) => parse_heights(h)?,
+            None => table.places()?,
+        },
+        densities: match &args.density {
+            Some(d) => Some(parse_densities(d)?),
+            None => table.densities()?,
+        },
+        speeds: match &args.speed {
+            Some(s) => Some(parse_speeds(s)?),
+            None => table.speeds()?,
+        },
+        modes: args.modes.or(table.modes),
+        wake_rows: args.wake_rows.or(table.wake_rows),
+    })
 }
 
 /// A finished sweep with what produced it.
 struct Done {
-    place: Place,
+    /// The place, and the density where several are swept.
+    label: String,
     plan_name: String,
     sweep: Sweep,
     models: Models,
@@ -86,12 +88,25 @@ pub(crate) fn stability(case_path: &str, args: &StabilityArgs) -> Result<(), Fai
     if let Some(path) = &args.output {
         super::check_output(path, case_path, args.force)?;
     }
+    let want = wanted(case_path, args)?;
     let mut done = Vec::new();
     let mut text = String::new();
-    for place in places(&args.heights)? {
-        let plan = super::run::plan(case_path, &place.overrides())?;
+    for &place in &want.places {
+        let plan = super::run::plan(case_path, &overrides_of(place))?;
         text.clone_from(&plan.text);
-        done.push(one_sweep(&plan, place, args)?);
+        let densities = match &want.densities {
+            Some(d) => d.iter().map(|v| Some(*v)).collect(),
+            None => vec![None],
+        };
+        for density in densities {
+            done.push(one_sweep(
+                &plan,
+                place,
+                density,
+                &want,
+                args.quiet || args.json,
+            )?);
+        }
     }
     if args.json {
         out!("{}", json(&done));
@@ -109,22 +124,28 @@ pub(crate) fn stability(case_path: &str, args: &StabilityArgs) -> Result<(), Fai
     Ok(())
 }
 
-fn one_sweep(plan: &Plan, place: Place, args: &StabilityArgs) -> Result<Done, Failure> {
+fn one_sweep(
+    plan: &Plan,
+    place: Place,
+    density: Option<f64>,
+    want: &Wanted,
+    quiet: bool,
+) -> Result<Done, Failure> {
     let (Some(structure), Some(aero)) = (plan.structure(), plan.coupled_aero()) else {
         return Err("wingdyn stability needs a coupled case (a structure with [aero])".into());
     };
-    let modes = args
+    let modes = want
         .modes
         .unwrap_or_else(|| DEFAULT_MODES.min(structure.model.ndof()));
-    let builder = ModelBuilder::new(structure, aero, modes, args.wake_rows)?;
+    let builder = ModelBuilder::new(structure, aero, modes, want.wake_rows)?;
     let (u_case, rho_case) = builder.case_flow();
-    let speeds = match &args.speed {
-        Some(s) => parse_speeds(s)?,
+    let speeds = match &want.speeds {
+        Some(s) => s.clone(),
         // Half to one and a half times the case's speed, in 20 steps.
         None => (0..=20).map(|k| u_case * (0.5 + 0.05 * k as f64)).collect(),
     };
-    let density = args.density.unwrap_or(rho_case);
-    let bar = progress(args.quiet || args.json, speeds.len(), &place.label());
+    let density = density.unwrap_or(rho_case);
+    let bar = progress(quiet, speeds.len(), &place.label());
     let tick = || {
         if let Some(b) = &bar {
             b.inc(1);
@@ -135,8 +156,12 @@ fn one_sweep(plan: &Plan, place: Place, args: &StabilityArgs) -> Result<Done, Fa
         b.finish_and_clear();
     }
     let height = aero.config.ground.as_ref().map(|g| g.height);
+    let label = match want.densities {
+        Some(_) => format!("{}, rho = {density} kg/m^3", place.label()),
+        None => place.label(),
+    };
     Ok(Done {
-        place,
+        label,
         plan_name: plan.name.clone(),
         sweep: result,
         models,
@@ -166,7 +191,7 @@ fn table(d: &Done) {
     out!(
         "{} ({}): {} modes, {} wake rows, {} aero states, density {} kg/m^3; {}",
         d.plan_name,
-        d.place.label(),
+        d.label.clone(),
         sw.structural_hz.len(),
         d.models.get(0).wake_rows,
         d.models.get(0).aero_states,
@@ -251,7 +276,7 @@ fn json(done: &[Done]) -> serde_json::Value {
                 })
                 .collect();
             serde_json::json!({
-                "place": d.place.label(),
+                "place": d.label.clone(),
                 "height": d.height,
                 "density": sw.density,
                 "wake_rows": d.models.get(0).wake_rows,
@@ -271,7 +296,7 @@ fn write_file(path: &str, text: &str, done: &[Done]) -> Result<(), Failure> {
     let outs: Vec<SweepOutput> = done
         .iter()
         .map(|d| SweepOutput {
-            label: d.place.label(),
+            label: d.label.clone(),
             height: d.height,
             sweep: &d.sweep,
             model: d.models.get(0),
@@ -288,7 +313,7 @@ fn write_file(path: &str, _text: &str, _done: &[Done]) -> Result<(), Failure> {
 
 #[cfg(feature = "plot")]
 fn draw(path: &str, done: &[Done]) -> Result<(), Failure> {
-    let sweeps: Vec<(String, &Sweep)> = done.iter().map(|d| (d.place.label(), &d.sweep)).collect();
+    let sweeps: Vec<(String, &Sweep)> = done.iter().map(|d| (d.label.clone(), &d.sweep)).collect();
     wingdyn::io::plot::plot_stability(std::path::Path::new(path), &sweeps)?;
     Ok(())
 }

@@ -3,11 +3,15 @@
 //! eigenvector correlation, and the flutter and divergence speeds where a branch's
 //! damping changes sign.
 //!
+//! - `config`: the `[stability]` table ([`StabilityConfig`]) and where a sweep flies
+//!   ([`Place`]);
 //! - `model`: [`AeroelasticModel`] (modes, damping, the linear UVLM on them);
 //! - `roots`: the coupled discrete-time eigenproblem at one speed ([`Discrete`]).
+mod config;
 mod model;
 mod roots;
 
+pub use config::{parse_densities, parse_heights, Height, Place, SpeedList, StabilityConfig};
 pub use model::{
     AeroelasticModel, ModelBuilder, DEFAULT_WAKE_CHORDS, MAX_PANELS, MAX_REFERENCE_ITERATIONS,
 };
