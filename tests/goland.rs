@@ -1,11 +1,9 @@
 //! The Goland-type cantilever (cases/goland-wing.toml) flutters at a speed that
 //! converges with the chordwise lattice.
-use wingdyn::analysis::identify::{identify, IdentifyOptions};
+mod common;
+
 use wingdyn::case::{Case, CaseFile, Initial, Overrides};
 use wingdyn::coupling::Scheme;
-use wingdyn::formulation::modes::{modes, ModalProjection};
-use wingdyn::formulation::JointCoordinates;
-use wingdyn::run::{run_case, Record};
 use wingdyn_aero::TimeConfig;
 
 /// The bundled wing at `nc` chordwise panels and aero step c / (nc U), flying at
@@ -48,27 +46,13 @@ fn goland(nc: usize, speed: f64) -> Case {
     }
 }
 
-/// Growth rate (1/s) and frequency (Hz) of the flutter mode (the least damped of the two modes with
-/// the largest amplitudes) in the first two modal amplitudes after the first 30 %
-/// of the run, by the matrix pencil of `wingdyn identify` (order 8).
+/// Growth rate (1/s) and frequency (Hz) of the flutter mode (the least damped of the
+/// two modes with the largest amplitudes) in the first two modal amplitudes after the
+/// first 30 % of the run, by the matrix pencil of `wingdyn identify` (order 8).
 fn growth(case: &Case) -> (f64, f64) {
-    let mut records: Vec<Record> = Vec::new();
-    run_case(case, &mut records).expect("coupled run");
-    let (model, _) = case.model().expect("model");
-    let mut jc = JointCoordinates::new(model).expect("open chain");
-    let m = modes(&mut jc, 2).expect("modes");
-    let proj = ModalProjection::new(&mut jc, &m);
-    let keep = &records[records.len() * 3 / 10..];
-    let eta: Vec<Vec<f64>> = keep.iter().map(|r| proj.amplitudes(&r.angles)).collect();
-    let channels: Vec<Vec<f64>> = (0..2).map(|j| eta.iter().map(|e| e[j]).collect()).collect();
-    let opts = IdentifyOptions {
-        order: Some(8),
-        ..IdentifyOptions::default()
-    };
-    let id = identify(&channels, keep[1].t - keep[0].t, &opts).expect("identified");
-    id.modes[..2]
+    common::modal_poles(case, 2, 0.3, Some(8))[..2]
         .iter()
-        .map(|m| (m.growth_rate, m.frequency_hz))
+        .copied()
         .fold(
             (f64::NEG_INFINITY, 0.0),
             |a, b| if b.0 > a.0 { b } else { a },
@@ -129,7 +113,7 @@ fn linear_analysis_matches_the_time_marching() {
     let marched: Vec<Vec<(f64, f64)>> = std::thread::scope(|s| {
         let runs: Vec<_> = speeds
             .iter()
-            .map(|&u| s.spawn(move || identified(&goland(4, u))))
+            .map(|&u| s.spawn(move || common::modal_poles(&goland(4, u), 2, 0.3, Some(8))))
             .collect();
         runs.into_iter().map(|r| r.join().expect("run")).collect()
     });
@@ -169,27 +153,4 @@ fn linear_analysis_matches_the_time_marching() {
             );
         }
     }
-}
-
-/// Growth rate (1/s) and frequency (Hz) of the identified modes in the first two
-/// modal amplitudes after the first 30 % of the run (order 8).
-fn identified(case: &Case) -> Vec<(f64, f64)> {
-    let mut records: Vec<Record> = Vec::new();
-    run_case(case, &mut records).expect("coupled run");
-    let (model, _) = case.model().expect("model");
-    let mut jc = JointCoordinates::new(model).expect("open chain");
-    let m = modes(&mut jc, 2).expect("modes");
-    let proj = ModalProjection::new(&mut jc, &m);
-    let keep = &records[records.len() * 3 / 10..];
-    let eta: Vec<Vec<f64>> = keep.iter().map(|r| proj.amplitudes(&r.angles)).collect();
-    let channels: Vec<Vec<f64>> = (0..2).map(|j| eta.iter().map(|e| e[j]).collect()).collect();
-    let opts = IdentifyOptions {
-        order: Some(8),
-        ..IdentifyOptions::default()
-    };
-    let id = identify(&channels, keep[1].t - keep[0].t, &opts).expect("identified");
-    id.modes
-        .iter()
-        .map(|m| (m.growth_rate, m.frequency_hz))
-        .collect()
 }

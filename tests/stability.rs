@@ -1,10 +1,13 @@
 //! The linear stability analysis: its branch roots against the dense eigenvalues of
 //! the whole coupled state space, and `wingdyn stability` end to end (table, JSON,
 //! HDF5, plot) with its refusals of bad input.
+mod common;
+
 use std::process::Command;
 
-use wingdyn::analysis::stability::{parse_speeds, Discrete, ModelBuilder};
+use wingdyn::analysis::stability::{parse_speeds, sweep, Discrete, ModelBuilder};
 use wingdyn::case::{Case, Plan};
+use wingdyn::case::{CaseFile, Overrides};
 
 fn wingdyn(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_wingdyn"))
@@ -338,4 +341,98 @@ fn the_bundled_table_sweeps_heights() {
         (flutter[3] / flutter[4] - 1.0).abs() < 0.01,
         "h/c = 4 within 1 % of free air"
     );
+}
+
+/// The bundled paper wing (cases/paper-wing-heave-ground.toml without its heave, a
+/// 29-row prescribed wake, strong coupling, 6 s) released from its static shape under
+/// gravity into the steady air load, so that it rings about its static aeroelastic
+/// shape near the ground: the damping and frequency of its first two modes by
+/// `wingdyn identify` (after 1 s) against the linear analysis about that shape, at
+/// 70, 100 and 130 m/s. The bounds are 0.003 in zeta and 0.5 % in frequency;
+/// measured within 3e-5 and 0.01 % (the ring's amplitude, a few cm at the tip, keeps
+/// it linear), so the test holds 5e-4 and 0.1 %.
+#[test]
+fn linear_analysis_matches_the_paper_wing_near_the_ground() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/paper-wing-heave-ground.toml"
+    ))
+    .expect("bundled case")
+    .replace(
+        "[motion]\nkind = \"heave\"\namplitude = 0.1\nomega = 6.283185307179586\nphase = 1.5707963267948966\n",
+        "",
+    )
+    .replace("kind = \"free\"\nfreeze_after = 20", "kind = \"prescribed\"\nmax_rows = 29")
+    .replace("scheme = \"loose\"\nextrapolate = true", "scheme = \"strong\"")
+    .replace("t_end = 4.0", "t_end = 6.0")
+    .replace("wake_every = 1", "wake_every = 0");
+    let base = Case::from_toml(&text).expect("valid case");
+    assert!(
+        matches!(base.motion, wingdyn::model::Motion::Fixed),
+        "heave removed"
+    );
+    let at = |u: f64| -> Case {
+        let mut file = CaseFile::Structure(base.clone());
+        Overrides {
+            speed: Some(u),
+            ..Overrides::default()
+        }
+        .apply(&mut file)
+        .expect("--speed");
+        match file {
+            CaseFile::Structure(c) => c,
+            CaseFile::Aerodynamic(_) => unreachable!("coupled"),
+        }
+    };
+    let speeds = [70.0, 100.0, 130.0];
+    let marched: Vec<Vec<(f64, f64)>> = std::thread::scope(|s| {
+        let runs: Vec<_> = speeds
+            .iter()
+            .map(|&u| {
+                let c = at(u);
+                s.spawn(move || common::modal_poles(&c, 2, 1.0 / 6.0, None))
+            })
+            .collect();
+        runs.into_iter().map(|r| r.join().expect("run")).collect()
+    });
+    let plan = Plan::from_case(&base).expect("plan");
+    let (Some(st), Some(ae)) = (plan.structure(), plan.coupled_aero()) else {
+        panic!("a coupled case");
+    };
+    let builder = ModelBuilder::new(st, ae, 6, None).expect("builder");
+    let (result, _) = sweep(&builder, &speeds, 1.225, &|| ()).expect("sweep");
+    assert!(
+        result.per_speed_reference,
+        "4 degrees of incidence: a loaded reference"
+    );
+    for (point, found) in result.points.iter().zip(&marched) {
+        for r in &point.roots[..2] {
+            let (g, f) = found
+                .iter()
+                .copied()
+                .min_by(|a, b| {
+                    (a.1 - r.frequency_hz())
+                        .abs()
+                        .total_cmp(&(b.1 - r.frequency_hz()).abs())
+                })
+                .expect("an identified mode");
+            let zeta = -g / g.hypot(2.0 * std::f64::consts::PI * f);
+            eprintln!(
+                "{} m/s: linear zeta {:.5} f {:.4} Hz; marched zeta {zeta:.5} f {f:.4} Hz",
+                point.speed,
+                r.damping_ratio(),
+                r.frequency_hz()
+            );
+            assert!(
+                (zeta - r.damping_ratio()).abs() < 5e-4,
+                "zeta at {} m/s",
+                point.speed
+            );
+            assert!(
+                (f / r.frequency_hz() - 1.0).abs() < 1e-3,
+                "frequency at {} m/s",
+                point.speed
+            );
+        }
+    }
 }

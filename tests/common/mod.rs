@@ -1,4 +1,5 @@
-//! Models shared by several test files.
+//! Models and helpers shared by several test files (each uses some of them).
+#![allow(dead_code)]
 
 /// A tree with one joint of every kind (springs on all but the weld), plus a point
 /// spring and a loop-free chain:
@@ -78,4 +79,37 @@ damping = 0.2
 rest_length = 3.0
 "#;
     s + solver
+}
+
+/// Growth rate (1/s) and frequency (Hz) of every mode the matrix pencil of
+/// `wingdyn identify` finds (of order `order`, or its own choice) in the first `modes` modal amplitudes
+/// of a run of `case`, after the first `skip` fraction of its records.
+pub fn modal_poles(
+    case: &wingdyn::case::Case,
+    modes: usize,
+    skip: f64,
+    order: Option<usize>,
+) -> Vec<(f64, f64)> {
+    use wingdyn::analysis::identify::{identify, IdentifyOptions};
+    use wingdyn::formulation::modes::{modes as modes_of, ModalProjection};
+    let mut records: Vec<wingdyn::run::Record> = Vec::new();
+    wingdyn::run::run_case(case, &mut records).expect("coupled run");
+    let (model, _) = case.model().expect("model");
+    let mut jc = wingdyn::formulation::JointCoordinates::new(model).expect("open chain");
+    let m = modes_of(&mut jc, modes).expect("modes");
+    let proj = ModalProjection::new(&mut jc, &m);
+    let keep = &records[(records.len() as f64 * skip) as usize..];
+    let eta: Vec<Vec<f64>> = keep.iter().map(|r| proj.amplitudes(&r.angles)).collect();
+    let channels: Vec<Vec<f64>> = (0..modes)
+        .map(|j| eta.iter().map(|e| e[j]).collect())
+        .collect();
+    let opts = IdentifyOptions {
+        order,
+        ..IdentifyOptions::default()
+    };
+    let id = identify(&channels, keep[1].t - keep[0].t, &opts).expect("identified");
+    id.modes
+        .iter()
+        .map(|m| (m.growth_rate, m.frequency_hz))
+        .collect()
 }

@@ -241,9 +241,10 @@ fn check_density(density: f64) -> Result<(), ModelError> {
 }
 
 /// Roots at every speed, each branch continued from its root at the previous speed
-/// (the first from the structure in vacuo), then checked by eigenvector correlation:
-/// a branch that lands on a root another branch holds is restarted from its mode in
-/// vacuo. Returns the models with the roots.
+/// (the first from the structure in vacuo); a branch that lands on a root another
+/// branch holds is restarted from its mode in vacuo; then the branches are matched to
+/// the previous speed's by eigenvector correlation ([`mac`]). Returns the models with
+/// the roots.
 pub fn sweep(
     builder: &ModelBuilder,
     speeds: &[f64],
@@ -261,6 +262,9 @@ pub fn sweep(
         };
         let mut roots: Vec<Root> = starts.iter().map(|s| disc.root(model, *s)).collect();
         separate(&disc, model, &mut roots);
+        if let Some(p) = points.last() {
+            track(&p.roots, &mut roots);
+        }
         let correlation = match points.last() {
             Some(p) => p
                 .roots
@@ -309,6 +313,37 @@ pub fn sweep(
         per_speed_reference: matches!(models, Models::PerSpeed(_)),
     };
     Ok((sweep, models))
+}
+
+/// Match the roots to the previous speed's branches by eigenvector correlation: the
+/// greedy assignment of the largest MACs, taken where it correlates better in total
+/// than continuation's own order (by more than 0.1, so near-ties keep the order).
+fn track(prev: &[Root], roots: &mut [Root]) {
+    let n = prev.len().min(roots.len());
+    let m: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| mac(&prev[i].vector, &roots[j].vector))
+                .collect()
+        })
+        .collect();
+    let mut pairs: Vec<(usize, usize)> = (0..n).flat_map(|i| (0..n).map(move |j| (i, j))).collect();
+    pairs.sort_by(|a, b| m[b.0][b.1].total_cmp(&m[a.0][a.1]));
+    let (mut of_branch, mut taken) = (vec![usize::MAX; n], vec![false; n]);
+    for (i, j) in pairs {
+        if of_branch[i] == usize::MAX && !taken[j] {
+            of_branch[i] = j;
+            taken[j] = true;
+        }
+    }
+    let greedy: f64 = (0..n).map(|i| m[i][of_branch[i]]).sum();
+    let kept: f64 = (0..n).map(|i| m[i][i]).sum();
+    if greedy > kept + 0.1 {
+        let old = roots.to_vec();
+        for i in 0..n {
+            roots[i] = old[of_branch[i]].clone();
+        }
+    }
 }
 
 /// Two branches on one root: the later one restarts from its own start in vacuo,
@@ -400,4 +435,56 @@ fn refine(
         }
     }
     (u, best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn root(lambda: c64, vector: Vec<c64>) -> Root {
+        Root {
+            z: lambda.exp(),
+            lambda,
+            vector,
+            converged: true,
+            iterations: 1,
+        }
+    }
+
+    fn c(re: f64) -> c64 {
+        c64::new(re, 0.0)
+    }
+
+    /// Two branches whose continuation swapped them (each landed on the other's root)
+    /// are put back by their eigenvectors; a near-tie keeps continuation's order.
+    #[test]
+    fn branches_follow_their_eigenvectors() {
+        let prev = vec![
+            root(c64::new(-1.0, 10.0), vec![c(1.0), c(0.1)]),
+            root(c64::new(-2.0, 11.0), vec![c(0.1), c(1.0)]),
+        ];
+        let mut swapped = vec![
+            root(c64::new(-2.1, 11.2), vec![c(0.12), c(1.0)]),
+            root(c64::new(-0.9, 10.1), vec![c(1.0), c(0.08)]),
+        ];
+        track(&prev, &mut swapped);
+        assert!((swapped[0].lambda.im - 10.1).abs() < 1e-12);
+        assert!((swapped[1].lambda.im - 11.2).abs() < 1e-12);
+        let mut tie = vec![
+            root(c64::new(-1.0, 10.0), vec![c(1.0), c(1.0)]),
+            root(c64::new(-2.0, 11.0), vec![c(1.0), c(0.97)]),
+        ];
+        track(&prev, &mut tie);
+        assert!((tie[0].lambda.im - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn mac_is_one_for_parallel_and_zero_for_orthogonal_vectors() {
+        let a = [c64::new(1.0, 2.0), c64::new(0.5, -1.0)];
+        let b: Vec<c64> = a.iter().map(|x| x * c64::new(0.3, -4.0)).collect();
+        assert!((mac(&a, &b) - 1.0).abs() < 1e-12);
+        let e1 = [c(1.0), c(0.0)];
+        let e2 = [c(0.0), c(1.0)];
+        assert!(mac(&e1, &e2).abs() < 1e-15);
+    }
 }
