@@ -106,6 +106,8 @@ fn speed_lists_and_ranges_parse_and_bad_ones_are_refused() {
     }
 }
 
+/// (The file and the plot need the `plot` feature, which brings `hdf5`.)
+#[cfg(feature = "plot")]
 #[test]
 fn stability_writes_table_json_file_and_plot() {
     let dir = std::env::temp_dir().join(format!("wingdyn-stability-{}", std::process::id()));
@@ -161,7 +163,6 @@ fn stability_writes_table_json_file_and_plot() {
     assert_eq!(c["kind"], "flutter");
     let speed = c["speed"].as_f64().expect("speed");
     assert!((52.0..56.0).contains(&speed), "{speed}");
-    #[cfg(feature = "hdf5")]
     {
         let f = hdf5::File::open(&h5).expect("open");
         let g = f.group("stability").expect("/stability");
