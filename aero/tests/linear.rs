@@ -50,6 +50,41 @@ fn rotated(nodes: &[[f64; 3]], z0: f64, angle: f64) -> Vec<[f64; 3]> {
 /// frequency 0.3, started from the steady reference after ROWS steps at rest;
 /// relative to the largest z force deviation.
 fn harmonic_mismatch(cfg: &AeroConfig, shape_of: ShapeOf, amp: f64) -> f64 {
+    let (full, linear) = harmonic_responses(cfg, shape_of, amp);
+    relative_gap(&full, &linear)
+}
+
+/// As [`harmonic_mismatch`], against the odd part of the time marching's response,
+/// (F(amp) - F(-amp)) / 2: the even (second-order) terms cancel, leaving the first
+/// order and the third.
+fn odd_part_mismatch(cfg: &AeroConfig, shape_of: ShapeOf, amp: f64) -> f64 {
+    let (plus, linear) = harmonic_responses(cfg, shape_of, amp);
+    let (minus, _) = harmonic_responses(cfg, shape_of, -amp);
+    let odd: Vec<Vec<f64>> = plus
+        .iter()
+        .zip(&minus)
+        .map(|(p, m)| p.iter().zip(m).map(|(a, b)| 0.5 * (a - b)).collect())
+        .collect();
+    relative_gap(&odd, &linear)
+}
+
+fn relative_gap(full: &[Vec<f64>], linear: &[Vec<f64>]) -> f64 {
+    let (mut worst, mut largest) = (0.0f64, 0.0f64);
+    for (f, l) in full.iter().zip(linear) {
+        for (a, b) in f.iter().zip(l) {
+            worst = worst.max((a - b).abs());
+            largest = largest.max(a.abs());
+        }
+    }
+    worst / largest
+}
+
+/// Node z force deviations per step, by the time marching and by the linear model.
+type Responses = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+
+/// The node z force deviations from the reference, per step, of the time marching
+/// and of the linear model, over the harmonic motion of [`harmonic_mismatch`].
+fn harmonic_responses(cfg: &AeroConfig, shape_of: ShapeOf, amp: f64) -> Responses {
     let mesh = build_mesh(cfg).unwrap();
     let mut solver = UvlmSolver::from_config(cfg).unwrap();
     let shape = shape_of(&mesh.nodes);
@@ -67,7 +102,7 @@ fn harmonic_mismatch(cfg: &AeroConfig, shape_of: ShapeOf, amp: f64) -> f64 {
     }
     let omega = 2.0 * 0.3 * cfg.flow.speed; // k = omega c / (2 U), c = 1 m
     let mut x = lin.rest();
-    let (mut worst, mut largest) = (0.0f64, 0.0f64);
+    let (mut full_z, mut lin_z) = (Vec::new(), Vec::new());
     for n in 0..120 {
         let tau = n as f64 * dt;
         let (a, ad) = (amp * (omega * tau).sin(), amp * omega * (omega * tau).cos());
@@ -83,12 +118,16 @@ fn harmonic_mismatch(cfg: &AeroConfig, shape_of: ShapeOf, amp: f64) -> f64 {
             .collect();
         let full = solver.step((ROWS + n) as f64 * dt, &nodes, &vel).unwrap();
         let linear = lin.node_forces(&lin.step(&mut x, &[a, ad]));
-        for ((f, l), r) in full.node_forces.iter().zip(&linear).zip(&reference) {
-            worst = worst.max((f[2] - r[2] - l[2]).abs());
-            largest = largest.max((f[2] - r[2]).abs());
-        }
+        full_z.push(
+            full.node_forces
+                .iter()
+                .zip(&reference)
+                .map(|(f, r)| f[2] - r[2])
+                .collect(),
+        );
+        lin_z.push(linear.iter().map(|l| l[2]).collect());
     }
-    worst / largest
+    (full_z, lin_z)
 }
 
 #[test]
@@ -123,6 +162,20 @@ fn small_motions_follow_the_time_marching_near_the_ground() {
     let p = harmonic_mismatch(&cfg, &|n| pitch(n, 0.5), 1e-4);
     eprintln!("h/c 0.5: pitch {p:.2e}");
     assert!(p < 1e-4, "pitch near the ground: {p:e}");
+}
+
+#[test]
+fn small_motions_follow_the_first_order_of_the_time_marching_near_the_ground() {
+    // The odd part of the time marching's response to +-1e-4 c (or rad) near the
+    // ground (h/c = 0.5) is its first-order response plus third-order terms: the
+    // linear model equals it to 1e-6 of the response (the target), which the
+    // whole response, carrying the physics' second order, cannot show.
+    let cfg = wing(0.0, Some(0.5));
+    let h = odd_part_mismatch(&cfg, &|n| heave(n.len()), 1e-4);
+    let p = odd_part_mismatch(&cfg, &|n| pitch(n, 0.5), 1e-4);
+    eprintln!("h/c 0.5, odd part: heave {h:.2e}, pitch {p:.2e}");
+    assert!(h < 1e-6, "heave: {h:e}");
+    assert!(p < 1e-6, "pitch: {p:e}");
 }
 
 /// Lift per radian of incidence: by the linear model's steady response (z = 1) and
