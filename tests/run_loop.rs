@@ -170,3 +170,33 @@ fn stop_reasons_are_typed() {
     }
     assert_eq!((ended.stop.status(), ended.stop.exit_code()), ("failed", 1));
 }
+
+/// A conservative structure integrated too loosely creates energy, and the run says
+/// so once (the energy guard of src/run/energy.rs, 5 % of the energy in play): the
+/// cantilever of cases/cantilever.toml cut to 6 bodies, released from its tip load,
+/// with Dopri5 at rtol 1e-2 grows its energy balance past 5 % by t = 1.2 s (and by
+/// 1e11 times by t = 9.9 s, where the step size underflows); at the bundled rtol 1e-8 no
+/// warning is given.
+#[test]
+fn energy_created_by_the_integration_is_flagged() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/cantilever.toml"
+    ))
+    .expect("bundled case")
+    .replace("bodies = 24", "bodies = 6");
+    let run = |tolerances: &str| {
+        let text = text.replace("rtol = 1e-8, atol = 1e-10", tolerances);
+        let case = wingdyn::case::Case::from_toml(&text).expect("valid case");
+        let plan = wingdyn::case::Plan::from_case(&case).expect("plan");
+        let mut records: Vec<wingdyn::run::Record> = Vec::new();
+        let ended = wingdyn::run::run(&plan, &mut records);
+        assert!(ended.stop.completed(), "{}", ended.stop);
+        ended.summary.warnings
+    };
+    let loose = run("rtol = 1e-2, atol = 1e-4");
+    assert_eq!(loose.len(), 1, "{loose:?}");
+    assert!(loose[0].contains("energy balance grew"), "{}", loose[0]);
+    let tight = run("rtol = 1e-8, atol = 1e-10");
+    assert!(tight.is_empty(), "{tight:?}");
+}

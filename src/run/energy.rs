@@ -117,3 +117,64 @@ pub(crate) fn structural_record(
         aero: None,
     }
 }
+
+/// The share of the energy in play by which a structure-only run's energy balance may
+/// grow before it warns: `E(t) + dissipated - prescribed work - E(0)` above this
+/// fraction of the largest kinetic energy so far plus the dissipated and prescribed
+/// energy. A sound integration keeps the balance to about its tolerance; energy
+/// created by the integrator (an explicit method at too loose a tolerance on a stiff
+/// chain) grows it by orders of magnitude. Numerical dissipation (energy lost) does
+/// not warn.
+pub const ENERGY_GROWTH_WARNING: f64 = 0.05;
+
+/// Watches the energy balance of a structure-only run and warns once when it grows
+/// (see [`ENERGY_GROWTH_WARNING`]). Runs with time-dependent loads or held external
+/// forces, whose work the balance does not carry, are not watched.
+#[derive(Debug)]
+pub(crate) struct EnergyGuard {
+    watched: bool,
+    start: Option<f64>,
+    in_play: f64,
+    warned: bool,
+}
+
+impl EnergyGuard {
+    pub(crate) fn new(model: &Model) -> Self {
+        Self {
+            watched: model.loads.is_empty() && model.external.iter().all(|v| *v == 0.0),
+            start: None,
+            in_play: 0.0,
+            warned: false,
+        }
+    }
+
+    /// Observe the balance of `record`; the warning the first time it has grown.
+    pub(crate) fn observe(&mut self, r: &Record) -> Option<String> {
+        if !self.watched || self.warned {
+            return None;
+        }
+        let balance = r.energy.total() + r.dissipated - r.prescribed_work;
+        let e0 = *self.start.get_or_insert(balance);
+        self.in_play = self.in_play.max(r.energy.kinetic);
+        let scale = self.in_play + r.dissipated.abs() + r.prescribed_work.abs();
+        let growth = balance - e0;
+        if scale > 0.0 && growth > ENERGY_GROWTH_WARNING * scale {
+            self.warned = true;
+            return Some(format!(
+                "the energy balance grew by {} J at t = {} s, {:.0} % of the {} J in play \
+                 (/structure/energy/total): the integration creates energy; tighten \
+                 solver.backend's rtol or use an implicit backend (generalized-alpha, ida, diffsol-bdf)",
+                four_digits(growth),
+                crate::model::readable(r.t),
+                100.0 * growth / scale,
+                four_digits(scale)
+            ));
+        }
+        None
+    }
+}
+
+/// `v` to four significant digits, for a message.
+fn four_digits(v: f64) -> String {
+    crate::model::readable(format!("{v:.3e}").parse().unwrap_or(v))
+}

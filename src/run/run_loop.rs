@@ -121,5 +121,10 @@ fn walk<S: Strategy>(
             return Ok(false);
         }
     }
+    // What the last record raised.
+    for w in strategy.take_warnings() {
+        sink.warn(&w);
+        warnings.push(w);
+    }
     Ok(true)
 }

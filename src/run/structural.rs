@@ -2,7 +2,7 @@
 //! with a structure shares: stop on the breaks, restart there, project.
 use wingdyn_solver::{Stats, Stepper};
 
-use super::energy::{structural_record, Dissipation, PrescribedWork};
+use super::energy::{structural_record, Dissipation, EnergyGuard, PrescribedWork};
 use super::run_loop::Strategy;
 use super::{Record, RunError};
 use crate::formulation::Structural;
@@ -111,15 +111,20 @@ impl StructureProbe {
 pub(crate) struct StructureStep<P: Structural, S: Stepper<P>> {
     stepper: S,
     probe: StructureProbe,
+    energy: EnergyGuard,
+    warnings: Vec<String>,
     _problem: std::marker::PhantomData<P>,
 }
 
 impl<P: Structural, S: Stepper<P>> StructureStep<P, S> {
     pub(crate) fn new(stepper: S) -> Self {
         let probe = StructureProbe::new(stepper.problem());
+        let energy = EnergyGuard::new(stepper.problem().model());
         Self {
             stepper,
             probe,
+            energy,
+            warnings: Vec::new(),
             _problem: std::marker::PhantomData,
         }
     }
@@ -142,11 +147,18 @@ impl<P: Structural, S: Stepper<P>> Strategy for StructureStep<P, S> {
     }
 
     fn record(&mut self, wall: f64) -> Record {
-        self.probe
-            .record(self.stepper.problem(), self.stepper.t(), wall)
+        let r = self
+            .probe
+            .record(self.stepper.problem(), self.stepper.t(), wall);
+        self.warnings.extend(self.energy.observe(&r));
+        r
     }
 
     fn stats(&self) -> Stats {
         self.stepper.stats()
+    }
+
+    fn take_warnings(&mut self) -> Vec<String> {
+        std::mem::take(&mut self.warnings)
     }
 }
