@@ -1090,3 +1090,84 @@ output_dt = 0.01
         assert!(drift < bound, "{}: energy drift {drift:e}", f.name());
     }
 }
+
+/// Mode labels come from what each joint axis does, not from its place in the joint:
+/// a 3-body chain hanging along z on universal joints about x and y (both axes across
+/// the chain) has only bending modes, every one with all its strain energy in
+/// bending springs; the same chain along y with the second axis along it (the wing's
+/// layout) has bending and torsion modes.
+#[test]
+fn mode_labels_follow_the_joint_axes() {
+    let chain = |span: [f64; 3], second_axis: &str| -> String {
+        let mut s = String::from("name = \"chain\"\ngravity = [0.0, 0.0, 0.0]\n");
+        for i in 0..3 {
+            let at = |k: f64| [span[0] * k, span[1] * k, span[2] * k];
+            let (p0, p1, pc) = (at(i as f64), at(i as f64 + 1.0), at(i as f64 + 0.5));
+            s += &format!(
+                r#"
+[[system.bodies]]
+name = "b{i}"
+mass = 2.0
+cg = {pc:?}
+principal_inertia = [0.2, 0.3, 0.4]
+points = {{ inner = {p0:?}, outer = {p1:?} }}
+vectors = {{ ex = [1.0, 0.0, 0.0], ey = [0.0, 1.0, 0.0], ez = [0.0, 0.0, 1.0] }}
+"#
+            );
+            let (parent, pp, pa) = if i == 0 {
+                ("ground".to_string(), "origin", "x")
+            } else {
+                (format!("b{}", i - 1), "outer", "ex")
+            };
+            s += &format!(
+                r#"
+[[system.joints]]
+name = "J{i}"
+kind = "universal"
+parent = "{parent}"
+child = "b{i}"
+point = "inner"
+parent_point = "{pp}"
+parent_axis = "{pa}"
+axis = "{second_axis}"
+stiffness = [100.0, 70.0]
+"#
+            );
+        }
+        s + SOLVER
+    };
+    let modes_of = |text: &str| {
+        let case = Case::from_toml(text).unwrap();
+        let (model, _) = case.model().unwrap();
+        let mut jc = JointCoordinates::new(model).unwrap();
+        modes(&mut jc, 6).unwrap()
+    };
+    let hanging = modes_of(&chain([0.0, 0.0, -1.0], "ey"));
+    println!(
+        "hanging: {:?} {:?}",
+        hanging.labels, hanging.bending_fraction
+    );
+    assert!(
+        hanging.labels.iter().all(|l| *l == "bending"),
+        "{:?}",
+        hanging.labels
+    );
+    assert!(hanging
+        .bending_fraction
+        .iter()
+        .all(|f| (f - 1.0).abs() < 1e-12));
+    let wing = modes_of(&chain([0.0, 1.0, 0.0], "ey"));
+    println!("wing-like: {:?} {:?}", wing.labels, wing.bending_fraction);
+    assert_eq!(
+        wing.labels.iter().filter(|l| **l == "torsion").count(),
+        3,
+        "{:?}",
+        wing.labels
+    );
+    assert_eq!(
+        wing.labels.iter().filter(|l| **l == "bending").count(),
+        3,
+        "{:?}",
+        wing.labels
+    );
+}

@@ -5,7 +5,7 @@ use faer::Side;
 
 use crate::formulation::statics::{linearization, static_equilibrium};
 use crate::formulation::{JointCoordinates, Structural};
-use crate::model::{JointKind, ModelError, Motion};
+use crate::model::{JointKind, Model, ModelError, Motion};
 
 /// Natural frequencies and mass-normalized shapes.
 #[derive(Debug, Clone)]
@@ -14,12 +14,12 @@ pub struct Modes {
     pub frequencies_hz: Vec<f64>,
     /// Mode shapes in joint coordinates, mass-normalized (`phi^T M_bar phi = 1`).
     pub shapes: Vec<Vec<f64>>,
-    /// "bending" or "torsion" (wing chains), from where the mode's strain energy
-    /// lies; otherwise the kind of coordinate with the largest share of it
-    /// ("rotation" or "translation").
+    /// "bending" or "torsion" (chains of universal joints), from where the mode's
+    /// strain energy lies; otherwise the kind of coordinate with the largest share of
+    /// it ("rotation" or "translation").
     pub labels: Vec<&'static str>,
     /// Fraction of each mode's strain energy in the bending springs (universal
-    /// joints' first axes).
+    /// joints' axes across the chain; see `axis_labels`).
     pub bending_fraction: Vec<f64>,
     /// Joint coordinates of the static equilibrium.
     pub equilibrium: Vec<f64>,
@@ -40,11 +40,34 @@ impl Modes {
     }
 }
 
-/// Label of each joint coordinate: universal joints' first axis "bending", second
-/// "torsion" (the wing chain), rotations "rotation", slides "translation".
-fn dof_labels(kind: JointKind) -> Vec<&'static str> {
-    match kind {
-        JointKind::Universal => vec!["bending", "torsion"],
+/// Label of each coordinate of joint `j`, from what its axis does: a universal
+/// joint's axis along the chain (within 45 degrees of the line from the joint to the
+/// next joint on its child, or to the child's centre of mass at a tip) twists it,
+/// "torsion"; one across the chain bends it, "bending". Revolute and spherical
+/// joints give "rotation", prismatic "translation".
+fn axis_labels(model: &Model, j: usize) -> Vec<&'static str> {
+    let joint = &model.joints[j];
+    match joint.kind {
+        JointKind::Universal => {
+            let next = model
+                .joints
+                .iter()
+                .find(|k| k.parent == joint.child)
+                .map_or(model.bodies[joint.child].cg, |k| k.point);
+            let along = next - joint.point;
+            joint
+                .axes
+                .iter()
+                .map(|a| {
+                    let n = along.norm();
+                    if n > 0.0 && (a.dot(&along) / n).abs() >= std::f64::consts::FRAC_1_SQRT_2 {
+                        "torsion"
+                    } else {
+                        "bending"
+                    }
+                })
+                .collect()
+        }
         JointKind::Prismatic => vec!["translation"],
         k => vec!["rotation"; k.dof()],
     }
@@ -90,11 +113,8 @@ pub fn modes(jc: &mut JointCoordinates, count: usize) -> Result<Modes, ModelErro
             .iter()
             .flat_map(|j| j.stiffness.clone())
             .collect();
-        let kinds: Vec<&'static str> = jc
-            .model()
-            .joints
-            .iter()
-            .flat_map(|j| dof_labels(j.kind))
+        let kinds: Vec<&'static str> = (0..jc.model().joints.len())
+            .flat_map(|j| axis_labels(jc.model(), j))
             .collect();
         let mut modes = Modes {
             frequencies_hz: vec![],
