@@ -250,3 +250,42 @@ fn existing_output_needs_force_and_the_case_file_is_never_written() {
         .expect("case")
         .contains("slider-spring"));
 }
+
+/// A case without `[output]` writes beside the working directory under its own name
+/// (here an aerodynamics-only one), and `--backend rk4` says which step it takes.
+#[test]
+fn default_output_is_named_after_the_case_and_rk4_names_its_step() {
+    let dir = std::env::temp_dir().join(format!("wingdyn-cli-default-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let case = dir.join("impulsive.toml");
+    std::fs::copy(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/cases/aero-ar4-impulsive.toml"),
+        &case,
+    )
+    .expect("copy");
+    let o = Command::new(env!("CARGO_BIN_EXE_wingdyn"))
+        .args(["run", "impulsive.toml", "--quiet"])
+        .current_dir(&dir)
+        .output()
+        .expect("run wingdyn");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(dir.join("impulsive.h5").exists(), "no impulsive.h5");
+    assert!(!dir.join("wingdyn.h5").exists());
+    let out = dir.join("slider.h5");
+    let o = wingdyn(&[
+        "run",
+        "cases/slider-spring.toml",
+        "--backend",
+        "rk4",
+        "--quiet",
+        "-o",
+        out.to_str().expect("utf-8"),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("--backend rk4 steps at dt = 0.0001 s"),
+        "{err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -110,6 +110,17 @@ impl Plan {
                 (output, PlanKind::Prescribed(Box::new(p)))
             }
         };
+        let mut output = output;
+        if output.path.is_empty() {
+            // No [output]: the file is named after the case file, in the working
+            // directory.
+            let stem = if default_name.is_empty() {
+                "wingdyn"
+            } else {
+                default_name
+            };
+            output.path = format!("{stem}.h5");
+        }
         Ok(Self {
             name,
             text: text.to_string(),

@@ -185,7 +185,8 @@ pub struct SolverConfig {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct OutputFileConfig {
-    /// HDF5 file path (relative to the working directory).
+    /// HDF5 file path (relative to the working directory); empty where the case has
+    /// no `[output]`: the plan names it after the case file.
     pub path: String,
     /// Flush every this many records.
     #[serde(default = "default_flush")]
@@ -199,7 +200,7 @@ fn default_flush() -> usize {
 impl Default for OutputFileConfig {
     fn default() -> Self {
         Self {
-            path: "wingdyn.h5".into(),
+            path: String::new(),
             flush_every: default_flush(),
         }
     }

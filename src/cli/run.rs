@@ -1,5 +1,5 @@
 //! `wingdyn run`: plan the case, run it into a file, and say how it ended.
-use wingdyn::case::{CaseFile, Overrides, Plan, PlanKind};
+use wingdyn::case::{BackendConfig, CaseFile, Overrides, Plan, PlanKind, DEFAULT_RK4_DT};
 use wingdyn::run::Ended;
 
 use super::{stem, Failure};
@@ -21,6 +21,16 @@ pub(crate) fn run(
     let plan = plan(case_path, overrides)?;
     let path = output.unwrap_or_else(|| plan.output.path.clone());
     super::check_output(&path, case_path, force)?;
+    if let (Some(BackendConfig::Rk4 { .. }), Some(s)) = (&overrides.backend, plan.structure()) {
+        if let BackendConfig::Rk4 { dt } = s.case.solver.backend {
+            // A fixed step given on the command line has no step of its own: say which.
+            eprintln!(
+                "note: --backend rk4 steps at dt = {dt} s (the case's own rk4 step, else \
+                 the default {DEFAULT_RK4_DT} s; set solver.backend = {{ kind = \"rk4\", dt = ... }} \
+                 to choose)"
+            );
+        }
+    }
     let ended = run_into(&plan, &path, quiet)?;
     if !ended.stop.completed() {
         let t = ended.stop.time();
