@@ -174,10 +174,16 @@ pub fn format_table(rows: &[CompareRow]) -> String {
         "max|dq|"
     );
     for r in rows {
+        // A fixed-step backend has no tolerance: a dash, not NaN.
+        let rtol = if r.rtol.is_finite() {
+            format!("{:.1e}", r.rtol)
+        } else {
+            "-".to_string()
+        };
         if r.error.is_empty() {
             s += &format!(
-                "{:<18} {:<14} {:>8.1e} {:>9.3} {:>7} {:>5} {:>8} {:>6} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e}\n",
-                r.formulation, r.backend, r.rtol, r.wall_s, r.steps, r.rejected, r.f_evals, r.jac_evals, r.max_phi, r.max_phi_dot, r.energy_error, r.max_diff
+                "{:<18} {:<14} {:>8} {:>9.3} {:>7} {:>5} {:>8} {:>6} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e}\n",
+                r.formulation, r.backend, rtol, r.wall_s, r.steps, r.rejected, r.f_evals, r.jac_evals, r.max_phi, r.max_phi_dot, r.energy_error, r.max_diff
             );
         } else {
             s += &format!(
@@ -187,4 +193,34 @@ pub fn format_table(rows: &[CompareRow]) -> String {
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fixed-step row shows a dash where the adaptive rows show their tolerance.
+    #[test]
+    fn a_fixed_step_row_has_no_tolerance_in_the_table() {
+        let row = |backend: &str, rtol: f64| CompareRow {
+            formulation: "joint-coordinates".into(),
+            backend: backend.into(),
+            rtol,
+            wall_s: 0.1,
+            steps: 10,
+            rejected: 0,
+            f_evals: 40,
+            jac_evals: 0,
+            max_phi: 0.0,
+            max_phi_dot: 0.0,
+            energy_error: 1e-9,
+            max_diff: 1e-8,
+            error: String::new(),
+        };
+        let t = format_table(&[row("rk4", f64::NAN), row("dopri5", 1e-6)]);
+        assert!(!t.contains("NaN"), "{t}");
+        let rk4 = t.lines().find(|l| l.contains("rk4")).expect("rk4 row");
+        assert!(rk4.split_whitespace().nth(2) == Some("-"), "{rk4}");
+        assert!(t.contains("1.0e-6"), "{t}");
+    }
 }
