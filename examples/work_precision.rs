@@ -54,7 +54,7 @@ fn main() -> Result<(), String> {
                 .filter(|b| b.tolerances().is_some() && sensible(&f, b))
                 .map(|b| (f, b))
                 .collect();
-            for r in compare(&case, &pairs, 1e-12)? {
+            for r in compare(&case, &pairs, 1e-12, &mut ()).map_err(|e| e.to_string())? {
                 if r.error.is_empty() {
                     println!(
                         "| {} | {} | {:.0e} | {} | {:.3} | {} | {} | {} | {:.2e} |",

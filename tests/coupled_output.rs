@@ -125,6 +125,7 @@ fn interrupted_run_says_so() {
     let opts = RunOptions {
         progress: false,
         stop: Some(Arc::new(AtomicBool::new(true))),
+        replace_stale: false,
     };
     let e = run_file(&c, &text, &path, &opts);
     assert_eq!(e.stop.exit_code(), 130, "{}", e.stop);

@@ -55,8 +55,9 @@ fn plots_one_and_two_files() {
     let b = aero_file("alpha2", 2.0);
     let dir = tmp("one");
     let r = wingdyn::io::plot::plot_files(std::slice::from_ref(&a), &dir).unwrap();
-    assert_eq!(r.written, vec![dir.join("lift.png")]);
-    assert_png(&dir.join("lift.png"));
+    // Named after the input: plots of another file in the same folder stay.
+    assert_eq!(r.written, vec![dir.join("alpha4-lift.png")]);
+    assert_png(&dir.join("alpha4-lift.png"));
     // Aero-only files have no tip or modal histories: skipped with notes.
     assert!(r.notes.iter().any(|n| n.contains("/structure/tip")));
     assert!(r.notes.iter().any(|n| n.contains("/modal/amplitudes")));
@@ -68,8 +69,8 @@ fn plots_one_and_two_files() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("lift.png"));
-    assert_png(&dir2.join("lift.png"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("alpha4-vs-alpha2-lift.png"));
+    assert_png(&dir2.join("alpha4-vs-alpha2-lift.png"));
 }
 
 #[test]

@@ -6,7 +6,57 @@ use serde::Serialize;
 
 use crate::case::{BackendConfig, Case};
 use crate::formulation::{FormulationKind, JointCoordinates};
-use crate::run::{run_case, Record, Summary};
+use crate::run::{run_case, Record, Sink, Summary};
+
+/// What a comparison reports as it goes, and how it is stopped.
+pub trait Watch {
+    /// Run `k` of `n` starts (0: the reference), named `name`.
+    fn pair(&mut self, _k: usize, _n: usize, _name: &str) {}
+    /// The current run reached `t` (s).
+    fn progress(&mut self, _t: f64) {}
+    /// Whether to stop after the current step of the current run.
+    fn stop_requested(&self) -> bool {
+        false
+    }
+}
+
+/// No progress, never stopped.
+impl Watch for () {}
+
+/// A run's records, its progress and interrupt passed to the watch.
+struct Collect<'a> {
+    records: Vec<Record>,
+    watch: &'a mut dyn Watch,
+}
+
+impl Sink for Collect<'_> {
+    fn record(&mut self, r: &Record) -> Result<(), String> {
+        self.records.push(r.clone());
+        Ok(())
+    }
+    fn progress(&mut self, t: f64, _steps: usize) {
+        self.watch.progress(t);
+    }
+    fn stop_requested(&self) -> bool {
+        self.watch.stop_requested()
+    }
+}
+
+/// The comparison was stopped (an interrupt) after `done` of its runs.
+#[derive(Debug, thiserror::Error)]
+pub enum CompareError {
+    /// The reference or the case could not run.
+    #[error("{0}")]
+    Case(String),
+    /// Stopped by the watch.
+    #[error("interrupted after {done} of {total} runs")]
+    Interrupted {
+        /// Runs finished (the reference counts).
+        done: usize,
+        /// Runs planned.
+        total: usize,
+    },
+}
 
 /// One row of the comparison.
 #[derive(Debug, Clone, Serialize)]
@@ -77,11 +127,14 @@ fn energy_error(recs: &[Record]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn run_one(case: &Case) -> Result<(Vec<Record>, Summary, f64), String> {
-    let mut recs: Vec<Record> = Vec::new();
+fn run_one(case: &Case, watch: &mut dyn Watch) -> Result<(Vec<Record>, Summary, f64), String> {
+    let mut sink = Collect {
+        records: Vec::new(),
+        watch,
+    };
     let start = Instant::now();
-    let s = run_case(case, &mut recs).map_err(|e| e.to_string())?;
-    Ok((recs, s, start.elapsed().as_secs_f64()))
+    let s = run_case(case, &mut sink).map_err(|e| e.to_string())?;
+    Ok((sink.records, s, start.elapsed().as_secs_f64()))
 }
 
 /// The reference run's formulation: joint coordinates, or index-1 with projection
@@ -100,21 +153,35 @@ pub fn reference_formulation(case: &Case) -> Result<FormulationKind, String> {
 
 /// Run the reference (Dopri5 at `ref_rtol`: joint coordinates, or index-1 with
 /// projection for a model they cannot take, a closed loop or a driven point) and
-/// every pair.
+/// every pair, telling `watch` as it goes.
 pub fn compare(
     case: &Case,
     pairs: &[(FormulationKind, BackendConfig)],
     ref_rtol: f64,
-) -> Result<Vec<CompareRow>, String> {
+    watch: &mut dyn Watch,
+) -> Result<Vec<CompareRow>, CompareError> {
     let mut reference = case.clone();
-    reference.solver.formulation = reference_formulation(case)?;
+    reference.solver.formulation = reference_formulation(case).map_err(CompareError::Case)?;
     reference.solver.backend = BackendConfig::Dopri5 {
         rtol: ref_rtol,
         atol: ref_rtol * 1e-2,
     };
-    let (refs, _, _) = run_one(&reference).map_err(|e| format!("reference run failed: {e}"))?;
+    let total = pairs.len() + 1;
+    let stopped = |watch: &dyn Watch, done| {
+        watch
+            .stop_requested()
+            .then_some(CompareError::Interrupted { done, total })
+    };
+    watch.pair(0, total, "reference");
+    let reference_run = run_one(&reference, watch);
+    if let Some(e) = stopped(watch, 0) {
+        return Err(e);
+    }
+    let (refs, _, _) =
+        reference_run.map_err(|e| CompareError::Case(format!("reference run failed: {e}")))?;
     let mut rows = Vec::new();
-    for (f, b) in pairs {
+    for (k, (f, b)) in pairs.iter().enumerate() {
+        watch.pair(k + 1, total, &format!("{} / {}", f.name(), b.name()));
         let mut c = case.clone();
         c.solver.formulation = *f;
         c.solver.backend = *b;
@@ -133,7 +200,11 @@ pub fn compare(
             max_diff: f64::NAN,
             error: String::new(),
         };
-        match run_one(&c) {
+        let ran = run_one(&c, watch);
+        if let Some(e) = stopped(watch, k + 1) {
+            return Err(e);
+        }
+        match ran {
             Ok((recs, s, wall)) => {
                 row.wall_s = wall;
                 row.steps = s.stats.steps;

@@ -1,12 +1,38 @@
 //! `wingdyn compare`: every formulation x backend pair that can run the case,
 //! against a tight reference, as a table, JSON or an HDF5 group.
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use wingdyn::analysis::compare::{
     all_backends, all_formulations, compare as compare_pairs, format_table, reference_formulation,
-    sensible,
+    sensible, CompareError, Watch,
 };
 use wingdyn::case::Overrides;
 
+use super::signals::Interrupt;
 use super::Failure;
+
+/// One bar over the runs, its message the current run and its simulated time.
+struct Bar<'a> {
+    bar: ProgressBar,
+    name: String,
+    t_end: f64,
+    interrupt: &'a Interrupt,
+}
+
+impl Watch for Bar<'_> {
+    fn pair(&mut self, k: usize, n: usize, name: &str) {
+        self.bar.set_length(n as u64);
+        self.bar.set_position(k as u64);
+        self.name = name.to_string();
+        self.bar.set_message(name.to_string());
+    }
+    fn progress(&mut self, t: f64) {
+        self.bar
+            .set_message(format!("{}: t = {t:.3} of {} s", self.name, self.t_end));
+    }
+    fn stop_requested(&self) -> bool {
+        self.interrupt.requested()
+    }
+}
 
 /// `(rtol, rk4_dt, ref_rtol)`: the tolerance of the adaptive backends, the step of
 /// RK4 and the tolerance of the reference.
@@ -18,6 +44,7 @@ pub(crate) fn compare(
     t_end: Option<f64>,
     json: bool,
     output: Option<(String, bool)>,
+    interrupt: &Interrupt,
 ) -> Result<(), Failure> {
     if let Some((path, force)) = &output {
         super::check_output(path, case_path, *force)?;
@@ -50,7 +77,26 @@ pub(crate) fn compare(
         .flat_map(|f| all_backends(rtol, rk4_dt).into_iter().map(move |b| (f, b)))
         .filter(|(f, b)| sensible(f, b))
         .collect();
-    let rows = compare_pairs(case, &pairs, ref_rtol)?;
+    // Drawn only when stderr is a terminal.
+    let bar = ProgressBar::with_draw_target(Some(pairs.len() as u64 + 1), ProgressDrawTarget::stderr());
+    if let Ok(style) = ProgressStyle::with_template("run {pos}/{len} {bar:20} {msg}, wall {elapsed_precise}") {
+        bar.set_style(style);
+    }
+    let mut watch = Bar {
+        bar,
+        name: String::new(),
+        t_end: case.solver.t_end,
+        interrupt,
+    };
+    let rows = compare_pairs(case, &pairs, ref_rtol, &mut watch);
+    watch.bar.finish_and_clear();
+    let rows = rows.map_err(|e| match e {
+        CompareError::Interrupted { .. } => Failure {
+            code: interrupt.exit_code(130),
+            message: format!("compare {e}: nothing written"),
+        },
+        CompareError::Case(m) => m.into(),
+    })?;
     if json {
         out!("{}", serde_json::to_string_pretty(&rows)?);
     } else {

@@ -22,6 +22,7 @@ mod identify;
 mod modes;
 mod plot;
 mod run;
+mod signals;
 mod stability;
 
 #[derive(Parser)]
@@ -274,6 +275,9 @@ pub fn main() -> ExitCode {
     // The structural matrices are small (tens to a few hundred rows): threading
     // inside faer costs more than it gains there.
     faer::set_global_parallelism(faer::Par::Seq);
+    // `run` and `compare` stop themselves on a signal, keeping what they wrote.
+    let graceful = matches!(cli.command, Command::Run { .. } | Command::Compare { .. });
+    let interrupt = signals::Interrupt::install(graceful);
     let r = match cli.command {
         Command::Run {
             case,
@@ -287,7 +291,7 @@ pub fn main() -> ExitCode {
             speed,
             force,
         } => overrides(formulation, backend, t_end, free_air, coupling, speed)
-            .and_then(|o| run::run(&case, output, &o, (quiet, force))),
+            .and_then(|o| run::run(&case, output, &o, (quiet, force), &interrupt)),
         Command::Modes {
             case,
             count,
@@ -310,6 +314,7 @@ pub fn main() -> ExitCode {
             t_end,
             json,
             output.map(|o| (o, force)),
+            &interrupt,
         ),
         Command::Plot {
             file,

@@ -2,6 +2,7 @@
 use wingdyn::case::{BackendConfig, CaseFile, Overrides, Plan, PlanKind, DEFAULT_RK4_DT};
 use wingdyn::run::Ended;
 
+use super::signals::Interrupt;
 use super::{stem, Failure};
 
 /// The plan `wingdyn run` and `wingdyn check` build from a case file: the kind
@@ -17,6 +18,7 @@ pub(crate) fn run(
     output: Option<String>,
     overrides: &Overrides,
     (quiet, force): (bool, bool),
+    interrupt: &Interrupt,
 ) -> Result<(), Failure> {
     let plan = plan(case_path, overrides)?;
     let path = output.unwrap_or_else(|| plan.output.path.clone());
@@ -31,11 +33,11 @@ pub(crate) fn run(
             );
         }
     }
-    let ended = run_into(&plan, &path, quiet)?;
+    let ended = run_into(&plan, &path, (quiet, force), interrupt)?;
     if !ended.stop.completed() {
         let t = ended.stop.time();
         return Err(Failure {
-            code: ended.stop.exit_code(),
+            code: interrupt.exit_code(ended.stop.exit_code()),
             message: format!(
                 "{} (records up to t = {t} are in {path})",
                 ended.stop.describe()
@@ -49,40 +51,45 @@ pub(crate) fn run(
 }
 
 #[cfg(feature = "hdf5")]
-fn run_into(plan: &Plan, path: &str, quiet: bool) -> Result<Ended, Failure> {
-    use std::sync::atomic::{AtomicBool, Ordering};
-    use std::sync::Arc;
+fn run_into(
+    plan: &Plan,
+    path: &str,
+    (quiet, force): (bool, bool),
+    interrupt: &Interrupt,
+) -> Result<Ended, Failure> {
     use wingdyn::io::runfile::{run_to_hdf5, RunOptions};
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    // A second SIGINT while the step finishes kills the process as usual.
-    let _ = ctrlc::set_handler(move || {
-        if flag.swap(true, Ordering::Relaxed) {
-            std::process::exit(130);
-        }
-    });
     let opts = RunOptions {
         progress: !quiet,
-        stop: Some(stop),
+        stop: Some(interrupt.stop.clone()),
+        replace_stale: force,
     };
     Ok(run_to_hdf5(plan, path, &opts)?)
 }
 
 /// Without HDF5 the records go nowhere: the run prints its summary only.
 #[cfg(not(feature = "hdf5"))]
-fn run_into(plan: &Plan, _path: &str, _quiet: bool) -> Result<Ended, Failure> {
-    struct Discard;
-    impl<R> wingdyn::run::Sink<R> for Discard {
+fn run_into(
+    plan: &Plan,
+    _path: &str,
+    _quiet_force: (bool, bool),
+    interrupt: &Interrupt,
+) -> Result<Ended, Failure> {
+    struct Discard<'a>(&'a Interrupt);
+    impl<R> wingdyn::run::Sink<R> for Discard<'_> {
         fn record(&mut self, _r: &R) -> Result<(), String> {
             Ok(())
         }
         fn warn(&mut self, message: &str) {
             eprintln!("warning: {message}");
         }
+        fn stop_requested(&self) -> bool {
+            self.0.requested()
+        }
     }
+    let mut sink = Discard(interrupt);
     Ok(match &plan.kind {
-        PlanKind::Prescribed(p) => wingdyn::run::run_prescribed(p, &mut Discard).0,
-        _ => wingdyn::run::run(plan, &mut Discard),
+        PlanKind::Prescribed(p) => wingdyn::run::run_prescribed(p, &mut sink).0,
+        _ => wingdyn::run::run(plan, &mut sink),
     })
 }
 

@@ -3,6 +3,7 @@
 //! time histories read back for analysis, and the stability analysis' file.
 pub mod aero_file;
 pub mod channels;
+pub mod partial;
 #[cfg(feature = "plot")]
 pub mod plot;
 pub mod runfile;

@@ -281,11 +281,28 @@ fn png(path: &Path, x_desc: &str, panels: &[(String, String, Vec<Line>)]) -> Res
     root.present().map_err(|e| err(e.to_string()))
 }
 
-/// Plot one or two output files into `out_dir` (created if needed): `lift.png`
-/// (`/aero/lift`), `tip.png` (`/structure/tip`, x, y, z panels), `modal.png`
-/// (`/modal/amplitudes`, legend from `/modal/frequencies_hz`). A dataset missing from
-/// every file is skipped with a note.
+/// The stem of the PNGs of `paths`: the file's stem (`heave.h5` -> `heave`), or
+/// `A-vs-B` for two files, so that plots of different files never overwrite
+/// each other in one folder.
+pub fn plot_stem(paths: &[PathBuf]) -> String {
+    paths
+        .iter()
+        .map(|p| {
+            p.file_stem()
+                .map_or_else(|| "wingdyn".into(), |s| s.to_string_lossy().into_owned())
+        })
+        .collect::<Vec<_>>()
+        .join("-vs-")
+}
+
+/// Plot one or two output files into `out_dir` (created if needed), named after
+/// them ([`plot_stem`]): `STEM-lift.png` (`/aero/lift`), `STEM-tip.png`
+/// (`/structure/tip`, x, y, z panels), `STEM-modal.png` (`/modal/amplitudes`, legend
+/// from `/modal/frequencies_hz`). A dataset missing from every file is skipped with
+/// a note.
 pub fn plot_files(paths: &[PathBuf], out_dir: &Path) -> Result<PlotReport, PlotError> {
+    let stem = plot_stem(paths);
+    let png_path = |what: &str| out_dir.join(format!("{stem}-{what}.png"));
     let mut report = PlotReport::default();
     let mut files = Vec::new();
     for p in paths {
@@ -359,7 +376,7 @@ pub fn plot_files(paths: &[PathBuf], out_dir: &Path) -> Result<PlotReport, PlotE
     }
     register_font()?;
     if !lift.is_empty() {
-        let p = out_dir.join("lift.png");
+        let p = png_path("lift");
         let t = title(&|h| h.lift.is_some());
         png(
             &p,
@@ -369,7 +386,7 @@ pub fn plot_files(paths: &[PathBuf], out_dir: &Path) -> Result<PlotReport, PlotE
         report.written.push(p);
     }
     if !tip.is_empty() {
-        let p = out_dir.join("tip.png");
+        let p = png_path("tip");
         let t = title(&|h| h.tip.is_some());
         let panels: Vec<(String, String, Vec<Line>)> = ["x", "y", "z"]
             .iter()
@@ -386,7 +403,7 @@ pub fn plot_files(paths: &[PathBuf], out_dir: &Path) -> Result<PlotReport, PlotE
         report.written.push(p);
     }
     if !modal.is_empty() {
-        let p = out_dir.join("modal.png");
+        let p = png_path("modal");
         let t = title(&|h| h.modal.is_some());
         png(
             &p,

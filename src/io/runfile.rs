@@ -1,19 +1,19 @@
 //! A plan run into an HDF5 file (docs/output.md), with a progress bar and an
-//! interrupt flag. Whatever happens, the file is closed valid, with its `status`
-//! (`completed`, `failed`, `interrupted`) and `stop_reason` from the run's
+//! interrupt flag. The run writes `OUT.partial` and renames it to `OUT` when it ends
+//! ([`super::partial`]). Whatever happens, the file is closed valid, with its
+//! `status` (`completed`, `failed`, `interrupted`) and `stop_reason` from the run's
 //! [`StopReason`].
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use wingdyn_aero::AeroHistory;
-
-use super::aero_file::write_history;
-use super::writer::{set_num_attr, set_text_attr, H5Writer};
+use super::aero_file::AeroWriter;
+use super::partial::PartialFile;
+use super::writer::{h5_message, set_num_attr, set_text_attr, H5Writer};
 use crate::case::{Plan, PlanKind, PrescribedPlan, StructurePlan};
 use crate::formulation::modes::ModalProjection;
 use crate::formulation::JointCoordinates;
-use crate::run::{run, run_prescribed, Ended, PrescribedRecord, Sink};
+use crate::run::{run, run_prescribed, Ended, Sink, StopReason};
 
 /// How to run.
 #[derive(Debug, Clone, Default)]
@@ -22,6 +22,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Set to stop the run after the current step (SIGINT).
     pub stop: Option<Arc<AtomicBool>>,
+    /// Replace a `.partial` file a killed run left behind (`--force`).
+    pub replace_stale: bool,
 }
 
 /// The output file could not be written.
@@ -50,6 +52,12 @@ impl<R, W: Sink<R>> Sink<R> for Live<'_, W> {
         if let Some(b) = &self.bar {
             b.set_position((t * 1e3).round() as u64);
             b.set_message(format!("t = {t:.3} s, {steps} steps"));
+        }
+    }
+
+    fn spin_up(&mut self, done: usize, total: usize) {
+        if let Some(b) = &self.bar {
+            b.set_message(format!("spin-up: wake step {done} of {total}"));
         }
     }
 
@@ -91,19 +99,29 @@ pub fn run_to_hdf5(plan: &Plan, path: &str, opts: &RunOptions) -> Result<Ended, 
         path: path.into(),
         message,
     };
+    let target = std::path::Path::new(path);
+    let partial = PartialFile::claim(target, opts.replace_stale)?;
+    let written = partial.path().to_string_lossy().into_owned();
     let ended = match &plan.kind {
-        PlanKind::Prescribed(p) => run_prescribed_file(plan, p, path, opts),
+        PlanKind::Prescribed(p) => run_prescribed_file(plan, p, &written, opts),
         PlanKind::Structure(s) | PlanKind::Coupled(s, _) => {
-            run_structure_file(plan, s, path, opts).map_err(|e| e.to_string())
+            run_structure_file(plan, s, &written, opts).map_err(|e| h5_message(&e))
         }
+    };
+    // Whatever it holds, the file goes where it was asked for; a file HDF5 never
+    // wrote to is removed instead.
+    let started = std::fs::metadata(partial.path()).is_ok_and(|m| m.len() > 0);
+    if started {
+        partial.publish()?;
+    } else {
+        let _ = std::fs::remove_file(partial.path());
     }
-    .map_err(out_err)?;
+    let ended = ended.map_err(out_err)?;
     if !matches!(plan.kind, PlanKind::Structure(_)) {
         // The lattice and wake for ParaView, also for a run that stopped early. A run
         // that failed may have recorded too little for one: its own error is the one
         // reported, the missing XDMF only noted.
-        let h5 = std::path::Path::new(path);
-        if let Err(e) = super::xdmf::write_xdmf(h5, &h5.with_extension("xdmf")) {
+        if let Err(e) = super::xdmf::write_xdmf(target, &target.with_extension("xdmf")) {
             if ended.stop.completed() {
                 return Err(out_err(e.to_string()));
             }
@@ -129,6 +147,29 @@ fn run_structure_file(
     if let Some(b) = &live.bar {
         b.finish_and_clear();
     }
+    let closed = close_structure_file(&mut w, &ended);
+    with_close(ended, closed)
+}
+
+/// The run's end, after closing its file: a run that failed (a full disk, say)
+/// reports its own error, and that its end could not be recorded either is a note;
+/// for any other run, a file that could not be closed is the error.
+fn with_close(ended: Ended, closed: hdf5::Result<()>) -> hdf5::Result<Ended> {
+    match (closed, &ended.stop) {
+        (Ok(()), _) => Ok(ended),
+        (Err(e), StopReason::Failed { .. }) => {
+            eprintln!(
+                "note: the end of the failed run could not be recorded ({})",
+                h5_message(&e)
+            );
+            Ok(ended)
+        }
+        (Err(e), _) => Err(e),
+    }
+}
+
+/// Record the run's warnings, status and statistics.
+fn close_structure_file(w: &mut H5Writer, ended: &Ended) -> hdf5::Result<()> {
     if !ended.summary.warnings.is_empty() {
         let g = w.file().group("diagnostics")?;
         set_text_attr(&g, "warnings", &ended.summary.warnings.join("\n"))?;
@@ -137,8 +178,7 @@ fn run_structure_file(
         ended.stop.status(),
         &ended.stop.describe(),
         Some(ended.summary.stats),
-    )?;
-    Ok(ended)
+    )
 }
 
 /// The writer of a run with a structure, its `/case` metadata and the groups of
@@ -207,58 +247,35 @@ fn structure_writer(plan: &Plan, s: &StructurePlan, path: &str) -> hdf5::Result<
         let ground = a.config.ground.as_ref().map(|g| g.height);
         w.add_aero(&shape, model.bodies.len(), ground)?;
     }
+    // Readable from the start: the metadata on disk before the first record.
+    w.flush()?;
     Ok(w)
 }
 
-/// Collects an aerodynamics-only run's records into its history.
-struct History(AeroHistory);
-
-impl Sink<PrescribedRecord> for History {
-    fn record(&mut self, r: &PrescribedRecord) -> Result<(), String> {
-        let (h, l) = (&mut self.0, &r.loads);
-        h.time.push(r.t);
-        h.heave.push(r.heave);
-        h.pitch.push(r.pitch);
-        h.cl.push(l.cl);
-        h.cdi.push(l.cdi);
-        h.cy.push(l.cy);
-        h.cm.push(l.cm);
-        h.lift.push(l.lift);
-        h.induced_drag.push(l.induced_drag);
-        h.side_force.push(l.side_force);
-        h.pitching_moment.push(l.pitching_moment);
-        h.strips.push(l.strips.clone());
-        h.gamma.push(l.gamma.clone());
-        h.wake.extend(r.wake.iter().cloned());
-        h.final_nodes.clone_from(&r.nodes);
-        h.nodes.push(r.nodes.clone());
-        Ok(())
-    }
-}
-
-/// Run an aerodynamics-only plan and write its history, completed or not.
+/// Run an aerodynamics-only plan into its file, step by step, completed or not.
 fn run_prescribed_file(
     plan: &Plan,
     p: &PrescribedPlan,
     path: &str,
     opts: &RunOptions,
 ) -> Result<Ended, String> {
-    let mut history = History(AeroHistory {
-        dt: p.dt,
-        dims: p.uvlm.dims().to_vec(),
-        ..Default::default()
-    });
+    let mut w = AeroWriter::create(
+        path,
+        (&plan.text, &plan.name),
+        p.dt,
+        p.uvlm.dims(),
+        plan.output.flush_every,
+    )
+    .map_err(|e| h5_message(&e))?;
     let mut live = Live {
-        writer: &mut history,
+        writer: &mut w,
         bar: progress_bar(opts, plan.t_end()),
         stop: opts.stop.clone(),
     };
-    let (ended, stats) = run_prescribed(p, &mut live);
+    let (ended, _) = run_prescribed(p, &mut live);
     if let Some(b) = &live.bar {
         b.finish_and_clear();
     }
-    history.0.stats = stats;
-    write_history(path, &plan.text, &plan.name, &history.0, &ended.stop)
-        .map_err(|e| e.to_string())?;
-    Ok(ended)
+    let closed = w.finish(&ended.stop);
+    with_close(ended, closed).map_err(|e| h5_message(&e))
 }

@@ -1,6 +1,7 @@
 //! HDF5 output (docs/output.md): chunked, extendable datasets appended in blocks of
-//! `flush_every` records and flushed to disk after each block, so a run that fails
-//! or is interrupted leaves a valid file with every record up to the last flush.
+//! `flush_every` records, or of what [`FLUSH_WALL_SECONDS`] of wall time brought,
+//! and flushed to disk after each block, so a run that fails, is interrupted or is
+//! killed leaves a valid file with every record up to the last flush.
 //! The file's root attributes `status` and `stop_reason` say how the run ended.
 use hdf5::types::VarLenUnicode;
 use hdf5::{File, Group};
@@ -22,20 +23,51 @@ struct Derived {
     modal: Vec<f64>,
 }
 
-/// A chunked, extendable dataset filled row by row.
-struct Column {
+/// A chunked, extendable dataset filled row by row: rows are buffered in `buf` and
+/// appended by [`Column::flush`].
+pub(super) struct Column {
     path: String,
     /// Shape of one row (empty: a scalar per row).
     dims: Vec<usize>,
     /// Stored as u64 (offsets, counts).
     int: bool,
-    extract: Extract,
-    buf: Vec<f64>,
+    pub(super) buf: Vec<f64>,
     ds: hdf5::Dataset,
     written: usize,
 }
 
 impl Column {
+    /// An empty dataset at `path` of `file`, rows of shape `dims`, stored as u64
+    /// when `int`.
+    pub(super) fn new(file: &File, path: &str, dims: &[usize], int: bool) -> hdf5::Result<Self> {
+        let row: usize = dims.iter().product::<usize>().max(1);
+        let chunk_rows = (8192 / row).clamp(1, 256);
+        let mut shape = vec![hdf5::Extent::resizable(0)];
+        shape.extend(dims.iter().map(|&d| hdf5::Extent::fixed(d)));
+        let mut chunk = vec![chunk_rows];
+        chunk.extend_from_slice(dims);
+        let b = file.new_dataset_builder();
+        let ds = if int {
+            b.empty::<u64>().chunk(chunk).shape(shape).create(path)?
+        } else {
+            b.empty::<f64>().chunk(chunk).shape(shape).create(path)?
+        };
+        Ok(Self {
+            path: path.into(),
+            dims: dims.to_vec(),
+            int,
+            buf: Vec::new(),
+            ds,
+            written: 0,
+        })
+    }
+
+    /// Append the buffered rows, the error naming the dataset.
+    pub(super) fn append(&mut self) -> hdf5::Result<()> {
+        self.flush()
+            .map_err(|e| hdf5::Error::from(format!("{}: {e}", self.path).as_str()))
+    }
+
     fn row_len(&self) -> usize {
         self.dims.iter().product::<usize>().max(1)
     }
@@ -81,12 +113,54 @@ impl Column {
     }
 }
 
+/// Records are flushed at least this often in wall time (s), however slow the run.
+pub const FLUSH_WALL_SECONDS: f64 = 2.0;
+
+/// When buffered rows are written: every `every` rows, or [`FLUSH_WALL_SECONDS`]
+/// after the last flush, whichever comes first.
+pub(super) struct Blocks {
+    every: usize,
+    /// Rows buffered since the last flush.
+    pub(super) rows: usize,
+    last: std::time::Instant,
+}
+
+impl Blocks {
+    pub(super) fn new(every: usize) -> Self {
+        Self {
+            every: every.max(1),
+            rows: 0,
+            last: std::time::Instant::now(),
+        }
+    }
+
+    /// Whether the buffered rows are due to be written.
+    pub(super) fn due(&self) -> bool {
+        self.rows >= self.every || self.last.elapsed().as_secs_f64() >= FLUSH_WALL_SECONDS
+    }
+
+    /// The rows were written.
+    pub(super) fn flushed(&mut self) {
+        self.rows = 0;
+        self.last = std::time::Instant::now();
+    }
+}
+
+/// Create (truncate) an HDF5 file without HDF5's own file lock: a run's file is
+/// locked by its [`super::partial::PartialFile`] in a way that lets readers open it
+/// while it is written (HDF5's exclusive lock would refuse them).
+pub fn create_file(path: impl AsRef<std::path::Path>) -> hdf5::Result<File> {
+    File::with_options()
+        .with_fapl(|p| p.file_locking(false))
+        .create(path)
+}
+
 /// An incremental HDF5 writer of [`Record`]s (docs/output.md).
 pub struct H5Writer {
     file: File,
-    columns: Vec<Column>,
-    rows_buffered: usize,
-    flush_every: usize,
+    /// Each dataset and what it takes from a record.
+    columns: Vec<(Column, Extract)>,
+    blocks: Blocks,
     energy0: Option<f64>,
     modal: Option<ModalProjection>,
     has_aero: bool,
@@ -151,7 +225,7 @@ impl H5Writer {
         ndof: usize,
         flush_every: usize,
     ) -> hdf5::Result<Self> {
-        let file = File::create(path)?;
+        let file = create_file(path)?;
         let case = file.create_group("case")?;
         set_text_attr(&case, "toml", case_text)?;
         set_text_attr(&case, "wingdyn_version", env!("CARGO_PKG_VERSION"))?;
@@ -166,8 +240,7 @@ impl H5Writer {
         let mut w = Self {
             columns: Vec::new(),
             file,
-            rows_buffered: 0,
-            flush_every: flush_every.max(1),
+            blocks: Blocks::new(flush_every),
             energy0: None,
             modal: None,
             has_aero: false,
@@ -237,27 +310,8 @@ impl H5Writer {
         int: bool,
         extract: Extract,
     ) -> hdf5::Result<()> {
-        let row: usize = dims.iter().product::<usize>().max(1);
-        let chunk_rows = (8192 / row).clamp(1, 256);
-        let mut shape = vec![hdf5::Extent::resizable(0)];
-        shape.extend(dims.iter().map(|&d| hdf5::Extent::fixed(d)));
-        let mut chunk = vec![chunk_rows];
-        chunk.extend_from_slice(dims);
-        let b = self.file.new_dataset_builder();
-        let ds = if int {
-            b.empty::<u64>().chunk(chunk).shape(shape).create(path)?
-        } else {
-            b.empty::<f64>().chunk(chunk).shape(shape).create(path)?
-        };
-        self.columns.push(Column {
-            path: path.into(),
-            dims: dims.to_vec(),
-            int,
-            extract,
-            buf: Vec::new(),
-            ds,
-            written: 0,
-        });
+        let column = Column::new(&self.file, path, dims, int)?;
+        self.columns.push((column, extract));
         Ok(())
     }
 
@@ -420,7 +474,7 @@ impl H5Writer {
                     }
                 }),
             )?;
-            if let Some(c) = self.columns.last_mut() {
+            if let Some((c, _)) = self.columns.last_mut() {
                 c.buf.push(0.0);
             }
         }
@@ -457,22 +511,20 @@ impl H5Writer {
             balance: total + r.dissipated - r.prescribed_work - e0 - work,
             modal,
         };
-        for c in &mut self.columns {
-            (c.extract)(r, &d, &mut c.buf);
+        for (c, extract) in &mut self.columns {
+            extract(r, &d, &mut c.buf);
         }
-        self.rows_buffered += 1;
+        self.blocks.rows += 1;
     }
 
     /// Append the buffered rows and flush the file.
     pub fn flush(&mut self) -> hdf5::Result<()> {
-        if self.rows_buffered == 0 {
-            return Ok(());
+        if self.blocks.rows > 0 {
+            for (c, _) in &mut self.columns {
+                c.append()?;
+            }
         }
-        for c in &mut self.columns {
-            c.flush()
-                .map_err(|e| hdf5::Error::from(format!("{}: {e}", c.path).as_str()))?;
-        }
-        self.rows_buffered = 0;
+        self.blocks.flushed();
         self.file.flush()
     }
 
@@ -518,14 +570,29 @@ impl H5Writer {
     }
 }
 
+/// HDF5's message for `e`, on one line. A failed write reports the driver's whole
+/// call (time, descriptor, buffer address, byte counts); what a user needs of it is
+/// the operating system's reason, which it carries as `error message = '...'`.
+pub(crate) fn h5_message(e: &hdf5::Error) -> String {
+    let full = e.to_string();
+    let os_reason = full
+        .split_once("error message = '")
+        .and_then(|(_, rest)| rest.split_once('\''))
+        .map(|(reason, _)| reason);
+    match os_reason {
+        Some(reason) => format!("write failed: {reason}"),
+        None => full.split_whitespace().collect::<Vec<_>>().join(" "),
+    }
+}
+
 impl Sink for H5Writer {
     fn record(&mut self, r: &Record) -> Result<(), String> {
         if r.aero.is_some() && !self.has_aero {
             return Err("a coupled record reached a writer without add_aero".into());
         }
         self.push(r);
-        if self.rows_buffered >= self.flush_every {
-            self.flush().map_err(|e| e.to_string())?;
+        if self.blocks.due() {
+            self.flush().map_err(|e| h5_message(&e))?;
         }
         Ok(())
     }

@@ -144,14 +144,15 @@ struct LoadJacobian {
 
 impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
     /// The coupled state at t = 0: the lattice on the structure, the spin-up steps
-    /// taken on it held still, and the loads at t = 0.
+    /// taken on it held still, and the loads at t = 0. `spin(done, total)` is called
+    /// after each spin-up step and returns whether to go on: `None` when it did not.
     pub(crate) fn new(
         mut stepper: S,
         mut aero: UvlmSolver,
-        map: &'a LatticeMap,
-        cfg: &'a CouplingConfig,
+        (map, cfg): (&'a LatticeMap, &'a CouplingConfig),
         nyquist: Nyquist,
-    ) -> Result<Self, RunError> {
+        spin: &mut dyn FnMut(usize, usize) -> bool,
+    ) -> Result<Option<Self>, RunError> {
         let mut probe = StructureProbe::new(stepper.problem());
         let n = probe.q.len();
         let nn = map.nodes.len();
@@ -169,13 +170,16 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             let t = -(i as f64) * dt;
             aero.step(t, &lattice.nodes, &still)
                 .map_err(|e| aero_err(t, e))?;
+            if !spin(cfg.spin_up + 1 - i, cfg.spin_up) {
+                return Ok(None);
+            }
         }
         let t0 = stepper.t();
         let loads = aero
             .step(t0, &lattice.nodes, &lattice.vel)
             .map_err(|e| aero_err(t0, e))?;
         let f_now = lattice.generalized(t0, &loads)?;
-        Ok(Self {
+        Ok(Some(Self {
             stepper,
             probe,
             lattice,
@@ -197,7 +201,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             jacobian: None,
             warned_added_mass: false,
             _problem: std::marker::PhantomData,
-        })
+        }))
     }
 
     /// Hold `hold` over `[t, t_next]` and integrate there from `y_start` (`first`:

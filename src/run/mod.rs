@@ -162,14 +162,19 @@ pub fn run_coupled_problem<P: Structural, M: Method>(
             .collect(),
         record_every: aero.output_every,
     };
+    let mut spin = |done, total| {
+        sink.spin_up(done, total);
+        !sink.stop_requested()
+    };
     match CoupledStep::new(
         stepper,
         aero.uvlm.clone(),
-        &aero.map,
-        config,
+        (&aero.map, config),
         aero.nyquist.clone(),
+        &mut spin,
     ) {
-        Ok(mut step) => drive(&mut step, &schedule, &breaks, sink, start),
+        Ok(Some(mut step)) => drive(&mut step, &schedule, &breaks, sink, start),
+        Ok(None) => Ended::interrupted_at_start(start),
         Err(error) => Ended::failed_at_start(error),
     }
 }

@@ -93,6 +93,10 @@ pub trait Sink<R = Record> {
     /// structural run, aero steps otherwise); for progress display.
     fn progress(&mut self, _t: f64, _steps: usize) {}
 
+    /// `done` of the `total` spin-up steps of a coupled run (the wake shed on the
+    /// structure held still before t = 0) are taken; for progress display.
+    fn spin_up(&mut self, _done: usize, _total: usize) {}
+
     /// A warning the run raised (once each): the figures and the remedy.
     fn warn(&mut self, _message: &str) {}
 

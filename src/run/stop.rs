@@ -38,7 +38,7 @@ impl StopReason {
     pub fn describe(&self) -> String {
         match self {
             Self::Completed { t_end } => format!("reached t_end = {t_end}"),
-            Self::Interrupted { t } => format!("interrupted (SIGINT) at t = {t}"),
+            Self::Interrupted { t } => format!("interrupted (SIGINT or SIGTERM) at t = {t}"),
             Self::Failed { error, .. } => error.to_string(),
         }
     }
@@ -88,6 +88,17 @@ impl Ended {
         Self {
             stop: StopReason::Failed { t: 0.0, error },
             summary: Summary::default(),
+        }
+    }
+
+    /// A run interrupted before its first step (in the spin-up): nothing recorded.
+    pub fn interrupted_at_start(start: std::time::Instant) -> Self {
+        Self {
+            stop: StopReason::Interrupted { t: 0.0 },
+            summary: Summary {
+                wall: start.elapsed().as_secs_f64(),
+                ..Summary::default()
+            },
         }
     }
 

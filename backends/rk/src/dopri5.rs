@@ -55,6 +55,16 @@ const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 10.0;
 /// Consecutive steps with a non-finite trial state before giving up.
 const MAX_NONFINITE_RETRIES: usize = 20;
+/// Stiffness test (Hairer, Norsett & Wanner, Solving ODEs I, sec. II.10, as in their
+/// DOPRI5): h |lambda| estimated from the last two stages, which both sit at t + h,
+/// against the bound of the method's stability region on the negative real axis.
+const STIFF_H_LAMBDA: f64 = 3.25;
+/// The test runs every this many accepted steps, and at every step once it fired.
+const STIFF_TEST_EVERY: usize = 1000;
+/// Consecutive firings that make the problem stiff; consecutive quiet tests that
+/// reset the count.
+const STIFF_FIRINGS: usize = 15;
+const STIFF_QUIET: usize = 6;
 
 /// Dormand-Prince 5(4) with adaptive steps.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,7 +126,39 @@ pub struct Dopri5Stepper<P> {
     h_last: f64,
     /// Coefficients of the continuous extension over the last step.
     cont: [Vec<f64>; 5],
+    /// The sixth stage's state (at t + h, beside the solution there), for the
+    /// stiffness test.
+    y_stage6: Vec<f64>,
+    stiffness: StiffnessTest,
     stats: Stats,
+}
+
+/// The running count of the stiffness test.
+#[derive(Debug, Default, Clone, Copy)]
+struct StiffnessTest {
+    firings: usize,
+    quiet: usize,
+    /// Whether the count ever reached [`STIFF_FIRINGS`].
+    stiff: bool,
+}
+
+impl StiffnessTest {
+    fn due(&self, steps: usize) -> bool {
+        self.firings > 0 || steps.is_multiple_of(STIFF_TEST_EVERY)
+    }
+
+    fn update(&mut self, h_lambda: f64) {
+        if h_lambda > STIFF_H_LAMBDA {
+            self.quiet = 0;
+            self.firings += 1;
+            self.stiff |= self.firings >= STIFF_FIRINGS;
+        } else {
+            self.quiet += 1;
+            if self.quiet >= STIFF_QUIET {
+                self.firings = 0;
+            }
+        }
+    }
 }
 
 impl Method for Dopri5 {
@@ -181,6 +223,8 @@ impl Method for Dopri5 {
             t_prev: t0,
             h_last: 0.0,
             cont: [z(), z(), z(), z(), z()],
+            y_stage6: z(),
+            stiffness: StiffnessTest::default(),
             stats: Stats {
                 rhs_evals: 1,
                 ..Stats::default()
@@ -192,6 +236,36 @@ impl Method for Dopri5 {
 }
 
 impl<P: Problem> Dopri5Stepper<P> {
+    /// h |lambda| of the attempted step: |f(y) - f(y6)| / |y - y6| with y the
+    /// solution and y6 the sixth stage's state, both at t + h.
+    fn h_lambda(&self, h: f64) -> f64 {
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..self.y_new.len() {
+            num += (self.k[5][i] - self.k[4][i]).powi(2);
+            den += (self.y_new[i] - self.y_stage6[i]).powi(2);
+        }
+        if den > 0.0 {
+            h * (num / den).sqrt()
+        } else {
+            0.0
+        }
+    }
+
+    /// The step budget is spent: say whether stiffness is why.
+    fn out_of_steps(&self) -> SolverError {
+        let max_steps = self.opts.max_steps;
+        if self.stiffness.stiff {
+            SolverError::Stiff {
+                t: self.t,
+                h: self.h_last,
+                max_steps,
+                method: "dopri5",
+            }
+        } else {
+            SolverError::TooManySteps { t: self.t, max_steps }
+        }
+    }
+
     /// Evaluate f at `t` and the trial state in `self.y_new` into stage `which`.
     fn eval(&mut self, t: f64, which: usize) -> Result<(), SolverError> {
         self.stats.rhs_evals += 1;
@@ -278,6 +352,7 @@ impl<P: Problem> Dopri5Stepper<P> {
                 + h * (A61 * k1[i] + A62 * k[0][i] + A63 * k[1][i] + A64 * k[2][i] + A65 * k[3][i]);
         }
         self.eval(t + h, 4)?;
+        self.y_stage6.copy_from_slice(&self.y_new);
         let (y, k1, k) = (&self.y, &self.k1, &self.k);
         for i in 0..n {
             self.y_new[i] =
@@ -346,10 +421,7 @@ impl<P: Problem> Stepper<P> for Dopri5Stepper<P> {
         let mut nonfinite = 0;
         loop {
             if self.stats.steps >= self.opts.max_steps {
-                return Err(SolverError::TooManySteps {
-                    t: self.t,
-                    max_steps: self.opts.max_steps,
-                });
+                return Err(self.out_of_steps());
             }
             let mut h = self.h.min(self.opts.h_max);
             let last = h >= remaining * (1.0 - STOP_SLACK);
@@ -388,6 +460,9 @@ impl<P: Problem> Stepper<P> for Dopri5Stepper<P> {
                     fac = fac.min(1.0);
                 }
                 self.err_old = err.max(1e-4);
+                if self.stiffness.due(self.stats.steps) {
+                    self.stiffness.update(self.h_lambda(h));
+                }
                 // Keep the controller's proposal even when the step was cut for a stop.
                 self.h = if last { self.h.max(h * fac) } else { h * fac };
                 self.accept(h, t_new);

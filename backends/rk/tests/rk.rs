@@ -448,3 +448,46 @@ fn generalized_alpha_damps_what_the_step_cannot_resolve() {
     let trapezoid = amplitude_after(1e3, 1.0, 1.0, 10);
     assert!((trapezoid - 1.0).abs() < 1e-9, "rho_inf = 1: {trapezoid}");
 }
+
+/// Prothero-Robinson: y' = -lambda (y - cos t) - sin t, solution y = cos t. With
+/// lambda = 1e6 the accuracy allows steps of about 1e-2 s but Dopri5's stability
+/// region holds them at h = 3.3 / lambda (Hairer & Wanner, Solving ODEs II, sec.
+/// IV.1): the step budget runs out and the error names stiffness, where the
+/// non-stiff problem above, out of budget, gets the plain "too many steps".
+struct ProtheroRobinson {
+    lambda: f64,
+}
+impl Problem for ProtheroRobinson {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn form(&self) -> Form {
+        Form::Explicit
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        f[0] = -self.lambda * (y[0] - t.cos()) - t.sin();
+        Ok(())
+    }
+}
+
+#[test]
+fn dopri5_out_of_steps_on_a_stiff_problem_says_it_is_stiff() {
+    let mut m = Dopri5::new(1e-6, 1e-8);
+    m.max_steps = 20_000;
+    let p = ProtheroRobinson { lambda: 1e6 };
+    let err = solve(&m, p, 0.0, &[1.0], &[1.0], false).unwrap_err();
+    match &err {
+        SolverError::Stiff { t, h, max_steps, .. } => {
+            assert_eq!(*max_steps, 20_000);
+            // The step sits at the stability bound, within the controller's swing.
+            assert!((1.0..5.0).contains(&(h * 1e6)), "h lambda = {}", h * 1e6);
+            assert!(*t > 0.0 && *t < 0.2, "t = {t}");
+        }
+        other => panic!("expected a stiffness error, got {other}"),
+    }
+    assert!(err.to_string().contains("implicit method"), "{err}");
+    // The same problem, mildly stiff (lambda = 10), runs to the end within budget.
+    let sol = solve(&m, ProtheroRobinson { lambda: 10.0 }, 0.0, &[1.0], &[1.0], false)
+        .expect("non-stiff run");
+    assert!((sol.y.last().expect("state")[0] - 1f64.cos()).abs() < 1e-5);
+}

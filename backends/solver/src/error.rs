@@ -45,6 +45,24 @@ pub enum SolverError {
         /// The limit that was hit.
         max_steps: usize,
     },
+    /// The step budget was exhausted on a problem an explicit method finds stiff:
+    /// its step stayed at the method's stability bound (h |lambda| about 3.3 for
+    /// Dormand-Prince) instead of its accuracy bound.
+    #[error(
+        "too many steps: {max_steps} steps taken, stopped at t = {t}; the problem is stiff \
+         for {method} (its step, h = {h:e} s, is held at the method's stability bound): an \
+         implicit method takes steps set by the accuracy instead"
+    )]
+    Stiff {
+        /// Time reached.
+        t: f64,
+        /// The last step.
+        h: f64,
+        /// The limit that was hit.
+        max_steps: usize,
+        /// The explicit method.
+        method: &'static str,
+    },
     /// The state or its derivative became NaN or infinite.
     #[error("non-finite state at t = {t} (component {component})")]
     NonFinite {
@@ -118,6 +136,7 @@ impl SolverError {
         match self {
             Self::StepSizeUnderflow { t, .. }
             | Self::TooManySteps { t, .. }
+            | Self::Stiff { t, .. }
             | Self::NonFinite { t, .. }
             | Self::NonlinearConvergence { t, .. }
             | Self::LinearSolve { t, .. }
