@@ -180,7 +180,9 @@ fn a_run_failing_at_its_start_reports_its_cause() {
         "/cases/typical-section.toml"
     ))
     .expect("case")
-    .replace("speed = 50.0", "speed = 1e300");
+    // Valid (1/2 rho U^2 is finite), but the wake panels it sheds in one step are
+    // 1e150 m long: the influence matrix overflows.
+    .replace("speed = 50.0", "speed = 1e150");
     let case = dir.join("fast.toml");
     std::fs::write(&case, text).expect("write case");
     let out = dir.join("fast.h5");

@@ -116,7 +116,8 @@ fn failed_coupled_run_keeps_a_valid_file() {
 }
 
 /// An interrupt request stops the run after the current step: status
-/// `interrupted`, the records so far in the file.
+/// `interrupted`. Requested before the start, it stops the wake's spin-up after its
+/// first step, before the record at t = 0: the file opens with no records.
 #[test]
 fn interrupted_run_says_so() {
     let text = case_text("paper-wing-gust");
@@ -131,7 +132,7 @@ fn interrupted_run_says_so() {
     assert_eq!(e.stop.exit_code(), 130, "{}", e.stop);
     let f = hdf5::File::open(&path).expect("a valid file");
     assert_eq!(status(&f).0, "interrupted");
-    assert_eq!(f.dataset("time").expect("time").shape()[0], 1);
+    assert_eq!(f.dataset("time").expect("time").shape()[0], 0);
 }
 
 /// `/structure/tip` of a `[system]` case is the last body's outboard point, not a

@@ -78,7 +78,11 @@ fn wait(child: &mut Child, limit: Duration) -> (ExitStatus, Duration) {
 fn wait_for_records(path: &Path, limit: Duration) {
     let t0 = Instant::now();
     while try_status(path).map_or(true, |(_, n)| n == 0) {
-        assert!(t0.elapsed() < limit, "{} not written within {limit:?}", path.display());
+        assert!(
+            t0.elapsed() < limit,
+            "{} not written within {limit:?}",
+            path.display()
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
 }

@@ -77,7 +77,12 @@ fn shortened(mut v: Value) -> Value {
 
 /// Every path to a leaf (a number, string or boolean; the first element of an
 /// array) and to a table, as key lists.
-fn paths(v: &Value, prefix: &mut Vec<String>, leaves: &mut Vec<Vec<String>>, tables: &mut Vec<Vec<String>>) {
+fn paths(
+    v: &Value,
+    prefix: &mut Vec<String>,
+    leaves: &mut Vec<Vec<String>>,
+    tables: &mut Vec<Vec<String>>,
+) {
     match v {
         Value::Table(t) => {
             tables.push(prefix.clone());
@@ -169,13 +174,20 @@ fn variants(case: &str, original: &str) -> Vec<Variant> {
     let n = base_text.len();
     let lines: Vec<&str> = base_text.lines().collect();
     for k in 1..=4 {
-        let cut = (n * k / 5..n).find(|&i| base_text.is_char_boundary(i)).unwrap_or(n);
+        let cut = (n * k / 5..n)
+            .find(|&i| base_text.is_char_boundary(i))
+            .unwrap_or(n);
         out.push(Variant {
             name: format!("{case}: cut at byte {cut}"),
             text: base_text[..cut].to_string(),
         });
         let line = lines.len() * k / 5;
-        let without: Vec<&str> = lines.iter().enumerate().filter(|(i, _)| *i != line).map(|(_, l)| *l).collect();
+        let without: Vec<&str> = lines
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| *i != line)
+            .map(|(_, l)| *l)
+            .collect();
         out.push(Variant {
             name: format!("{case}: line {line} lost"),
             text: without.join("\n"),
@@ -188,7 +200,13 @@ fn variants(case: &str, original: &str) -> Vec<Variant> {
         });
         let garbled: String = base_text
             .char_indices()
-            .map(|(i, c)| if i == cut.saturating_sub(1) { '\u{1}' } else { c })
+            .map(|(i, c)| {
+                if i == cut.saturating_sub(1) {
+                    '\u{1}'
+                } else {
+                    c
+                }
+            })
             .collect();
         out.push(Variant {
             name: format!("{case}: byte {} garbled", cut.saturating_sub(1)),
@@ -327,7 +345,9 @@ fn try_variant(v: &Variant, dir: &Path, k: usize, tally: &Mutex<Tally>) {
                         .and_then(|a| a.read_scalar::<hdf5::types::VarLenUnicode>())
                         .map(|s| s.as_str().to_string());
                     // Aero-only files carry no status: they are written once, at the end.
-                    completed = status.as_deref().map_or(run.code == Some(0), |s| s == "completed");
+                    completed = status
+                        .as_deref()
+                        .map_or(run.code == Some(0), |s| s == "completed");
                     if completed != (run.code == Some(0)) {
                         defects.push(format!("status {status:?} but exit code {:?}", run.code));
                     }

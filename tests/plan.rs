@@ -63,8 +63,9 @@ impl Sink for FirstStep {
         self.0 += 1;
         Ok(())
     }
+    /// After the first record (the spin-up of a coupled case runs to its end).
     fn stop_requested(&self) -> bool {
-        true
+        self.0 >= 1
     }
 }
 

@@ -158,6 +158,11 @@ fn two_surfaces_and_an_empty_wake() {
     for g in &mut h.gamma {
         g.extend_from_slice(&[1.0, 2.0, 3.0]);
     }
+    // A strip per spanwise panel of each surface.
+    for s in &mut h.strips {
+        let more: Vec<_> = s[..3].to_vec();
+        s.extend(more);
+    }
     let mut wake = Vec::new();
     for (m, w) in h.wake.iter().enumerate() {
         wake.push(w.clone());

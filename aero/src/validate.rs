@@ -39,6 +39,7 @@ impl AeroConfig {
         check_surface(&self.surface)?;
         check_pos("flow.speed", self.flow.speed)?;
         check_pos("flow.density", self.flow.density)?;
+        check_dynamic_pressure(self.flow.speed, self.flow.density)?;
         check_motion(&self.motion)?;
         if let Some(g) = &self.ground {
             check_pos("ground.height", g.height)?;
@@ -75,6 +76,22 @@ impl AeroConfig {
             }
         }
         Ok(())
+    }
+}
+
+/// The load coefficients divide by the dynamic pressure: it must be a normal
+/// positive number, not one that underflows to zero or overflows (a speed of
+/// 1e-300 m/s or 1e200 m/s passes the range checks of speed and density alone).
+fn check_dynamic_pressure(speed: f64, density: f64) -> Result<(), AeroError> {
+    let q = 0.5 * density * speed * speed;
+    if q.is_normal() {
+        Ok(())
+    } else {
+        Err(AeroError::invalid(
+            "flow.speed",
+            speed,
+            &format!("a speed whose dynamic pressure 1/2 rho U^2 (rho = {density}) is a finite number > 0"),
+        ))
     }
 }
 

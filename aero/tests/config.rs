@@ -125,6 +125,9 @@ fn bad_values_are_rejected_naming_the_field() {
             Box::new(|c| c.surface.pitch_axis = 1.5),
         ),
         ("flow.speed", Box::new(|c| c.flow.speed = 0.0)),
+        // 1/2 rho U^2 underflows to 0 or overflows: the coefficients would be inf.
+        ("flow.speed", Box::new(|c| c.flow.speed = 1e-300)),
+        ("flow.speed", Box::new(|c| c.flow.speed = 1e200)),
         ("flow.density", Box::new(|c| c.flow.density = -1.0)),
         ("time.dt", Box::new(|c| c.time.dt = Some(0.0))),
         ("time.dt", Box::new(|c| c.time.dt = Some(-0.01))),

@@ -170,6 +170,20 @@ fn structure_kind(mut case: Case) -> Result<PlanKind, CaseError> {
         *dt = Some(wingdyn_aero::time_grid(a).1);
     }
     let (model, _) = case.model()?;
+    if model.nq() <= model.nc() && model.drives.is_empty() {
+        // Every body welded to the ground (or to a welded body): no coordinate is
+        // free and none is driven.
+        return Err(ModelError::invalid(
+            "system.joints",
+            format!(
+                "{} natural coordinates held by {} constraints",
+                model.nq(),
+                model.nc()
+            ),
+            "a system with a degree of freedom or a drive (every body is welded: nothing moves)",
+        )
+        .into());
+    }
     let b = case.solver.backend;
     if !b.available() {
         return Err(ModelError::invalid(

@@ -49,6 +49,7 @@ pub(crate) fn compare(
     if let Some((path, force)) = &output {
         super::check_output(path, case_path, *force)?;
     }
+    let force = output.as_ref().is_some_and(|(_, f)| *f);
     let output = output.map(|(p, _)| p);
     for (field, v) in [
         ("--rtol", rtol),
@@ -78,8 +79,11 @@ pub(crate) fn compare(
         .filter(|(f, b)| sensible(f, b))
         .collect();
     // Drawn only when stderr is a terminal.
-    let bar = ProgressBar::with_draw_target(Some(pairs.len() as u64 + 1), ProgressDrawTarget::stderr());
-    if let Ok(style) = ProgressStyle::with_template("run {pos}/{len} {bar:20} {msg}, wall {elapsed_precise}") {
+    let bar =
+        ProgressBar::with_draw_target(Some(pairs.len() as u64 + 1), ProgressDrawTarget::stderr());
+    if let Ok(style) =
+        ProgressStyle::with_template("run {pos}/{len} {bar:20} {msg}, wall {elapsed_precise}")
+    {
         bar.set_style(style);
     }
     let mut watch = Bar {
@@ -110,8 +114,9 @@ pub(crate) fn compare(
     }
     if let Some(path) = output {
         #[cfg(feature = "hdf5")]
-        wingdyn::io::writer::write_compare(&path, &plan.text, &rows)
-            .map_err(|e| format!("cannot write {path}: {e}"))?;
+        wingdyn::io::partial::write_whole(std::path::Path::new(&path), force, |written| {
+            wingdyn::io::writer::write_compare(written, &plan.text, &rows)
+        })?;
         #[cfg(not(feature = "hdf5"))]
         return Err(format!("cannot write {path}: built without the hdf5 feature").into());
     }

@@ -15,6 +15,7 @@ pub(crate) fn modes(
     if let Some((path, force)) = &output {
         super::check_output(path, case_path, *force)?;
     }
+    let force = output.as_ref().is_some_and(|(_, f)| *f);
     let output = output.map(|(p, _)| p);
     let Some(structure) = plan.structure() else {
         return Err("an aerodynamics-only case has no structure to take modes of".into());
@@ -59,16 +60,19 @@ pub(crate) fn modes(
     if let Some(path) = output {
         #[cfg(feature = "hdf5")]
         {
-            let mut w = wingdyn::io::writer::H5Writer::create(
-                &path,
-                &plan.text,
-                &[("name", plan.name.clone())],
-                dims.0,
-                dims.1,
-                1,
-            )?;
-            w.write_modes(&md)?;
-            w.finish("completed", "modes only", None)?;
+            let target = std::path::Path::new(&path);
+            wingdyn::io::partial::write_whole(target, force, |written| {
+                let mut w = wingdyn::io::writer::H5Writer::create(
+                    written,
+                    &plan.text,
+                    &[("name", plan.name.clone())],
+                    dims.0,
+                    dims.1,
+                    1,
+                )?;
+                w.write_modes(&md)?;
+                w.finish("completed", "modes only", None)
+            })?;
         }
         #[cfg(not(feature = "hdf5"))]
         {

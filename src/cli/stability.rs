@@ -116,7 +116,7 @@ pub(crate) fn stability(case_path: &str, args: &StabilityArgs) -> Result<(), Fai
         }
     }
     if let Some(path) = &args.output {
-        write_file(path, &text, &done)?;
+        write_file(path, args.force, &text, &done)?;
     }
     if let Some(path) = &args.plot {
         draw(path, &done)?;
@@ -291,7 +291,7 @@ fn json(done: &[Done]) -> serde_json::Value {
 }
 
 #[cfg(feature = "hdf5")]
-fn write_file(path: &str, text: &str, done: &[Done]) -> Result<(), Failure> {
+fn write_file(path: &str, force: bool, text: &str, done: &[Done]) -> Result<(), Failure> {
     use wingdyn::io::stability_file::{write_stability, SweepOutput};
     let outs: Vec<SweepOutput> = done
         .iter()
@@ -302,12 +302,14 @@ fn write_file(path: &str, text: &str, done: &[Done]) -> Result<(), Failure> {
             model: d.models.get(0),
         })
         .collect();
-    write_stability(path, text, &outs)
-        .map_err(|e| Failure::from(format!("cannot write {path}: {e}")))
+    wingdyn::io::partial::write_whole(std::path::Path::new(path), force, |written| {
+        write_stability(written, text, &outs)
+    })?;
+    Ok(())
 }
 
 #[cfg(not(feature = "hdf5"))]
-fn write_file(path: &str, _text: &str, _done: &[Done]) -> Result<(), Failure> {
+fn write_file(path: &str, _force: bool, _text: &str, _done: &[Done]) -> Result<(), Failure> {
     Err(format!("cannot write {path}: built without the hdf5 feature").into())
 }
 

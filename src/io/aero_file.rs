@@ -38,8 +38,11 @@ const SCALARS: [&str; 10] = [
     "pitching_moment",
 ];
 
+/// What one strip series reads off a strip.
+type StripValue = fn(&StripLoads) -> f64;
+
 /// The strip series under `/aero/strips`.
-const STRIPS: [(&str, fn(&StripLoads) -> f64); 5] = [
+const STRIPS: [(&str, StripValue); 5] = [
     ("y", |s| s.y),
     ("lift", |s| s.lift),
     ("induced_drag", |s| s.induced_drag),

@@ -97,6 +97,28 @@ impl PartialFile {
     }
 }
 
+/// Write a file made in one go (`modes -o`, `compare -o`, `stability -o`) through
+/// its `.partial` file: `target` appears only complete, and a write that fails or is
+/// cut short leaves `target` as it was. `write` gets the path to write.
+pub fn write_whole(
+    target: &Path,
+    replace_stale: bool,
+    write: impl FnOnce(&str) -> hdf5::Result<()>,
+) -> Result<(), OutputError> {
+    let partial = PartialFile::claim(target, replace_stale)?;
+    let written = write(&partial.path().to_string_lossy());
+    match written {
+        Ok(()) => partial.publish(),
+        Err(e) => {
+            let _ = std::fs::remove_file(partial.path());
+            Err(OutputError {
+                path: target.display().to_string(),
+                message: super::writer::h5_message(&e),
+            })
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -116,7 +138,10 @@ mod tests {
         let first = PartialFile::claim(&target, false).expect("first claim");
         std::fs::write(first.path(), b"first run").expect("write");
         let second = PartialFile::claim(&target, true).expect_err("second claim");
-        assert!(second.message.contains("another run is writing"), "{second}");
+        assert!(
+            second.message.contains("another run is writing"),
+            "{second}"
+        );
         assert_eq!(std::fs::read(first.path()).expect("read"), b"first run");
         first.publish().expect("publish");
         assert_eq!(std::fs::read(&target).expect("read"), b"first run");

@@ -6,7 +6,6 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use super::aero_file::AeroWriter;
 use super::partial::PartialFile;
 use super::writer::{h5_message, set_num_attr, set_text_attr, H5Writer};
@@ -14,6 +13,7 @@ use crate::case::{Plan, PlanKind, PrescribedPlan, StructurePlan};
 use crate::formulation::modes::ModalProjection;
 use crate::formulation::JointCoordinates;
 use crate::run::{run, run_prescribed, Ended, Sink, StopReason};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 /// How to run.
 #[derive(Debug, Clone, Default)]

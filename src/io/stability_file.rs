@@ -28,7 +28,7 @@ fn err(e: impl std::fmt::Display) -> hdf5::Error {
 /// Write `sweeps` to a new file at `path`: into `/stability` when there is one, into
 /// `/stability/sweep_<k>` (k = 0, 1, ...) each otherwise.
 pub fn write_stability(path: &str, case_text: &str, sweeps: &[SweepOutput]) -> hdf5::Result<()> {
-    let file = File::create(path)?;
+    let file = super::writer::create_file(path)?;
     let case = file.create_group("case")?;
     set_text_attr(&case, "toml", case_text)?;
     let top = file.create_group("stability")?;

@@ -256,16 +256,19 @@ impl H5Writer {
             &[nq],
             Box::new(|r, _, o| o.extend_from_slice(&r.qd)),
         )?;
-        w.add(
-            "structure/joint_angles",
-            &[ndof],
-            Box::new(|r, _, o| o.extend_from_slice(&r.angles)),
-        )?;
-        w.add(
-            "structure/joint_rates",
-            &[ndof],
-            Box::new(|r, _, o| o.extend_from_slice(&r.rates)),
-        )?;
+        // A system of free bodies has natural coordinates but no joint coordinates.
+        if ndof > 0 {
+            w.add(
+                "structure/joint_angles",
+                &[ndof],
+                Box::new(|r, _, o| o.extend_from_slice(&r.angles)),
+            )?;
+            w.add(
+                "structure/joint_rates",
+                &[ndof],
+                Box::new(|r, _, o| o.extend_from_slice(&r.rates)),
+            )?;
+        }
         w.add("structure/constraint_position", &[], scalar(|r| r.phi_norm))?;
         w.add(
             "structure/constraint_velocity",
@@ -580,7 +583,7 @@ pub(crate) fn h5_message(e: &hdf5::Error) -> String {
         .and_then(|(_, rest)| rest.split_once('\''))
         .map(|(reason, _)| reason);
     match os_reason {
-        Some(reason) => format!("write failed: {reason}"),
+        Some(reason) => reason.to_string(),
         None => full.split_whitespace().collect::<Vec<_>>().join(" "),
     }
 }
@@ -605,17 +608,9 @@ pub fn write_compare(
     case_text: &str,
     rows: &[crate::analysis::compare::CompareRow],
 ) -> hdf5::Result<()> {
-    let file = match File::open_rw(path) {
-        Ok(f) => f,
-        Err(_) => File::create(path)?,
-    };
-    if file.group("case").is_err() {
-        let case = file.create_group("case")?;
-        set_text_attr(&case, "toml", case_text)?;
-    }
-    if file.link_exists("compare") {
-        file.unlink("compare")?;
-    }
+    let file = create_file(path)?;
+    let case = file.create_group("case")?;
+    set_text_attr(&case, "toml", case_text)?;
     let g = file.create_group("compare")?;
     let join = |f: &dyn Fn(&crate::analysis::compare::CompareRow) -> String| {
         rows.iter().map(f).collect::<Vec<_>>().join(",")

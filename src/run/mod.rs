@@ -84,10 +84,11 @@ pub fn run_problem<P: Structural, M: Method>(
     sink: &mut dyn Sink,
 ) -> Ended {
     let start = Instant::now();
-    let stepper = match method.init(problem, t0, y0) {
+    let mut stepper = match method.init(problem, t0, y0) {
         Ok(s) => s,
         Err(e) => return e.into(),
     };
+    stepper.set_horizon(t_out.last().copied().unwrap_or(t0));
     let breaks = stepper.problem().model().breaks();
     let schedule = Schedule {
         times: increasing(t0, t_out),
@@ -145,10 +146,11 @@ pub fn run_coupled_problem<P: Structural, M: Method>(
     sink: &mut dyn Sink,
 ) -> Ended {
     let start = Instant::now();
-    let stepper = match method.init(problem, 0.0, y0) {
+    let mut stepper = match method.init(problem, 0.0, y0) {
         Ok(s) => s,
         Err(e) => return e.into(),
     };
+    stepper.set_horizon(t_end);
     let breaks = stepper.problem().model().breaks();
     let schedule = Schedule {
         times: (1..=aero.steps)

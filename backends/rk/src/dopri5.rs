@@ -65,6 +65,19 @@ const STIFF_TEST_EVERY: usize = 1000;
 /// reset the count.
 const STIFF_FIRINGS: usize = 15;
 const STIFF_QUIET: usize = 6;
+/// The run stops early when, at the mean step of the last [`STIFF_TEST_EVERY`]
+/// accepted steps, its end lies more than this many times the steps left of the
+/// budget ahead. The margin is wide because a window in a transient (a restart, a
+/// load step) has steps far shorter than the run's typical one.
+const OUT_OF_REACH_MARGIN: f64 = 100.0;
+/// ... or beyond the steps left (without the margin) in this many consecutive
+/// windows: no transient of a structural run lasts ten thousand steps.
+const OUT_OF_REACH_WINDOWS: usize = 10;
+/// On a stiff problem, the most steps the run's end may lie ahead at the current
+/// (stability-bound) step: beyond it the run stops with [`SolverError::Stiff`] at
+/// once rather than spend minutes to hours on work an implicit method does in a
+/// fraction of the steps. 1e6 Dopri5 steps of a 16-body wing take about a minute.
+const STIFF_STEPS_AHEAD: f64 = 1e6;
 
 /// Dormand-Prince 5(4) with adaptive steps.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -130,6 +143,9 @@ pub struct Dopri5Stepper<P> {
     /// stiffness test.
     y_stage6: Vec<f64>,
     stiffness: StiffnessTest,
+    /// Where the run ends ([`Stepper::set_horizon`]); infinite when not told.
+    horizon: f64,
+    pace: Pace,
     stats: Stats,
 }
 
@@ -140,6 +156,31 @@ struct StiffnessTest {
     quiet: usize,
     /// Whether the count ever reached [`STIFF_FIRINGS`].
     stiff: bool,
+}
+
+/// The mean accepted step over windows of [`STIFF_TEST_EVERY`] steps.
+#[derive(Debug, Default, Clone, Copy)]
+struct Pace {
+    sum_h: f64,
+    count: usize,
+    /// The mean of the last full window; `None` before the first.
+    mean_h: Option<f64>,
+    /// Consecutive windows whose mean step puts the horizon beyond the budget.
+    beyond: usize,
+}
+
+impl Pace {
+    /// Count an accepted step; `true` when it closes a window.
+    fn accepted(&mut self, h: f64) -> bool {
+        self.sum_h += h;
+        self.count += 1;
+        if self.count < STIFF_TEST_EVERY {
+            return false;
+        }
+        self.mean_h = Some(self.sum_h / self.count as f64);
+        (self.sum_h, self.count) = (0.0, 0);
+        true
+    }
 }
 
 impl StiffnessTest {
@@ -225,6 +266,8 @@ impl Method for Dopri5 {
             cont: [z(), z(), z(), z(), z()],
             y_stage6: z(),
             stiffness: StiffnessTest::default(),
+            horizon: f64::INFINITY,
+            pace: Pace::default(),
             stats: Stats {
                 rhs_evals: 1,
                 ..Stats::default()
@@ -251,18 +294,49 @@ impl<P: Problem> Dopri5Stepper<P> {
         }
     }
 
+    /// The run cannot reach its horizon: the stiffness test fires and, at the current
+    /// step, the horizon lies beyond what is left of the budget or more than
+    /// [`STIFF_STEPS_AHEAD`] steps ahead; or, at the recent mean step, it lies far
+    /// beyond the budget ([`OUT_OF_REACH_MARGIN`]).
+    fn out_of_reach(&self) -> Option<SolverError> {
+        if !self.horizon.is_finite() {
+            return None;
+        }
+        let left = self.opts.max_steps.saturating_sub(self.stats.steps) as f64;
+        let to_go = self.horizon - self.t;
+        if self.stiffness.firings >= STIFF_FIRINGS && to_go / self.h > left.min(STIFF_STEPS_AHEAD) {
+            return Some(self.stiff_error());
+        }
+        let mean_h = self.pace.mean_h?;
+        let ahead = to_go / mean_h;
+        let far = ahead > OUT_OF_REACH_MARGIN * left;
+        (far || self.pace.beyond >= OUT_OF_REACH_WINDOWS).then_some(SolverError::EndOutOfReach {
+            t: self.t,
+            mean_h,
+            ahead,
+            max_steps: self.opts.max_steps,
+        })
+    }
+
+    fn stiff_error(&self) -> SolverError {
+        SolverError::Stiff {
+            t: self.t,
+            h: self.h_last,
+            max_steps: self.opts.max_steps,
+            method: "dopri5",
+        }
+    }
+
     /// The step budget is spent: say whether stiffness is why.
     fn out_of_steps(&self) -> SolverError {
         let max_steps = self.opts.max_steps;
         if self.stiffness.stiff {
-            SolverError::Stiff {
-                t: self.t,
-                h: self.h_last,
-                max_steps,
-                method: "dopri5",
-            }
+            self.stiff_error()
         } else {
-            SolverError::TooManySteps { t: self.t, max_steps }
+            SolverError::TooManySteps {
+                t: self.t,
+                max_steps,
+            }
         }
     }
 
@@ -397,6 +471,18 @@ impl<P: Problem> Dopri5Stepper<P> {
         self.h_last = t_new - self.t;
         self.t = t_new;
         self.stats.steps += 1;
+        if self.pace.accepted(self.h_last) {
+            let left = self.opts.max_steps.saturating_sub(self.stats.steps) as f64;
+            let ahead = self
+                .pace
+                .mean_h
+                .map_or(0.0, |h| (self.horizon - self.t) / h);
+            self.pace.beyond = if ahead > left {
+                self.pace.beyond + 1
+            } else {
+                0
+            };
+        }
     }
 }
 
@@ -422,6 +508,9 @@ impl<P: Problem> Stepper<P> for Dopri5Stepper<P> {
         loop {
             if self.stats.steps >= self.opts.max_steps {
                 return Err(self.out_of_steps());
+            }
+            if let Some(e) = self.out_of_reach() {
+                return Err(e);
             }
             let mut h = self.h.min(self.opts.h_max);
             let last = h >= remaining * (1.0 - STOP_SLACK);
@@ -514,6 +603,10 @@ impl<P: Problem> Stepper<P> for Dopri5Stepper<P> {
     fn set_state(&mut self, y: &[f64]) -> Result<(), SolverError> {
         replace_state(self.t, &mut self.y, y)?;
         self.restart()
+    }
+
+    fn set_horizon(&mut self, t_end: f64) {
+        self.horizon = t_end;
     }
 
     /// The first stage of the next step (FSAL) from the new inputs; the step size

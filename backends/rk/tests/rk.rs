@@ -477,7 +477,9 @@ fn dopri5_out_of_steps_on_a_stiff_problem_says_it_is_stiff() {
     let p = ProtheroRobinson { lambda: 1e6 };
     let err = solve(&m, p, 0.0, &[1.0], &[1.0], false).unwrap_err();
     match &err {
-        SolverError::Stiff { t, h, max_steps, .. } => {
+        SolverError::Stiff {
+            t, h, max_steps, ..
+        } => {
             assert_eq!(*max_steps, 20_000);
             // The step sits at the stability bound, within the controller's swing.
             assert!((1.0..5.0).contains(&(h * 1e6)), "h lambda = {}", h * 1e6);
@@ -487,7 +489,88 @@ fn dopri5_out_of_steps_on_a_stiff_problem_says_it_is_stiff() {
     }
     assert!(err.to_string().contains("implicit method"), "{err}");
     // The same problem, mildly stiff (lambda = 10), runs to the end within budget.
-    let sol = solve(&m, ProtheroRobinson { lambda: 10.0 }, 0.0, &[1.0], &[1.0], false)
-        .expect("non-stiff run");
+    let sol = solve(
+        &m,
+        ProtheroRobinson { lambda: 10.0 },
+        0.0,
+        &[1.0],
+        &[1.0],
+        false,
+    )
+    .expect("non-stiff run");
     assert!((sol.y.last().expect("state")[0] - 1f64.cos()).abs() < 1e-5);
+}
+
+/// Told where the run ends, Dopri5 gives up on the stiff problem as soon as the
+/// stiffness test has fired its 15 times (about 1000 steps in): at the stability
+/// bound (h = 3.3e-6 s) the 10 s run needs 3e6 steps, more than the 1e6 it allows a
+/// stiff run ahead, though within the default budget of 1e7. With lambda = 1e3 the
+/// step also sits at the bound but the end is 3000 steps ahead: it runs there.
+#[test]
+fn dopri5_told_the_horizon_stops_a_stiff_run_it_cannot_finish_early() {
+    let m = Dopri5::new(1e-6, 1e-8);
+    let mut s = m
+        .init(ProtheroRobinson { lambda: 1e6 }, 0.0, &[1.0])
+        .expect("init");
+    s.set_horizon(10.0);
+    match s.advance_to(10.0) {
+        Err(SolverError::Stiff { max_steps, .. }) => assert_eq!(max_steps, m.max_steps),
+        other => panic!("expected a stiffness error, got {other:?}"),
+    }
+    let steps = s.stats().steps;
+    assert!(steps < 2_000, "gave up after {steps} steps");
+
+    let mut s = m
+        .init(ProtheroRobinson { lambda: 1e3 }, 0.0, &[1.0])
+        .expect("init");
+    s.set_horizon(10.0);
+    s.advance_to(10.0).expect("3000 steps ahead");
+    assert!((s.y()[0] - 10f64.cos()).abs() < 1e-5);
+}
+
+/// x'' = -x with x(0) = 1 looks fast to no one, but with the horizon at 1e9 s the
+/// mean step of the first 1000 steps (about 0.1 s at rtol 1e-6) puts the end 1e10
+/// steps ahead, more than 100 times the budget: Dopri5 stops after that first
+/// window with EndOutOfReach, where without the horizon it would spend all 1e7.
+#[test]
+fn dopri5_stops_early_when_the_end_is_far_out_of_reach() {
+    struct Oscillator;
+    impl Problem for Oscillator {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn form(&self) -> Form {
+            Form::Explicit
+        }
+        fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+            f[0] = y[1];
+            f[1] = -y[0];
+            Ok(())
+        }
+    }
+    let m = Dopri5::new(1e-6, 1e-8);
+    let mut s = m.init(Oscillator, 0.0, &[1.0, 0.0]).expect("init");
+    s.set_horizon(1e9);
+    match s.advance_to(1e9) {
+        Err(SolverError::EndOutOfReach { ahead, mean_h, .. }) => {
+            assert!(ahead > 1e9, "ahead {ahead}");
+            assert!((0.01..1.0).contains(&mean_h), "mean h {mean_h}");
+        }
+        other => panic!("expected EndOutOfReach, got {other:?}"),
+    }
+    assert!(s.stats().steps <= 1_001, "{} steps", s.stats().steps);
+    // With the end 3e7 steps ahead (3 times a budget of 1e7, inside the margin of
+    // 100) it stops after ten windows of 1000 steps that agree.
+    let mut s = m.init(Oscillator, 0.0, &[1.0, 0.0]).expect("init");
+    s.set_horizon(3e6);
+    match s.advance_to(3e6) {
+        Err(SolverError::EndOutOfReach { .. }) => {}
+        other => panic!("expected EndOutOfReach, got {other:?}"),
+    }
+    let steps = s.stats().steps;
+    assert!((10_000..=11_000).contains(&steps), "{steps} steps");
+    // The same oscillator to t = 100 (about 1000 steps) is within reach.
+    let mut s = m.init(Oscillator, 0.0, &[1.0, 0.0]).expect("init");
+    s.set_horizon(100.0);
+    s.advance_to(100.0).expect("within reach");
 }

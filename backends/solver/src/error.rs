@@ -45,13 +45,33 @@ pub enum SolverError {
         /// The limit that was hit.
         max_steps: usize,
     },
-    /// The step budget was exhausted on a problem an explicit method finds stiff:
-    /// its step stayed at the method's stability bound (h |lambda| about 3.3 for
-    /// Dormand-Prince) instead of its accuracy bound.
+    /// At the method's recent steps the end of the run lies far beyond the step
+    /// budget: the run was stopped early instead of spending the budget in vain.
     #[error(
-        "too many steps: {max_steps} steps taken, stopped at t = {t}; the problem is stiff \
-         for {method} (its step, h = {h:e} s, is held at the method's stability bound): an \
-         implicit method takes steps set by the accuracy instead"
+        "stopped at t = {t}: at its recent steps (mean h = {mean_h:e} s) the end of the \
+         run is {ahead:.1e} steps away, far beyond the step budget (max_steps = \
+         {max_steps}); the motion is much faster than the run's length suggests (check \
+         loads, stiffnesses and units) or the tolerances are tighter than needed"
+    )]
+    EndOutOfReach {
+        /// Time reached.
+        t: f64,
+        /// Mean accepted step over the last window of steps.
+        mean_h: f64,
+        /// Steps to the end at that step.
+        ahead: f64,
+        /// The step budget.
+        max_steps: usize,
+    },
+    /// An explicit method finds the problem stiff (its step held at its stability
+    /// bound, h |lambda| about 3.3 for Dormand-Prince, instead of its accuracy bound),
+    /// and at that step the run would not end within the step budget: raised when
+    /// the budget is spent, or as soon as the end is known to be out of its reach.
+    #[error(
+        "stopped at t = {t}: the problem is stiff for {method} (its step, h = {h:e} s, \
+         is held at the method's stability bound), and at that step the run does not end \
+         within its step budget (max_steps = {max_steps}, at most 1e6 steps ahead once \
+         stiff); an implicit method takes steps set by the accuracy instead"
     )]
     Stiff {
         /// Time reached.
@@ -136,6 +156,7 @@ impl SolverError {
         match self {
             Self::StepSizeUnderflow { t, .. }
             | Self::TooManySteps { t, .. }
+            | Self::EndOutOfReach { t, .. }
             | Self::Stiff { t, .. }
             | Self::NonFinite { t, .. }
             | Self::NonlinearConvergence { t, .. }

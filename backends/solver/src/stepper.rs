@@ -60,6 +60,10 @@ pub trait Stepper<P> {
     /// coupled step, which repeat a step from its start. Counters keep running.
     fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError>;
 
+    /// The time the run ends. A method may use it to stop early, with a typed
+    /// error, a run it cannot finish within its step budget. By default unused.
+    fn set_horizon(&mut self, _t_end: f64) {}
+
     /// The inputs changed at the current time by an amount the step-size control can
     /// absorb (the next aero step's load): continue from the current state, keeping
     /// the step size and whatever history stays valid. By default a full
