@@ -108,6 +108,16 @@ fn status(path: &Path) -> (String, usize) {
     try_status(path).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// A long coupled run started on `dir/name.h5`, its first records written.
+fn running_coupled(name: &str) -> (PathBuf, String, Child) {
+    let d = dir(name);
+    let case = long_coupled(&d);
+    let out = d.join(format!("{name}.h5"));
+    let child = start_run(&case, &out, &["--t-end", "20"]);
+    wait_for_records(&partial(&out), Duration::from_secs(20));
+    (out, case, child)
+}
+
 /// SIGKILL at three moments of a coupled run (its first flush, and 0.7 s and 1.9 s
 /// later): each time, the `.partial` file it was
 /// writing opens, says `running`, and its lift history is as long as its times.
@@ -187,11 +197,7 @@ fn sigint_during_an_aero_only_run() {
 /// exit code 143.
 #[test]
 fn sigterm_ends_the_run_as_interrupted() {
-    let d = dir("term");
-    let case = long_coupled(&d);
-    let out = d.join("term.h5");
-    let mut child = start_run(&case, &out, &["--t-end", "20"]);
-    wait_for_records(&partial(&out), Duration::from_secs(20));
+    let (out, _, mut child) = running_coupled("term");
     signal(&child, "TERM");
     let (s, took) = wait(&mut child, Duration::from_secs(30));
     assert_eq!(s.code(), Some(143), "{s:?}");
@@ -204,11 +210,7 @@ fn sigterm_ends_the_run_as_interrupted() {
 /// A second SIGINT exits at once (130), and the file written so far still opens.
 #[test]
 fn a_second_sigint_exits_at_once() {
-    let d = dir("twice");
-    let case = long_coupled(&d);
-    let out = d.join("twice.h5");
-    let mut child = start_run(&case, &out, &["--t-end", "20"]);
-    wait_for_records(&partial(&out), Duration::from_secs(20));
+    let (out, _, mut child) = running_coupled("twice");
     signal(&child, "INT");
     signal(&child, "INT");
     let (s, took) = wait(&mut child, Duration::from_secs(30));
@@ -224,11 +226,7 @@ fn a_second_sigint_exits_at_once() {
 /// the first run's file is intact.
 #[test]
 fn a_second_writer_is_refused() {
-    let d = dir("second");
-    let case = long_coupled(&d);
-    let out = d.join("shared.h5");
-    let mut first = start_run(&case, &out, &["--t-end", "20"]);
-    wait_for_records(&partial(&out), Duration::from_secs(20));
+    let (out, case, mut first) = running_coupled("shared");
     let o = Command::new(env!("CARGO_BIN_EXE_wingdyn"))
         .args(["run", &case, "--quiet", "--force", "--t-end", "0.05", "-o"])
         .arg(&out)

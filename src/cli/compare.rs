@@ -118,7 +118,10 @@ pub(crate) fn compare(
             wingdyn::io::writer::write_compare(written, &plan.text, &rows)
         })?;
         #[cfg(not(feature = "hdf5"))]
-        return Err(format!("cannot write {path}: built without the hdf5 feature").into());
+        {
+            let _ = force;
+            return Err(format!("cannot write {path}: built without the hdf5 feature").into());
+        }
     }
     Ok(())
 }

@@ -76,7 +76,7 @@ pub(crate) fn modes(
         }
         #[cfg(not(feature = "hdf5"))]
         {
-            let _ = dims;
+            let _ = (dims, force);
             return Err(format!("cannot write {path}: built without the hdf5 feature").into());
         }
     }

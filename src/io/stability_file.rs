@@ -2,7 +2,7 @@
 //! the speeds, the roots of every branch (continuous and discrete eigenvalues,
 //! damping, frequency, eigenvectors in modal coordinates), the branches' correlation
 //! across speeds, the crossings and the reference state (docs/stability.md).
-use hdf5::{File, Group};
+use hdf5::Group;
 use ndarray::{Array2, Array3, Array4};
 
 use super::writer::{set_num_attr, set_text_attr};

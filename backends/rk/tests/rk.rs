@@ -534,22 +534,10 @@ fn dopri5_told_the_horizon_stops_a_stiff_run_it_cannot_finish_early() {
 /// window with EndOutOfReach, where without the horizon it would spend all 1e7.
 #[test]
 fn dopri5_stops_early_when_the_end_is_far_out_of_reach() {
-    struct Oscillator;
-    impl Problem for Oscillator {
-        fn dim(&self) -> usize {
-            2
-        }
-        fn form(&self) -> Form {
-            Form::Explicit
-        }
-        fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
-            f[0] = y[1];
-            f[1] = -y[0];
-            Ok(())
-        }
-    }
     let m = Dopri5::new(1e-6, 1e-8);
-    let mut s = m.init(Oscillator, 0.0, &[1.0, 0.0]).expect("init");
+    let mut s = m
+        .init(Oscillator { w: 1.0 }, 0.0, &[1.0, 0.0])
+        .expect("init");
     s.set_horizon(1e9);
     match s.advance_to(1e9) {
         Err(SolverError::EndOutOfReach { ahead, mean_h, .. }) => {
@@ -561,7 +549,9 @@ fn dopri5_stops_early_when_the_end_is_far_out_of_reach() {
     assert!(s.stats().steps <= 1_001, "{} steps", s.stats().steps);
     // With the end 3e7 steps ahead (3 times a budget of 1e7, inside the margin of
     // 100) it stops after ten windows of 1000 steps that agree.
-    let mut s = m.init(Oscillator, 0.0, &[1.0, 0.0]).expect("init");
+    let mut s = m
+        .init(Oscillator { w: 1.0 }, 0.0, &[1.0, 0.0])
+        .expect("init");
     s.set_horizon(3e6);
     match s.advance_to(3e6) {
         Err(SolverError::EndOutOfReach { .. }) => {}
@@ -570,7 +560,9 @@ fn dopri5_stops_early_when_the_end_is_far_out_of_reach() {
     let steps = s.stats().steps;
     assert!((10_000..=11_000).contains(&steps), "{steps} steps");
     // The same oscillator to t = 100 (about 1000 steps) is within reach.
-    let mut s = m.init(Oscillator, 0.0, &[1.0, 0.0]).expect("init");
+    let mut s = m
+        .init(Oscillator { w: 1.0 }, 0.0, &[1.0, 0.0])
+        .expect("init");
     s.set_horizon(100.0);
     s.advance_to(100.0).expect("within reach");
 }
