@@ -255,6 +255,7 @@ fn existing_output_needs_force_and_the_case_file_is_never_written() {
 
 /// A case without `[output]` writes beside the working directory under its own name
 /// (here an aerodynamics-only one), and `--backend rk4` says which step it takes.
+#[cfg(feature = "hdf5")]
 #[test]
 fn default_output_is_named_after_the_case_and_rk4_names_its_step() {
     let dir = std::env::temp_dir().join(format!("wingdyn-cli-default-{}", std::process::id()));

@@ -50,10 +50,11 @@ fn a_free_body_moves_as_the_same_body_on_a_rail_along_its_load() {
     let rail = "[[system.joints]]\nname = \"rail\"\nkind = \"prismatic\"\nparent = \
                 \"ground\"\nchild = \"block\"\npoint = \"centre\"\naxis = \"slide\"\n\n";
     let on_rail = run(&variant(rail, "joint-coordinates"));
-    for (formulation, backend) in [
-        ("index1", "{ kind = \"dopri5\", rtol = 1e-9, atol = 1e-11 }"),
-        ("index3", "{ kind = \"ida\", rtol = 1e-9, atol = 1e-11 }"),
-    ] {
+    #[allow(unused_mut)]
+    let mut pairs = vec![("index1", "{ kind = \"dopri5\", rtol = 1e-9, atol = 1e-11 }")];
+    #[cfg(feature = "ida")]
+    pairs.push(("index3", "{ kind = \"ida\", rtol = 1e-9, atol = 1e-11 }"));
+    for (formulation, backend) in pairs {
         let text = variant("", formulation).replace(
             "backend = { kind = \"dopri5\", rtol = 1e-9, atol = 1e-11 }",
             &format!("backend = {backend}"),

@@ -46,7 +46,11 @@ pub(crate) fn advance_structure<P: Structural, S: Stepper<P>>(
     }
     let mut y = stepper.y().to_vec();
     if stepper.problem_mut().project(t_next, &mut y) {
-        stepper.set_state(&y)?;
+        // The projection moves the state by its drift, far inside what the step-size
+        // control tolerates: the integrator goes on with its step size (a method that
+        // cannot keep it restarts) instead of starting from a first-step guess at
+        // every output.
+        stepper.rewind(t_next, &y)?;
     }
     Ok(())
 }
