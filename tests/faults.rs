@@ -22,6 +22,13 @@ fn bundled(name: &str) -> String {
     std::fs::read_to_string(p).expect("bundled case")
 }
 
+/// `text` with `from` replaced by `to`; `from` must be there (a test of a long run
+/// must not silently run the short bundled one).
+fn edited(text: &str, from: &str, to: &str) -> String {
+    assert!(text.contains(from), "the case has no `{from}`");
+    text.replace(from, to)
+}
+
 /// Write `text` as a case file in `dir`.
 fn case_file(dir: &Path, name: &str, text: &str) -> String {
     let p = dir.join(format!("{name}.toml"));
@@ -56,6 +63,17 @@ fn signal(child: &Child, sig: &str) {
         .status()
         .expect("kill");
     assert!(ok.success());
+}
+
+/// Send `signals` (in order) and wait for the run to exit with `code` within
+/// [`STOP_WITHIN`].
+fn stop_with(child: &mut Child, signals: &[&str], code: i32) {
+    for sig in signals {
+        signal(child, sig);
+    }
+    let (s, took) = wait(child, Duration::from_secs(30));
+    assert_eq!(s.code(), Some(code), "{s:?}");
+    assert!(took < STOP_WITHIN, "exited {took:?} after {signals:?}");
 }
 
 /// Wait for `child` to exit, at most `limit`; the status and how long it took.
@@ -160,17 +178,20 @@ fn sigkill_leaves_a_file_that_opens() {
 fn sigint_during_spin_up() {
     let d = dir("spin");
     // 20 000 spin-up steps of a fully free wake take minutes.
-    let text = bundled("paper-wing-heave-ground")
-        .replace("spin_up = 40", "spin_up = 20000")
-        .replace("freeze_after = 20", "freeze_after = 200");
+    let text = edited(
+        &edited(
+            &bundled("paper-wing-heave-ground"),
+            "spin_up = 40",
+            "spin_up = 20000",
+        ),
+        "freeze_after = 20",
+        "freeze_after = 200",
+    );
     let case = case_file(&d, "spin", &text);
     let out = d.join("spin.h5");
     let mut child = start_run(&case, &out, &[]);
     std::thread::sleep(Duration::from_millis(1500));
-    signal(&child, "INT");
-    let (s, took) = wait(&mut child, Duration::from_secs(30));
-    assert_eq!(s.code(), Some(130), "{s:?}");
-    assert!(took < STOP_WITHIN, "exited {took:?} after SIGINT");
+    stop_with(&mut child, &["INT"], 130);
     assert_eq!(status(&out), ("interrupted".to_string(), 0));
 }
 
@@ -179,15 +200,16 @@ fn sigint_during_spin_up() {
 #[test]
 fn sigint_during_an_aero_only_run() {
     let d = dir("aero");
-    let text = bundled("aero-ar4-impulsive").replace("steps = 160", "steps = 100000");
+    let text = edited(
+        &bundled("aero-ar4-impulsive"),
+        "steps = 160",
+        "steps = 100000",
+    );
     let case = case_file(&d, "aero", &text);
     let out = d.join("aero.h5");
     let mut child = start_run(&case, &out, &[]);
     std::thread::sleep(Duration::from_millis(1500));
-    signal(&child, "INT");
-    let (s, took) = wait(&mut child, Duration::from_secs(30));
-    assert_eq!(s.code(), Some(130), "{s:?}");
-    assert!(took < STOP_WITHIN, "exited {took:?} after SIGINT");
+    stop_with(&mut child, &["INT"], 130);
     let (st, n) = status(&out);
     assert_eq!(st, "interrupted");
     assert!(n > 1, "{n} records");
@@ -198,10 +220,7 @@ fn sigint_during_an_aero_only_run() {
 #[test]
 fn sigterm_ends_the_run_as_interrupted() {
     let (out, _, mut child) = running_coupled("term");
-    signal(&child, "TERM");
-    let (s, took) = wait(&mut child, Duration::from_secs(30));
-    assert_eq!(s.code(), Some(143), "{s:?}");
-    assert!(took < STOP_WITHIN, "exited {took:?} after SIGTERM");
+    stop_with(&mut child, &["TERM"], 143);
     let (st, n) = status(&out);
     assert_eq!(st, "interrupted");
     assert!(n >= 1);
@@ -211,11 +230,7 @@ fn sigterm_ends_the_run_as_interrupted() {
 #[test]
 fn a_second_sigint_exits_at_once() {
     let (out, _, mut child) = running_coupled("twice");
-    signal(&child, "INT");
-    signal(&child, "INT");
-    let (s, took) = wait(&mut child, Duration::from_secs(30));
-    assert_eq!(s.code(), Some(130), "{s:?}");
-    assert!(took < STOP_WITHIN, "exited {took:?} after two SIGINTs");
+    stop_with(&mut child, &["INT", "INT"], 130);
     // Either the first signal's clean end renamed it, or the second cut it short.
     let file = if out.exists() { out } else { partial(&out) };
     let (st, _) = status(&file);
@@ -238,9 +253,7 @@ fn a_second_writer_is_refused() {
     // An open reader while the first one runs: HDF5's own lock does not refuse it.
     let (st, _) = status(&partial(&out));
     assert_eq!(st, "running");
-    signal(&first, "INT");
-    let (s, _) = wait(&mut first, Duration::from_secs(30));
-    assert_eq!(s.code(), Some(130));
+    stop_with(&mut first, &["INT"], 130);
     let (st, n) = status(&out);
     assert_eq!(st, "interrupted");
     assert!(n >= 1);

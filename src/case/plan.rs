@@ -170,9 +170,11 @@ fn structure_kind(mut case: Case) -> Result<PlanKind, CaseError> {
         *dt = Some(wingdyn_aero::time_grid(a).1);
     }
     let (model, _) = case.model()?;
-    if model.nq() <= model.nc() && model.drives.is_empty() {
-        // Every body welded to the ground (or to a welded body): no coordinate is
-        // free and none is driven.
+    if model.ndof() == 0 && model.drives.is_empty() && model.nq() <= model.nc() {
+        // Only welds, and no free body (whose coordinates no weld holds): nothing
+        // is free and nothing driven. A loop of moving joints may count more
+        // constraint rows than coordinates (redundant rows) and still move: the
+        // joints' own freedoms decide, not the row count.
         return Err(ModelError::invalid(
             "system.joints",
             format!(

@@ -302,13 +302,14 @@ impl<P: Problem> Dopri5Stepper<P> {
         if !self.horizon.is_finite() {
             return None;
         }
-        let left = self.opts.max_steps.saturating_sub(self.stats.steps) as f64;
-        let to_go = self.horizon - self.t;
-        if self.stiffness.firings >= STIFF_FIRINGS && to_go / self.h > left.min(STIFF_STEPS_AHEAD) {
+        let left = self.steps_left();
+        if self.stiffness.firings >= STIFF_FIRINGS
+            && self.steps_to_go(self.h) > left.min(STIFF_STEPS_AHEAD)
+        {
             return Some(self.stiff_error());
         }
         let mean_h = self.pace.mean_h?;
-        let ahead = to_go / mean_h;
+        let ahead = self.steps_to_go(mean_h);
         let far = ahead > OUT_OF_REACH_MARGIN * left;
         (far || self.pace.beyond >= OUT_OF_REACH_WINDOWS).then_some(SolverError::EndOutOfReach {
             t: self.t,
@@ -316,6 +317,16 @@ impl<P: Problem> Dopri5Stepper<P> {
             ahead,
             max_steps: self.opts.max_steps,
         })
+    }
+
+    /// Steps of the budget not yet taken.
+    fn steps_left(&self) -> f64 {
+        self.opts.max_steps.saturating_sub(self.stats.steps) as f64
+    }
+
+    /// Steps from here to the horizon at the step `h`.
+    fn steps_to_go(&self, h: f64) -> f64 {
+        (self.horizon - self.t) / h
     }
 
     fn stiff_error(&self) -> SolverError {
@@ -472,16 +483,11 @@ impl<P: Problem> Dopri5Stepper<P> {
         self.t = t_new;
         self.stats.steps += 1;
         if self.pace.accepted(self.h_last) {
-            let left = self.opts.max_steps.saturating_sub(self.stats.steps) as f64;
-            let ahead = self
+            let beyond = self
                 .pace
                 .mean_h
-                .map_or(0.0, |h| (self.horizon - self.t) / h);
-            self.pace.beyond = if ahead > left {
-                self.pace.beyond + 1
-            } else {
-                0
-            };
+                .is_some_and(|h| self.steps_to_go(h) > self.steps_left());
+            self.pace.beyond = if beyond { self.pace.beyond + 1 } else { 0 };
         }
     }
 }
