@@ -11,7 +11,9 @@
 //! * [`run`]: the one run loop and its step strategies;
 //! * [`analysis`]: modes, comparisons of formulations and backends, damping
 //!   identification, and the linear aeroelastic stability over speeds;
-//! * `io`: the HDF5 and XDMF files, runs into files, plots.
+//! * `io`: the HDF5 and XDMF files, runs into files, plots;
+//! * `sweep`: one case at many parameter points, locally or as a Slurm job array,
+//!   merged into one file.
 #![warn(missing_docs)]
 
 pub mod analysis;
@@ -22,6 +24,8 @@ pub mod formulation;
 pub mod io;
 pub mod model;
 pub mod run;
+#[cfg(feature = "hdf5")]
+pub mod sweep;
 pub mod system;
 
 pub use wingdyn_aero as aero;

@@ -18,6 +18,9 @@ pub struct AeroCase {
     pub description: String,
     /// The UVLM configuration.
     pub aero: AeroConfig,
+    /// What `wingdyn sweep` varies (docs/sweeps.md); read by the sweep, not by a run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<toml::Table>,
     /// Output file.
     #[serde(default)]
     pub output: OutputFileConfig,

@@ -48,6 +48,9 @@ pub struct Case {
     /// How structure and air are coupled (coupled cases).
     #[serde(default)]
     pub coupling: CouplingConfig,
+    /// What `wingdyn sweep` varies (docs/sweeps.md); read by the sweep, not by a run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<toml::Table>,
     /// What `wingdyn stability` sweeps (coupled cases; docs/stability.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stability: Option<StabilityConfig>,

@@ -24,6 +24,8 @@ mod plot;
 mod run;
 mod signals;
 mod stability;
+#[cfg(feature = "hdf5")]
+mod sweep;
 
 #[derive(Parser)]
 #[command(
@@ -214,6 +216,69 @@ enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Run a case at many points of its parameters (dotted paths of case fields),
+    /// on this machine's cores or as a Slurm job array, into one folder and one
+    /// merged file (docs/sweeps.md).
+    #[cfg(feature = "hdf5")]
+    Sweep {
+        /// Case file (TOML), or the folder of a sweep to resume.
+        case: String,
+        /// A parameter, PATH=FIRST:LAST:STEP or PATH=V1,V2,... (repeat; replaces the
+        /// case's [[sweep.parameter]] tables).
+        #[arg(long = "set", value_name = "PATH=VALUES")]
+        set: Vec<String>,
+        /// Pair the parameters' values instead of taking their product.
+        #[arg(long)]
+        zip: bool,
+        /// The sweep folder (default CASE-sweep).
+        #[arg(short, long)]
+        output: Option<String>,
+        /// Points at once (default: the cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Run this one point of the sweep folder CASE (what each local child and
+        /// each Slurm array task runs).
+        #[arg(long)]
+        point: Option<usize>,
+        /// Allow more than 1000 points.
+        #[arg(long)]
+        force: bool,
+        /// No summary and no progress bar.
+        #[arg(long)]
+        quiet: bool,
+        /// Write a Slurm job array (one point per task) and a merge job into
+        /// DIR/slurm instead of running here.
+        #[arg(long)]
+        slurm: bool,
+        /// With --slurm: submit them with sbatch.
+        #[arg(long, requires = "slurm")]
+        submit: bool,
+        /// With --slurm: the partition.
+        #[arg(long, requires = "slurm")]
+        partition: Option<String>,
+        /// With --slurm: the account.
+        #[arg(long, requires = "slurm")]
+        account: Option<String>,
+        /// With --slurm: the time limit per point (Slurm's format).
+        #[arg(long, requires = "slurm", default_value = "01:00:00")]
+        time: String,
+        /// With --slurm: memory per point in MB (default: the case's estimate).
+        #[arg(long, requires = "slurm")]
+        mem: Option<u64>,
+        /// With --slurm: at most this many points running at once.
+        #[arg(long, requires = "slurm")]
+        max_running: Option<usize>,
+    },
+    /// Merge the points of a sweep folder into one file (/sweep: parameters, status,
+    /// summaries, links to the points' files).
+    #[cfg(feature = "hdf5")]
+    Merge {
+        /// The sweep folder.
+        dir: String,
+        /// The merged file (default DIR/sweep.h5).
+        #[arg(short, long)]
+        output: Option<String>,
+    },
     /// Parse, validate and build a case's plan, and summarize it, without running.
     Check {
         /// Case file (TOML).
@@ -276,7 +341,12 @@ pub fn main() -> ExitCode {
     // inside faer costs more than it gains there.
     faer::set_global_parallelism(faer::Par::Seq);
     // `run` and `compare` stop themselves on a signal, keeping what they wrote.
-    let graceful = matches!(cli.command, Command::Run { .. } | Command::Compare { .. });
+    let graceful = match &cli.command {
+        Command::Run { .. } | Command::Compare { .. } => true,
+        #[cfg(feature = "hdf5")]
+        Command::Sweep { .. } => true,
+        _ => false,
+    };
     let interrupt = signals::Interrupt::install(graceful);
     let r = match cli.command {
         Command::Run {
@@ -322,6 +392,50 @@ pub fn main() -> ExitCode {
             output,
         } => plot::plot(&file, other, output),
         Command::Check { case } => check::check(&case),
+        #[cfg(feature = "hdf5")]
+        Command::Sweep {
+            case,
+            set,
+            zip,
+            output,
+            jobs,
+            point,
+            force,
+            quiet,
+            slurm,
+            submit,
+            partition,
+            account,
+            time,
+            mem,
+            max_running,
+        } => {
+            let slurm = slurm.then(|| wingdyn::sweep::slurm::SlurmOptions {
+                exe: std::env::current_exe().unwrap_or_else(|_| "wingdyn".into()),
+                partition,
+                account,
+                time,
+                mem_mb: mem,
+                max_running,
+            });
+            sweep::sweep(
+                sweep::SweepArgs {
+                    case,
+                    set,
+                    zip,
+                    output,
+                    jobs,
+                    point,
+                    force,
+                    quiet,
+                    slurm,
+                    submit,
+                },
+                &interrupt,
+            )
+        }
+        #[cfg(feature = "hdf5")]
+        Command::Merge { dir, output } => sweep::merge_command(&dir, output),
         Command::Stability {
             case,
             speed,

@@ -227,6 +227,9 @@ fn structure_writer(plan: &Plan, s: &StructurePlan, path: &str) -> hdf5::Result<
     if let Some(slot) = model.tip_slot() {
         w.add_tip(slot)?;
     }
+    if model.ndof() > 0 {
+        w.add_joint_loads(model)?;
+    }
     // Modes (and the modal amplitudes) are those of the joint-coordinate
     // linearization: an open tree without drives. A closed loop or a driven system
     // runs without them.

@@ -484,6 +484,17 @@ impl H5Writer {
         Ok(())
     }
 
+    /// `/structure/joint_loads` (n, joint coordinates): the load each joint
+    /// coordinate's spring and damper carries ([`crate::model::Model::joint_loads`]).
+    pub fn add_joint_loads(&mut self, model: &crate::model::Model) -> hdf5::Result<()> {
+        let model = model.clone();
+        self.add(
+            "structure/joint_loads",
+            &[model.ndof()],
+            Box::new(move |r, _, o| o.extend(model.joint_loads(&r.angles, &r.rates))),
+        )
+    }
+
     /// `/structure/drive_forces` (n, rows): the force of each drive row on its point
     /// along its axis (N), labelled `<drive>.<axis>` in the attribute `drive_labels`
     /// of `/structure`.

@@ -510,6 +510,20 @@ impl Model {
             .collect()
     }
 
+    /// The load each joint coordinate's spring and damper carries at joint
+    /// coordinates `angles` and rates `rates` (as [`Self::joint_angles`] orders them):
+    /// `k (theta - rest) + c theta'`, N m for a rotation, N for a translation. For a
+    /// wing chain the first joint's are the root bending moment and torsion.
+    pub fn joint_loads(&self, angles: &[f64], rates: &[f64]) -> Vec<f64> {
+        let springs = self.joints.iter().flat_map(|j| {
+            (0..j.coords.len()).map(move |a| (j.stiffness[a], j.damping[a], j.rest[a]))
+        });
+        springs
+            .zip(angles.iter().zip(rates))
+            .map(|((k, c, rest), (theta, rate))| k * (theta - rest) + c * rate)
+            .collect()
+    }
+
     /// Position of a material point of body `b` with shape weights `w`.
     pub fn point(&self, b: usize, w: &nalgebra::Vector4<f64>, q: &[f64]) -> Vector3<f64> {
         let slots = self.bodies[b].slots();
