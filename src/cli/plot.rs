@@ -9,7 +9,7 @@ pub(crate) fn plot(
 ) -> Result<(), Failure> {
     use std::path::{Path, PathBuf};
     let mut paths = vec![PathBuf::from(file)];
-    paths.extend(other.map(PathBuf::from));
+    paths.extend(other.clone().map(PathBuf::from));
     let dir = match output {
         Some(d) => PathBuf::from(d),
         None => Path::new(file)
@@ -22,7 +22,11 @@ pub(crate) fn plot(
     } else {
         dir
     };
-    let r = wingdyn::io::plot::plot_files(&paths, &dir)?;
+    let r = if other.is_none() && wingdyn::io::envelope_plot::is_sweep_file(&paths[0]) {
+        wingdyn::io::envelope_plot::plot_envelope(&paths[0], &dir)?
+    } else {
+        wingdyn::io::plot::plot_files(&paths, &dir)?
+    };
     for n in &r.notes {
         out!("note: {n}");
     }

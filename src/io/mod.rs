@@ -3,6 +3,8 @@
 //! time histories read back for analysis, and the stability analysis' file.
 pub mod aero_file;
 pub mod channels;
+#[cfg(feature = "plot")]
+pub mod envelope_plot;
 pub mod partial;
 #[cfg(feature = "plot")]
 pub mod plot;

@@ -67,7 +67,7 @@ const FONT_PATHS: &[&str] = &[
 ];
 
 /// Register a font as "sans-serif" once per process.
-fn register_font() -> Result<(), PlotError> {
+pub(super) fn register_font() -> Result<(), PlotError> {
     static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
     let r = DONE.get_or_init(|| {
         let mut tried: Vec<String> = Vec::new();
@@ -175,7 +175,7 @@ fn read_file(path: &Path, notes: &mut Vec<String>) -> Result<Histories, PlotErro
 }
 
 /// One line: legend label, x, y.
-type Line<'a> = (String, &'a [f64], &'a [f64]);
+pub(super) type Line<'a> = (String, &'a [f64], &'a [f64]);
 
 fn range(lines: &[Line], x: bool) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -266,7 +266,11 @@ fn draw_panel<DB: DrawingBackend>(
 }
 
 /// A PNG of one or more stacked panels: (caption, y description, lines) each.
-fn png(path: &Path, x_desc: &str, panels: &[(String, String, Vec<Line>)]) -> Result<(), PlotError> {
+pub(super) fn png(
+    path: &Path,
+    x_desc: &str,
+    panels: &[(String, String, Vec<Line>)],
+) -> Result<(), PlotError> {
     let err = |msg: String| PlotError::Draw {
         path: path.to_path_buf(),
         msg,
