@@ -38,8 +38,9 @@ pub mod validate;
 pub mod wake;
 
 pub use config::{
-    AeroConfig, CamberConfig, ChordConfig, CoreConfig, FlowConfig, GroundConfig, GustConfig,
-    LoadsConfig, MotionConfig, OutputConfig, Spacing, SurfaceConfig, TimeConfig, WakeConfig,
+    AeroConfig, CamberConfig, ChordConfig, CoreConfig, FlightProfile, FlowConfig, GroundConfig,
+    GustConfig, LoadsConfig, MotionConfig, OutputConfig, Spacing, SurfaceConfig, TimeConfig,
+    WakeConfig,
 };
 pub use error::AeroError;
 pub use geometry::{build_mesh, Mesh};

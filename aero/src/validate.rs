@@ -267,6 +267,34 @@ fn check_motion(motion: &MotionConfig) -> Result<(), AeroError> {
     Ok(())
 }
 
+/// F_g given, or the flight profile it follows from (not both).
+fn check_alleviation(
+    alleviation: Option<f64>,
+    profile: Option<&crate::config::FlightProfile>,
+) -> Result<(), AeroError> {
+    match (alleviation, profile) {
+        (Some(_), Some(_)) => Err(AeroError::invalid(
+            "gust.alleviation",
+            "given with gust.profile",
+            "one of them: F_g itself, or the flight profile it follows from",
+        )),
+        (Some(f), None) if !(f.is_finite() && f > 0.0 && f <= 1.0) => {
+            Err(AeroError::invalid("gust.alleviation", f, "in (0, 1]"))
+        }
+        (None, Some(p)) => {
+            check_pos("gust.profile.zmo", p.zmo)?;
+            check_pos("gust.profile.mtow", p.mtow)?;
+            for (field, m) in [("gust.profile.mlw", p.mlw), ("gust.profile.mzfw", p.mzfw)] {
+                if !(m.is_finite() && m > 0.0 && m <= p.mtow) {
+                    return Err(AeroError::invalid(field, m, "in (0, mtow] kg"));
+                }
+            }
+            Ok(())
+        }
+        _ => Ok(()),
+    }
+}
+
 /// The `[gust]` table; `u` is the free-stream speed, which bounds the amplitudes.
 fn check_gust(gust: &GustConfig, u: f64) -> Result<(), AeroError> {
     match gust {
@@ -279,6 +307,8 @@ fn check_gust(gust: &GustConfig, u: f64) -> Result<(), AeroError> {
             gradient,
             u_ref,
             alleviation,
+            altitude,
+            profile,
             x0,
             allow_any_gradient,
         } => {
@@ -291,14 +321,17 @@ fn check_gust(gust: &GustConfig, u: f64) -> Result<(), AeroError> {
                     "in [9, 107] m (CS-25.341) unless allow_any_gradient = true",
                 ));
             }
-            check_pos("gust.u_ref", *u_ref)?;
-            if !(alleviation.is_finite() && *alleviation > 0.0 && *alleviation <= 1.0) {
+            if let Some(u) = u_ref {
+                check_pos("gust.u_ref", *u)?;
+            }
+            if !(altitude.is_finite() && (0.0..=crate::gust::FT_60000).contains(altitude)) {
                 return Err(AeroError::invalid(
-                    "gust.alleviation",
-                    alleviation,
-                    "in (0, 1]",
+                    "gust.altitude",
+                    altitude,
+                    "in [0, 18288] m (CS-25.341(a)(5): up to 60000 ft)",
                 ));
             }
+            check_alleviation(*alleviation, profile.as_ref())?;
             check_range("gust.x0", *x0, f64::NEG_INFINITY, f64::INFINITY)?;
         }
         GustConfig::Sinusoidal {

@@ -165,8 +165,10 @@ fn bad_values_are_rejected_naming_the_field() {
             Box::new(|c| {
                 c.gust = GustConfig::OneMinusCosine {
                     gradient: 5.0,
-                    u_ref: 17.07,
-                    alleviation: 1.0,
+                    u_ref: Some(17.07),
+                    alleviation: Some(1.0),
+                    altitude: 0.0,
+                    profile: None,
                     x0: 0.0,
                     allow_any_gradient: false,
                 }
@@ -177,8 +179,10 @@ fn bad_values_are_rejected_naming_the_field() {
             Box::new(|c| {
                 c.gust = GustConfig::OneMinusCosine {
                     gradient: 120.0,
-                    u_ref: 17.07,
-                    alleviation: 1.0,
+                    u_ref: Some(17.07),
+                    alleviation: Some(1.0),
+                    altitude: 0.0,
+                    profile: None,
                     x0: 0.0,
                     allow_any_gradient: false,
                 }
@@ -189,8 +193,10 @@ fn bad_values_are_rejected_naming_the_field() {
             Box::new(|c| {
                 c.gust = GustConfig::OneMinusCosine {
                     gradient: 30.0,
-                    u_ref: 17.07,
-                    alleviation: 1.5,
+                    u_ref: Some(17.07),
+                    alleviation: Some(1.5),
+                    altitude: 0.0,
+                    profile: None,
                     x0: 0.0,
                     allow_any_gradient: false,
                 }
@@ -275,8 +281,10 @@ fn bad_values_are_rejected_naming_the_field() {
     let mut c = base.clone();
     c.gust = GustConfig::OneMinusCosine {
         gradient: 2.0,
-        u_ref: 17.07,
-        alleviation: 1.0,
+        u_ref: Some(17.07),
+        alleviation: Some(1.0),
+        altitude: 0.0,
+        profile: None,
         x0: 0.0,
         allow_any_gradient: true,
     };

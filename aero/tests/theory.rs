@@ -112,14 +112,16 @@ fn one_minus_cosine_gust_follows_cs25_341() {
     assert!((uds - 17.07 * 0.8 * (30.0f64 / 107.0).powf(1.0 / 6.0)).abs() < 1e-12);
     let g = GustConfig::OneMinusCosine {
         gradient: h,
-        u_ref: 17.07,
-        alleviation: 0.8,
+        u_ref: Some(17.07),
+        alleviation: Some(0.8),
+        altitude: 0.0,
+        profile: None,
         x0: -5.0,
         allow_any_gradient: false,
     };
     let u = 100.0;
     // Front at x = -5 + U t. At x = 0: s = U t - 5.
-    let at = |s: f64| gust_velocity(&g, u, 0.0, (s + 5.0) / u);
+    let at = |s: f64| gust_velocity(&g, (u, 1.225), 0.0, (s + 5.0) / u);
     assert_eq!(at(-0.1), 0.0);
     assert!(at(0.0).abs() < 1e-12);
     assert!((at(h) - uds).abs() < 1e-9 * uds);
@@ -130,8 +132,53 @@ fn one_minus_cosine_gust_follows_cs25_341() {
         amplitude: 2.0,
         x0: 1.0,
     };
-    assert_eq!(gust_velocity(&s, 10.0, 1.5, 0.0), 0.0);
-    assert_eq!(gust_velocity(&s, 10.0, 1.5, 0.06), 2.0);
+    assert_eq!(gust_velocity(&s, (10.0, 1.225), 1.5, 0.0), 0.0);
+    assert_eq!(gust_velocity(&s, (10.0, 1.225), 1.5, 0.06), 2.0);
+    // A true amplitude: the same at any density.
+    assert_eq!(gust_velocity(&s, (10.0, 0.4), 1.5, 0.06), 2.0);
+}
+
+/// U_ref with altitude and F_g from the flight profile, CS-25.341(a)(5)(i) and
+/// (a)(6), and the design velocity as an equivalent airspeed. The table's corners are
+/// exact (17.07 m/s at sea level, 13.41 at 15000 ft, 6.36 at 60000 ft, linear in
+/// between); F_g is checked against the formula evaluated by hand for an A320-like
+/// profile (Z_mo 11918 m, MTOW 78000, MLW 66000, MZFW 62500 kg): F_gz = 0.84360,
+/// R1 = 0.84615, R2 = 0.80128, F_gm = sqrt(R2 tan(pi R1 / 4)) = 0.79232, F_g(0) =
+/// 0.81796, and 1 at Z_mo. Round-off tolerances (the hand values to 5 digits).
+#[test]
+fn cs25_reference_velocity_and_alleviation_follow_altitude() {
+    use wingdyn_aero::gust::{flight_profile_alleviation, gust_velocity, reference_gust_velocity};
+    use wingdyn_aero::{FlightProfile, GustConfig};
+    assert!((reference_gust_velocity(0.0) - 17.07).abs() < 1e-12);
+    assert!((reference_gust_velocity(4572.0) - 13.41).abs() < 1e-12);
+    assert!((reference_gust_velocity(18288.0) - 6.36).abs() < 1e-12);
+    assert!((reference_gust_velocity(2286.0) - 0.5 * (17.07 + 13.41)).abs() < 1e-12);
+    let p = FlightProfile {
+        zmo: 11918.0,
+        mtow: 78000.0,
+        mlw: 66000.0,
+        mzfw: 62500.0,
+    };
+    assert!((flight_profile_alleviation(&p, 0.0) - 0.81796).abs() < 2e-5);
+    assert!((flight_profile_alleviation(&p, 11918.0) - 1.0).abs() < 1e-12);
+    assert!((flight_profile_alleviation(&p, 20000.0) - 1.0).abs() < 1e-12);
+    let at_altitude = |altitude: f64| GustConfig::OneMinusCosine {
+        gradient: 107.0,
+        u_ref: None,
+        alleviation: None,
+        altitude,
+        profile: Some(p),
+        x0: 0.0,
+        allow_any_gradient: false,
+    };
+    let g = at_altitude(4572.0);
+    let fg = flight_profile_alleviation(&p, 4572.0);
+    let eas = g.design_velocity().expect("1-cos");
+    assert!((eas - 13.41 * fg).abs() < 1e-12);
+    // At 4572 m (ISA density 0.7708 kg/m^3) the true gust is faster by sqrt(rho0/rho).
+    let (u, rho) = (150.0, 0.7708);
+    let peak = gust_velocity(&g, (u, rho), 0.0, 107.0 / u);
+    assert!((peak - eas * (1.225_f64 / rho).sqrt()).abs() < 1e-9 * peak);
 }
 
 /// The Hodges & Pierce section (Introduction to Structural Dynamics and

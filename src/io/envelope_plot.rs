@@ -9,6 +9,11 @@ use hdf5::types::VarLenUnicode;
 use super::plot::{png, register_font, Line, PlotError, PlotReport};
 use crate::sweep::merge::QUANTITIES;
 
+/// A line: its label, x and y.
+type OwnedLine = (String, Vec<f64>, Vec<f64>);
+/// A panel: its caption, unit and lines.
+type Panel = (String, String, Vec<OwnedLine>);
+
 /// One parameter's values over the points.
 enum Column {
     Numbers(Vec<f64>),
@@ -50,7 +55,9 @@ pub fn plot_envelope(path: &Path, out_dir: &Path) -> Result<PlotReport, PlotErro
         msg,
     };
     let f = hdf5::File::open(path).map_err(|e| err(e.to_string()))?;
-    let params = f.group("sweep/parameters").map_err(|e| err(e.to_string()))?;
+    let params = f
+        .group("sweep/parameters")
+        .map_err(|e| err(e.to_string()))?;
     let order = params
         .attr("order")
         .and_then(|a| a.read_scalar::<VarLenUnicode>())
@@ -106,11 +113,12 @@ pub fn plot_envelope(path: &Path, out_dir: &Path) -> Result<PlotReport, PlotErro
         ks.sort_by(|&a, &b| xs[a].total_cmp(&xs[b]));
     }
     let mut report = PlotReport::default();
-    // (caption, unit, [(line label, x, y)])
-    let mut series: Vec<(String, String, Vec<(String, Vec<f64>, Vec<f64>)>)> = Vec::new();
+    let mut series: Vec<Panel> = Vec::new();
     for (q, unit, _) in QUANTITIES {
         let Ok(g) = f.group(&format!("sweep/summary/{q}")) else {
-            report.notes.push(format!("{}: no {q} summary", path.display()));
+            report
+                .notes
+                .push(format!("{}: no {q} summary", path.display()));
             continue;
         };
         let read = |field: &str| g.dataset(field).and_then(|d| d.read_raw::<f64>());

@@ -14,6 +14,7 @@
 //! files are complete are kept), another sweep is refused.
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use toml::Value;
 
@@ -142,10 +143,13 @@ impl SweepFolder {
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_default(),
         };
-        let cases = combos
-            .iter()
+        // Each point's plan is built to validate it, on every core; the first
+        // invalid point in point order is the one reported.
+        let built: Vec<Result<PointCase, SweepError>> = combos
+            .par_iter()
             .map(|v| point_case(&base, &params, v, &config, &name))
-            .collect::<Result<Vec<_>, _>>()?;
+            .collect();
+        let cases = built.into_iter().collect::<Result<Vec<_>, _>>()?;
         let manifest = Manifest {
             case: input.case_path.to_string(),
             name,

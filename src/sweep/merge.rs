@@ -144,23 +144,30 @@ pub fn summarize(path: &Path, wing: bool) -> hdf5::Result<PointSummary> {
         .iter()
         .map(|h| h.as_ref().and_then(|v| Extremes::of(&times, v)))
         .collect();
-    let modal_peaks =
-        match f
-            .dataset("modal/amplitudes")
-            .and_then(|d| d.read_2d::<f64>())
-        {
-            Ok(a) => (0..a.ncols())
-                .map(|m| {
-                    let c = a.column(m);
-                    let (k, peak) = c.iter().map(|v| v.abs()).enumerate().fold(
-                        (0, f64::NAN),
-                        |best, (k, v)| if !(v <= best.1) { (k, v) } else { best },
-                    );
-                    (peak, times.get(k).copied().unwrap_or(f64::NAN))
-                })
-                .collect(),
-            Err(_) => Vec::new(),
-        };
+    let modal_peaks = match f
+        .dataset("modal/amplitudes")
+        .and_then(|d| d.read_2d::<f64>())
+    {
+        Ok(a) => (0..a.ncols())
+            .map(|m| {
+                let c = a.column(m);
+                let (k, peak) =
+                    c.iter()
+                        .map(|v| v.abs())
+                        .enumerate()
+                        .fold((0, f64::NAN), |best, (k, v)| {
+                            // NaN never wins over a number; the first of equal peaks stays.
+                            if best.1.is_nan() || v > best.1 {
+                                (k, v)
+                            } else {
+                                best
+                            }
+                        });
+                (peak, times.get(k).copied().unwrap_or(f64::NAN))
+            })
+            .collect(),
+        Err(_) => Vec::new(),
+    };
     let wall = f
         .dataset("diagnostics/wall_time")
         .and_then(|d| d.read_raw::<f64>())

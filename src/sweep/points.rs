@@ -95,7 +95,7 @@ pub fn point_case(
 fn number(path: &str, v: &Value) -> Result<f64, SweepError> {
     v.as_float()
         .or_else(|| v.as_integer().map(|i| i as f64))
-        .ok_or_else(|| SweepError::parameter(path, format!("{}", show(v)), "a number"))
+        .ok_or_else(|| SweepError::parameter(path, show(v), "a number"))
 }
 
 /// Set `value` at the dotted `path` of `table` (array elements by index: `system.
@@ -264,4 +264,142 @@ fn whole_text(file: &CaseFile, label: &str) -> Result<String, crate::case::CaseE
         "# A wingdyn sweep point: {label}. Every field is written out; `wingdyn run` \
          runs this file by itself.\n{body}"
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::CaseFile;
+
+    fn bundled(name: &str) -> String {
+        let p = format!("{}/cases/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        std::fs::read_to_string(p).expect("bundled case")
+    }
+
+    fn point(name: &str, args: &[&str], config: &SweepConfig) -> Result<PointCase, SweepError> {
+        let base: Table = bundled(name).parse().expect("toml");
+        let params: Vec<Parameter> = args
+            .iter()
+            .map(|a| Parameter::from_arg(a).expect("parameter"))
+            .collect();
+        let values: Vec<Value> = params.iter().map(|p| p.values[0].clone()).collect();
+        point_case(&base, &params, &values, config, name)
+    }
+
+    fn structure(p: &PointCase) -> crate::case::Case {
+        match CaseFile::parse(&p.text).expect("point parses") {
+            CaseFile::Structure(c) => c,
+            CaseFile::Aerodynamic(_) => panic!("a structure case"),
+        }
+    }
+
+    /// Every bundled case written out whole reads back as the same case: the point
+    /// files run what the sweep validated (written again, the text is unchanged).
+    #[test]
+    fn every_bundled_case_written_whole_reads_back_the_same() {
+        let dir = format!("{}/cases", env!("CARGO_MANIFEST_DIR"));
+        let mut n = 0;
+        for entry in std::fs::read_dir(dir).expect("cases") {
+            let path = entry.expect("entry").path();
+            let text = std::fs::read_to_string(&path).expect("read");
+            let file = CaseFile::parse(&text).expect("bundled case parses");
+            let once = whole_text(&file, "x").expect("write");
+            let again = whole_text(&CaseFile::parse(&once).expect("reparse"), "x").expect("write");
+            assert_eq!(once, again, "{}", path.display());
+            n += 1;
+        }
+        assert!(n >= 20, "{n} cases");
+    }
+
+    /// The speed carries the aero step and the output interval with it (the wake
+    /// panels keep their length, the records fall on aero steps), as `--speed` does.
+    #[test]
+    fn the_aero_step_follows_the_speed() {
+        let p = point(
+            "paper-wing-gust",
+            &["aero.flow.speed=140"],
+            &SweepConfig::default(),
+        )
+        .expect("point");
+        let c = structure(&p);
+        let a = c.aero.as_ref().expect("aero");
+        assert_eq!(a.flow.speed, 140.0);
+        assert_eq!(a.time.dt, Some(0.0125), "0.025 s at 70 m/s");
+        assert_eq!(c.solver.output_dt, 0.0125);
+        assert!(c.name.ends_with("[aero.flow.speed = 140]"), "{}", c.name);
+    }
+
+    /// `settle_after_gust`: the run ends when the gust's tail (x0 + U t - 2 H) has
+    /// passed the lattice's trailing edge (root chord 7.7 m from x = -1.925 m) plus
+    /// the settling time, rounded up to whole output intervals (0.025 s).
+    #[test]
+    fn the_run_length_follows_the_gust() {
+        let config = SweepConfig {
+            settle_after_gust: Some(1.0),
+            ..SweepConfig::default()
+        };
+        for h in [9.0_f64, 107.0] {
+            let p = point(
+                "paper-wing-gust",
+                &[&format!("aero.gust.gradient={h}")],
+                &config,
+            )
+            .expect("point");
+            let passed = (5.775 + 2.0 * h + 40.0) / 70.0;
+            let want = ((passed + 1.0) / 0.025).ceil() * 0.025;
+            assert!(
+                (p.t_end - want).abs() < 1e-9,
+                "H = {h}: {} vs {want}",
+                p.t_end
+            );
+        }
+        let e = point("cantilever", &["solver.t_end=1"], &config).expect_err("no gust");
+        assert!(e.to_string().contains("no [aero]"), "{e}");
+    }
+
+    /// `free` removes the ground, `wing.height` moves the wing and its ground.
+    #[test]
+    fn ground_values_follow_the_run_flags() {
+        let free = point(
+            "paper-wing-gust",
+            &["aero.ground.height=free"],
+            &SweepConfig::default(),
+        )
+        .expect("free");
+        assert!(structure(&free).aero.expect("aero").ground.is_none());
+        let high = point(
+            "paper-wing-gust",
+            &["wing.height=5"],
+            &SweepConfig::default(),
+        )
+        .expect("height");
+        let c = structure(&high);
+        assert_eq!(c.wing.as_ref().expect("wing").height, 5.0);
+        assert_eq!(c.aero.expect("aero").ground.expect("ground").height, 5.0);
+    }
+
+    /// An array element by index; a wrong type and an index past the end named.
+    #[test]
+    fn paths_reach_array_elements() {
+        let p = point(
+            "paper-wing-gust",
+            &["wing.mass.mass.2=1500"],
+            &SweepConfig::default(),
+        )
+        .expect("element");
+        match structure(&p).wing.expect("wing").mass {
+            crate::case::MassConfig::Table { mass, .. } => assert_eq!(mass[2], 1500.0),
+            other => panic!("{other:?}"),
+        }
+        let e = point(
+            "paper-wing-gust",
+            &["wing.mass.mass.9=1"],
+            &SweepConfig::default(),
+        )
+        .expect_err("past the end");
+        assert!(e.to_string().contains("index 9 of an array of 6"), "{e}");
+        let e =
+            point("paper-wing-gust", &["wing.root=3"], &SweepConfig::default()).expect_err("type");
+        assert!(e.to_string().contains("allowed: string"), "{e}");
+    }
 }

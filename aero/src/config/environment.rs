@@ -32,12 +32,21 @@ pub enum GustConfig {
     OneMinusCosine {
         /// Gust gradient H, m, in [9, 107] unless `allow_any_gradient`.
         gradient: f64,
-        /// Reference gust velocity U_ref (EAS), m/s (> 0). Default 17.07 (sea level).
-        #[serde(default = "default_u_ref")]
-        u_ref: f64,
-        /// Flight-profile alleviation factor F_g, in (0, 1]. Default 1.
-        #[serde(default = "default_alleviation")]
-        alleviation: f64,
+        /// Reference gust velocity U_ref (EAS), m/s (> 0). Default: CS-25.341(a)(5)(i)
+        /// at `altitude` ([`crate::gust::reference_gust_velocity`]), 17.07 at sea level.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        u_ref: Option<f64>,
+        /// Flight-profile alleviation factor F_g, in (0, 1]. Default: from `profile`
+        /// when given, else 1.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        alleviation: Option<f64>,
+        /// Altitude, m, in [0, 18288] (60000 ft): where U_ref and F_g are taken.
+        /// Default 0.
+        #[serde(default)]
+        altitude: f64,
+        /// The aircraft's flight profile, from which F_g follows (CS-25.341(a)(6)).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        profile: Option<FlightProfile>,
         /// Initial x of the gust front, m.
         #[serde(default)]
         x0: f64,
@@ -57,9 +66,17 @@ pub enum GustConfig {
     },
 }
 
-fn default_u_ref() -> f64 {
-    17.07
-}
-fn default_alleviation() -> f64 {
-    1.0
+/// The masses and ceiling CS-25.341(a)(6) derives the flight-profile alleviation
+/// factor from.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlightProfile {
+    /// Maximum operating altitude Z_mo, m (> 0).
+    pub zmo: f64,
+    /// Maximum take-off weight (mass), kg (> 0).
+    pub mtow: f64,
+    /// Maximum landing weight, kg, in (0, mtow].
+    pub mlw: f64,
+    /// Maximum zero-fuel weight, kg, in (0, mtow].
+    pub mzfw: f64,
 }

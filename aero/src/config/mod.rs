@@ -18,7 +18,7 @@ mod output;
 mod surface;
 mod wake;
 
-pub use environment::{GroundConfig, GustConfig};
+pub use environment::{FlightProfile, GroundConfig, GustConfig};
 pub use flow::{FlowConfig, MotionConfig, TimeConfig};
 pub use output::{LoadsConfig, OutputConfig};
 pub use surface::{chord_at, CamberConfig, ChordConfig, Spacing, SurfaceConfig};

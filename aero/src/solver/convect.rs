@@ -50,7 +50,12 @@ impl UvlmSolver {
                 let segs = self.field_segments(geom, gamma);
                 let v = velocity_with_images(self.core, &segs, &pts, &self.mirrors, false);
                 for (q, &(s, k)) in map.iter().enumerate() {
-                    let wg = gust_velocity(&self.settings.gust, self.settings.speed, pts.x[q], t);
+                    let wg = gust_velocity(
+                        &self.settings.gust,
+                        (self.settings.speed, self.settings.density),
+                        pts.x[q],
+                        t,
+                    );
                     vel[s][k] = [v_inf[0] + v.u[q], v_inf[1] + v.v[q], v_inf[2] + wg + v.w[q]];
                 }
             }
@@ -148,7 +153,12 @@ impl UvlmSolver {
         let v = velocity_with_images(self.core, &segs, &pts, &self.mirrors, false);
         Ok((0..points.len())
             .map(|q| {
-                let wg = gust_velocity(&self.settings.gust, self.settings.speed, pts.x[q], t);
+                let wg = gust_velocity(
+                    &self.settings.gust,
+                    (self.settings.speed, self.settings.density),
+                    pts.x[q],
+                    t,
+                );
                 [self.settings.speed + v.u[q], v.v[q], wg + v.w[q]]
             })
             .collect())

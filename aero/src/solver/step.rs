@@ -115,7 +115,12 @@ impl UvlmSolver {
         let mut v_kin = Vec::with_capacity(np);
         for p in 0..np {
             let x = [geom.colloc.x[p], geom.colloc.y[p], geom.colloc.z[p]];
-            let wg = gust_velocity(&self.settings.gust, self.settings.speed, x[0], t);
+            let wg = gust_velocity(
+                &self.settings.gust,
+                (self.settings.speed, self.settings.density),
+                x[0],
+                t,
+            );
             let vb = geom.colloc_vel[p];
             let vk = [v_inf[0] - vb[0], v_inf[1] - vb[1], v_inf[2] + wg - vb[2]];
             let n = [geom.normals.x[p], geom.normals.y[p], geom.normals.z[p]];
