@@ -26,6 +26,26 @@ impl Mesh {
     pub fn node_index(&self, i: usize, j: usize) -> usize {
         i * (self.ns + 1) + j
     }
+
+    /// The shortest panel edge, m: the length scale of the lattice.
+    pub fn smallest_edge(&self) -> f64 {
+        let len = |a: usize, b: usize| {
+            let (p, q) = (self.nodes[a], self.nodes[b]);
+            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+        };
+        let mut shortest = f64::INFINITY;
+        for i in 0..=self.nc {
+            for j in 0..=self.ns {
+                if i < self.nc {
+                    shortest = shortest.min(len(self.node_index(i, j), self.node_index(i + 1, j)));
+                }
+                if j < self.ns {
+                    shortest = shortest.min(len(self.node_index(i, j), self.node_index(i, j + 1)));
+                }
+            }
+        }
+        shortest
+    }
 }
 
 /// NACA 4-digit mean line z_c / c at xi = x / c (Abbott & von Doenhoff, sec. 6.4).

@@ -3,8 +3,8 @@
 //! this module sits above both [`crate::config`] and [`crate::geometry`]).
 
 use crate::config::{
-    AeroConfig, CamberConfig, ChordConfig, GustConfig, LoadsConfig, MotionConfig, SurfaceConfig,
-    TimeConfig,
+    AeroConfig, CamberConfig, ChordConfig, CoreConfig, GustConfig, LoadsConfig, MotionConfig,
+    SurfaceConfig, TimeConfig,
 };
 use crate::error::AeroError;
 use crate::geometry::build_mesh;
@@ -54,7 +54,20 @@ impl AeroConfig {
         if self.wake.freeze_after() == Some(0) {
             return Err(AeroError::invalid("wake.freeze_after", 0, ">= 1"));
         }
-        check_pos("core.radius", self.core.radius())?;
+        if let Some(r) = self.core.radius() {
+            let panel = build_mesh(self)?.smallest_edge();
+            if !(r.is_finite() && r > 0.0 && r <= panel) {
+                return Err(AeroError::invalid(
+                    "core.radius",
+                    r,
+                    &format!(
+                        "in (0, {:.4}] m, the smallest panel edge (default {} of it)",
+                        panel,
+                        CoreConfig::PANEL_FRACTION
+                    ),
+                ));
+            }
+        }
         check_gust(&self.gust, self.flow.speed)?;
         check_time(&self.time)?;
         check_loads(&self.loads)?;

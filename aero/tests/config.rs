@@ -141,11 +141,11 @@ fn bad_values_are_rejected_naming_the_field() {
         ),
         (
             "core.radius",
-            Box::new(|c| c.core = CoreConfig::Vatistas { radius: 0.0 }),
+            Box::new(|c| c.core = CoreConfig::Vatistas { radius: Some(0.0) }),
         ),
         (
             "core.radius",
-            Box::new(|c| c.core = CoreConfig::CutOff { radius: -0.1 }),
+            Box::new(|c| c.core = CoreConfig::CutOff { radius: Some(-0.1) }),
         ),
         (
             "ground.height",

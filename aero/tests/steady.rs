@@ -162,3 +162,39 @@ fn ground_plane_has_no_normal_velocity() {
         "normal velocity on the ground: {max_w}"
     );
 }
+
+/// The default core follows the panels, so mesh refinement converges monotonically:
+/// the AR-4 lift slope at 4 x 16, 8 x 32, 16 x 64 and 32 x 128 changes by less at
+/// each refinement, always in the same direction. A core fixed at 0.02 m (a fiftieth
+/// of the chord) instead grows to 80 % of the finest panels' edge and lifts the slope
+/// there: the change between the two finest meshes is of the other sign.
+#[test]
+fn lift_slope_converges_monotonically_with_the_default_core() {
+    let slopes = |core: Option<f64>| -> Vec<f64> {
+        [1, 2, 4, 8]
+            .iter()
+            .map(|&m| {
+                let mut cfg = rect(4.0, 4 * m, 16 * m, ALPHA);
+                if let Some(r) = core {
+                    cfg.core = wingdyn_aero::CoreConfig::Vatistas { radius: Some(r) };
+                }
+                steady(&cfg).cl / ALPHA.to_radians()
+            })
+            .collect()
+    };
+    let relative = slopes(None);
+    let fixed = slopes(Some(0.02));
+    eprintln!("AR 4 CL_alpha, default core: {relative:.5?}; core 0.02 m: {fixed:.5?}");
+    let steps = |s: &[f64]| -> Vec<f64> { s.windows(2).map(|w| w[1] - w[0]).collect() };
+    let d = steps(&relative);
+    assert!(
+        d.iter().all(|x| x.signum() == d[0].signum())
+            && d.windows(2).all(|w| w[1].abs() < w[0].abs()),
+        "default core: {relative:?}"
+    );
+    let f = steps(&fixed);
+    assert!(
+        f.iter().any(|x| x.signum() != f[0].signum()),
+        "fixed core: {fixed:?}"
+    );
+}

@@ -81,34 +81,60 @@ impl WakeConfig {
 pub enum CoreConfig {
     /// Vatistas n = 2: v = Gamma h / (2 pi sqrt(r_c^4 + h^4)).
     Vatistas {
-        /// Core radius r_c, m (> 0).
-        radius: f64,
+        /// Core radius r_c, m, in (0, the smallest panel edge]. Default
+        /// [`CoreConfig::PANEL_FRACTION`] of the smallest panel edge.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        radius: Option<f64>,
     },
     /// Lamb-Oseen: v = Gamma / (2 pi h) (1 - exp(-1.25643 h^2 / r_c^2)).
     LambOseen {
-        /// Core radius r_c, m (> 0).
-        radius: f64,
+        /// Core radius r_c, m, as for `vatistas`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        radius: Option<f64>,
     },
     /// Rankine-type cut-off: no induced velocity within distance r_c of the segment line.
     CutOff {
-        /// Cut-off radius r_c, m (> 0).
-        radius: f64,
+        /// Cut-off radius r_c, m, as for `vatistas`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        radius: Option<f64>,
     },
 }
 
 impl Default for CoreConfig {
     fn default() -> Self {
-        CoreConfig::Vatistas { radius: 0.02 }
+        CoreConfig::Vatistas { radius: None }
     }
 }
 
 impl CoreConfig {
-    /// The core radius, m.
-    pub fn radius(&self) -> f64 {
+    /// The default core radius as a fraction of the lattice's smallest panel edge: it
+    /// scales with the case (a wing ten times smaller gets a core ten times smaller)
+    /// and with the mesh, and at the half-edge distance of a collocation point from
+    /// its ring's segments changes a Vatistas segment's velocity by 0.08 %.
+    pub const PANEL_FRACTION: f64 = 0.1;
+
+    /// The core radius given (m), if any.
+    pub fn radius(&self) -> Option<f64> {
         match *self {
             CoreConfig::Vatistas { radius }
             | CoreConfig::LambOseen { radius }
             | CoreConfig::CutOff { radius } => radius,
+        }
+    }
+
+    /// The core radius given, else [`Self::PANEL_FRACTION`] of `panel` (m, the
+    /// smallest panel edge).
+    pub fn radius_for(&self, panel: f64) -> f64 {
+        self.radius().unwrap_or(Self::PANEL_FRACTION * panel)
+    }
+
+    /// The same model with the radius `radius`.
+    pub fn with_radius(self, radius: f64) -> Self {
+        let radius = Some(radius);
+        match self {
+            CoreConfig::Vatistas { .. } => CoreConfig::Vatistas { radius },
+            CoreConfig::LambOseen { .. } => CoreConfig::LambOseen { radius },
+            CoreConfig::CutOff { .. } => CoreConfig::CutOff { radius },
         }
     }
 }

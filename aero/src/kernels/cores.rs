@@ -26,16 +26,17 @@ pub enum Core {
     },
 }
 
-impl From<CoreConfig> for Core {
-    fn from(c: CoreConfig) -> Self {
+impl Core {
+    /// The model of `c` with core radius `radius` (m).
+    pub fn new(c: CoreConfig, radius: f64) -> Self {
         match c {
-            CoreConfig::Vatistas { radius } => Core::Vatistas {
+            CoreConfig::Vatistas { .. } => Core::Vatistas {
                 rc4: radius.powi(4),
             },
-            CoreConfig::LambOseen { radius } => Core::LambOseen {
+            CoreConfig::LambOseen { .. } => Core::LambOseen {
                 a: 1.25643 / (radius * radius),
             },
-            CoreConfig::CutOff { radius } => Core::CutOff {
+            CoreConfig::CutOff { .. } => Core::CutOff {
                 rc2: radius * radius,
             },
         }

@@ -40,12 +40,14 @@ impl SolverSettings {
     pub fn from_config(cfg: &AeroConfig) -> Result<Self, AeroError> {
         cfg.validate()?;
         let dt = cfg.time.dt.unwrap_or_else(|| auto_dt(cfg));
+        let panel = crate::geometry::build_mesh(cfg)?.smallest_edge();
+        let core = cfg.core.with_radius(cfg.core.radius_for(panel));
         Ok(SolverSettings {
             speed: cfg.flow.speed,
             density: cfg.flow.density,
             dt,
             wake: cfg.wake.clone(),
-            core: cfg.core,
+            core,
             ground: cfg.ground.is_some(),
             symmetry: cfg.surface.symmetry,
             gust: cfg.gust.clone(),

@@ -69,7 +69,14 @@ impl UvlmSolver {
         check_pos("flow.speed", settings.speed)?;
         check_pos("flow.density", settings.density)?;
         check_pos("time.dt", settings.dt)?;
-        check_pos("core.radius", settings.core.radius())?;
+        let radius = settings.core.radius().ok_or_else(|| {
+            AeroError::invalid(
+                "core.radius",
+                "not resolved",
+                "a radius (SolverSettings::from_config resolves the default from the lattice)",
+            )
+        })?;
+        check_pos("core.radius", radius)?;
         check_pos("loads.ref_area", settings.ref_area)?;
         check_pos("loads.ref_chord", settings.ref_chord)?;
         if dims.is_empty() {
@@ -86,7 +93,7 @@ impl UvlmSolver {
         let n_panels = dims.iter().map(|d| d.panels()).sum();
         let n_nodes = dims.iter().map(|d| d.nodes()).sum();
         Ok(UvlmSolver {
-            core: Core::from(settings.core),
+            core: Core::new(settings.core, radius),
             mirrors: Mirrors::new(settings.ground, settings.symmetry),
             wakes: dims.iter().map(|d| Wake::new(d.ns)).collect(),
             age: AgeCache {
