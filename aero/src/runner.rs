@@ -40,6 +40,8 @@ pub struct AeroHistory {
     pub strips: Vec<Vec<StripLoads>>,
     /// Ring circulations of each step, m^2/s.
     pub gamma: Vec<Vec<f64>>,
+    /// Kernel evaluations since the start, after each step ([`crate::SolverStats`]).
+    pub kernel_evaluations: Vec<u64>,
     /// Wake snapshots (every `output.wake_every` steps, and always the last step); at
     /// each such step one snapshot per surface, in surface order.
     pub wake: Vec<WakeSnapshot>,
@@ -110,6 +112,7 @@ pub fn run_prescribed(cfg: &AeroConfig) -> Result<AeroHistory, AeroError> {
         h.side_force.push(loads.side_force);
         h.pitching_moment.push(loads.pitching_moment);
         h.strips.push(loads.strips);
+        h.kernel_evaluations.push(solver.stats().kernel_evaluations);
         h.gamma.push(loads.gamma);
         let last = n + 1 == steps;
         if last || (every > 0 && n % every == 0) {

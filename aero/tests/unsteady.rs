@@ -565,3 +565,39 @@ fn a_step_takes_over_the_trial_solve_of_the_same_lattice() {
         assert_eq!(a.wake_snapshot(0), b.wake_snapshot(0), "step {n}");
     }
 }
+
+/// The kernel-evaluation counts (`SolverStats::kernel_evaluations`, written to
+/// `/diagnostics/kernel_evaluations`) measure the direct sum's cost: with a free wake
+/// every wake node is convected by every segment, so a step's count grows with the
+/// square of the wake's rows (measured: step 40 costs 3.1 times step 20, the lattice's
+/// own share being linear); with a prescribed wake the rows convect rigidly and the age
+/// cache reuses their influence on the lattice, so a step costs the same at any wake
+/// length (measured 1.00).
+#[test]
+fn kernel_evaluations_grow_as_the_direct_sum_does() {
+    let per_step = |free: bool| -> Vec<u64> {
+        let mut cfg = common::rect(4.0, 4, 8, 5.0);
+        if free {
+            cfg.wake = wingdyn_aero::WakeConfig::Free {
+                max_rows: None,
+                freeze_after: None,
+                shed_fraction: 0.25,
+            };
+        }
+        cfg.time.t_end = None;
+        cfg.time.steps = Some(41);
+        let h = wingdyn_aero::run_prescribed(&cfg).expect("run");
+        let k = &h.kernel_evaluations;
+        assert!(k.windows(2).all(|w| w[1] > w[0]), "counts grow every step");
+        k.windows(2).map(|w| w[1] - w[0]).collect()
+    };
+    let free = per_step(true);
+    let prescribed = per_step(false);
+    let (rf, rp) = (
+        free[39] as f64 / free[19] as f64,
+        prescribed[39] as f64 / prescribed[19] as f64,
+    );
+    eprintln!("step 40 / step 20 evaluations: free wake {rf:.2}, prescribed {rp:.2}");
+    assert!((2.8..4.2).contains(&rf), "free wake: {rf}");
+    assert!((0.9..1.2).contains(&rp), "prescribed wake: {rp}");
+}

@@ -22,6 +22,8 @@ pub struct AeroRow<'a> {
     pub strips: &'a [StripLoads],
     /// Lattice nodes, surfaces concatenated.
     pub nodes: &'a [[f64; 3]],
+    /// The UVLM's kernel evaluations since the start.
+    pub kernel_evaluations: u64,
 }
 
 /// The scalar series under `/aero`, in the order of [`AeroRow`]'s motion and loads.
@@ -72,6 +74,7 @@ pub struct AeroWriter {
     circulation: Column,
     lattice: Column,
     strips: Vec<Column>,
+    evaluations: Column,
     wake: WakeColumns,
     /// Row widths: panels, nodes, strips.
     widths: (usize, usize, usize),
@@ -104,6 +107,7 @@ impl AeroWriter {
         file.create_group("aero/lattice")?;
         file.create_group("aero/strips")?;
         file.create_group("wake")?;
+        file.create_group("diagnostics")?;
         let shape: Vec<u64> = dims
             .iter()
             .flat_map(|d| [d.nc as u64, d.ns as u64])
@@ -143,6 +147,7 @@ impl AeroWriter {
             circulation: col("aero/circulation", &[panels], false)?,
             lattice: col("aero/lattice/nodes", &[nodes, 3], false)?,
             strips: strip_columns,
+            evaluations: col("diagnostics/kernel_evaluations", &[], true)?,
             wake,
             widths: (panels, nodes, strips),
             blocks: Blocks::new(flush_every),
@@ -171,6 +176,7 @@ impl AeroWriter {
         for (c, v) in self.scalars.iter_mut().zip(values) {
             c.buf.push(*v);
         }
+        self.evaluations.buf.push(r.kernel_evaluations as f64);
         self.circulation.buf.extend_from_slice(r.gamma);
         self.lattice.buf.extend(r.nodes.iter().flatten());
         for (c, (_, f)) in self.strips.iter_mut().zip(STRIPS) {
@@ -202,19 +208,24 @@ impl AeroWriter {
     /// Append what is buffered and flush the file.
     pub fn flush(&mut self) -> hdf5::Result<()> {
         let w = &mut self.wake;
-        let columns = [&mut self.time, &mut self.circulation, &mut self.lattice]
-            .into_iter()
-            .chain(self.scalars.iter_mut())
-            .chain(self.strips.iter_mut())
-            .chain([
-                &mut w.time,
-                &mut w.surface,
-                &mut w.nodes,
-                &mut w.gamma,
-                &mut w.rows_ns,
-                &mut w.node_offsets,
-                &mut w.ring_offsets,
-            ]);
+        let columns = [
+            &mut self.time,
+            &mut self.circulation,
+            &mut self.lattice,
+            &mut self.evaluations,
+        ]
+        .into_iter()
+        .chain(self.scalars.iter_mut())
+        .chain(self.strips.iter_mut())
+        .chain([
+            &mut w.time,
+            &mut w.surface,
+            &mut w.nodes,
+            &mut w.gamma,
+            &mut w.rows_ns,
+            &mut w.node_offsets,
+            &mut w.ring_offsets,
+        ]);
         for c in columns {
             c.append()?;
         }
@@ -251,6 +262,7 @@ impl Sink<PrescribedRecord> for AeroWriter {
             gamma: &l.gamma,
             strips: &l.strips,
             nodes: &r.nodes,
+            kernel_evaluations: r.kernel_evaluations,
         })
     }
 }
@@ -284,6 +296,7 @@ pub fn write_history(
             gamma: h.gamma.get(k).map_or(&[], |g| g.as_slice()),
             strips: h.strips.get(k).map_or(&[], |s| s.as_slice()),
             nodes: h.nodes.get(k).map_or(&[], |s| s.as_slice()),
+            kernel_evaluations: h.kernel_evaluations.get(k).copied().unwrap_or(0),
         };
         w.row(&row).map_err(|e| hdf5::Error::from(e.as_str()))?;
     }

@@ -404,6 +404,18 @@ impl H5Writer {
             true,
             Box::new(|r, _, o| o.push(r.aero.as_ref().map_or(0.0, |a| a.sample.iterations as f64))),
         )?;
+        self.add_typed(
+            "diagnostics/kernel_evaluations",
+            &[],
+            true,
+            Box::new(|r, _, o| {
+                o.push(
+                    r.aero
+                        .as_ref()
+                        .map_or(0.0, |a| a.sample.kernel_evaluations as f64),
+                )
+            }),
+        )?;
         self.add(
             "diagnostics/coupling_residual",
             &[],

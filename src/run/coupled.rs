@@ -608,6 +608,7 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
                     .sum(),
                 iterations: self.iterations,
                 residual: self.residual,
+                kernel_evaluations: aero.stats().kernel_evaluations,
             },
             gamma: loads.gamma.clone(),
             delta_p: loads.delta_p.clone(),

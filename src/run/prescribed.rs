@@ -83,6 +83,7 @@ impl Strategy for PrescribedStep<'_> {
             loads: self.loads.clone(),
             nodes: self.nodes.clone(),
             wake,
+            kernel_evaluations: self.aero.stats().kernel_evaluations,
         }
     }
 

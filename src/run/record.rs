@@ -62,6 +62,9 @@ pub struct AeroSample {
     pub iterations: usize,
     /// Relative load residual of the last iteration (0 for loose coupling).
     pub residual: f64,
+    /// The UVLM's segment-point kernel evaluations since the start (steps and trial
+    /// solves, spin-up included).
+    pub kernel_evaluations: u64,
 }
 
 /// Everything the aerodynamics gives at one output step of a coupled run.
@@ -141,4 +144,6 @@ pub struct PrescribedRecord {
     pub nodes: Vec<[f64; 3]>,
     /// Wake snapshots taken at this step (one per surface), if any.
     pub wake: Vec<wingdyn_aero::WakeSnapshot>,
+    /// The UVLM's segment-point kernel evaluations since the start.
+    pub kernel_evaluations: u64,
 }

@@ -104,6 +104,22 @@ fn velocity_sum_core(core: Core, seg: &Segments, pts: &Points, out: &mut Velocit
     }
 }
 
+thread_local! {
+    /// Segment-point kernel evaluations made on this thread (each entry point adds
+    /// segments x points before it fans out to rayon's workers).
+    static EVALUATIONS: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+fn count(seg: &Segments, pts: &Points) {
+    EVALUATIONS.with(|c| c.set(c.get() + (seg.len() * pts.len()) as u64));
+}
+
+/// Segment-point kernel evaluations made by calls from this thread so far: the cost
+/// measure of the UVLM (its solver takes differences around its steps).
+pub fn evaluations() -> u64 {
+    EVALUATIONS.with(std::cell::Cell::get)
+}
+
 /// Add to `out` the velocity induced at every point by all segments (summed form).
 ///
 /// `out` must hold at least `pts.len()` entries per component; velocities are added.
@@ -111,6 +127,7 @@ pub fn velocity_sum(core: Core, seg: &Segments, pts: &Points, out: &mut Velociti
     if seg.is_empty() || pts.is_empty() {
         return;
     }
+    count(seg, pts);
     velocity_sum_core(core, seg, pts, out);
 }
 
@@ -185,6 +202,7 @@ pub fn velocity_matrix_into(core: Core, seg: &Segments, pts: &Points, out: &mut 
     if len == 0 {
         return;
     }
+    count(seg, pts);
     velocity_matrix_core(core, seg, pts, out);
 }
 

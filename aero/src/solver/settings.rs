@@ -73,4 +73,7 @@ pub struct SolverStats {
     pub cached_rows: usize,
     /// Wake rows whose influence was computed directly.
     pub direct_rows: usize,
+    /// Segment-point kernel evaluations of the steps and trial steps (the cost of the
+    /// induced velocities: lattice, wake and images).
+    pub kernel_evaluations: u64,
 }

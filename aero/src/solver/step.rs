@@ -31,6 +31,7 @@ impl UvlmSolver {
         nodes: &[[f64; 3]],
         node_vel: &[[f64; 3]],
     ) -> Result<StepLoads, AeroError> {
+        let evaluations = crate::kernels::evaluations();
         // The converged iterate of a strongly coupled step was solved already: the
         // same inputs give the same solve.
         let (geom, gamma, loads) = match self.last_trial.take() {
@@ -44,6 +45,7 @@ impl UvlmSolver {
         self.gamma_prev = Some(gamma);
         self.t_prev = Some(t);
         self.stats.steps += 1;
+        self.stats.kernel_evaluations += crate::kernels::evaluations() - evaluations;
         Ok(loads)
     }
 
@@ -57,7 +59,9 @@ impl UvlmSolver {
         nodes: &[[f64; 3]],
         node_vel: &[[f64; 3]],
     ) -> Result<StepLoads, AeroError> {
+        let evaluations = crate::kernels::evaluations();
         let (geom, gamma, loads) = self.solve_at(t, nodes, node_vel)?;
+        self.stats.kernel_evaluations += crate::kernels::evaluations() - evaluations;
         self.last_trial = Some(Trial {
             t,
             nodes: nodes.to_vec(),
