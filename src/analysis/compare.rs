@@ -160,77 +160,170 @@ pub fn compare(
     ref_rtol: f64,
     watch: &mut dyn Watch,
 ) -> Result<Vec<CompareRow>, CompareError> {
+    let total = pairs.len() + 1;
+    let refs = reference(case, ref_rtol, total, watch)?;
+    let mut rows = Vec::new();
+    for (k, (f, b)) in pairs.iter().enumerate() {
+        watch.pair(k + 1, total, &format!("{} / {}", f.name(), b.name()));
+        rows.push(run_pair(case, (f, b), &refs, watch));
+        if watch.stop_requested() {
+            return Err(CompareError::Interrupted { done: k + 1, total });
+        }
+    }
+    Ok(rows)
+}
+
+/// The tolerances `compare --accuracy` tries, loosest first: relative tolerances
+/// 1e-3 to 1e-10 (absolute 1/100 of them), and for the fixed-step backends the step
+/// halved at each level from the given one.
+pub const ACCURACY_LEVELS: usize = 8;
+
+/// Work at matched accuracy: for each formulation and backend, the loosest of
+/// [`ACCURACY_LEVELS`] tolerances (or fixed steps) whose run stays within `target`
+/// (max |q - q_ref|) of the reference, as its row; a pair that reaches it at none
+/// gives its tightest run's row with the reason in `error`.
+pub fn compare_at_accuracy(
+    case: &Case,
+    formulations: &[FormulationKind],
+    (ref_rtol, fixed_dt): (f64, f64),
+    target: f64,
+    watch: &mut dyn Watch,
+) -> Result<Vec<CompareRow>, CompareError> {
+    let ladder: Vec<Vec<BackendConfig>> = (0..ACCURACY_LEVELS)
+        .map(|k| {
+            let rtol = 1e-3 * 10f64.powi(-(k as i32));
+            all_backends(rtol, fixed_dt * 0.5f64.powi(k as i32))
+        })
+        .collect();
+    let kinds = ladder.first().map_or(0, Vec::len);
+    let pairs: Vec<(FormulationKind, usize)> = formulations
+        .iter()
+        .flat_map(|f| (0..kinds).map(move |i| (*f, i)))
+        .filter(|(f, i)| sensible(f, &ladder[0][*i]))
+        .collect();
+    let total = pairs.len() * ACCURACY_LEVELS + 1;
+    let refs = reference(case, ref_rtol, total, watch)?;
+    let mut rows = Vec::new();
+    let mut done = 1;
+    for (f, i) in &pairs {
+        let (mut last, mut reached) = (None, false);
+        for level in &ladder {
+            let b = &level[*i];
+            watch.pair(
+                done,
+                total,
+                &format!("{} / {} {}", f.name(), b.name(), tolerance_label(b)),
+            );
+            done += 1;
+            let mut row = run_pair(case, (f, b), &refs, watch);
+            if watch.stop_requested() {
+                return Err(CompareError::Interrupted { done, total });
+            }
+            row.backend = format!("{} {}", b.name(), tolerance_label(b))
+                .trim()
+                .to_string();
+            reached = row.error.is_empty() && row.max_diff <= target;
+            last = Some(row);
+            if reached {
+                break;
+            }
+        }
+        if let Some(mut row) = last {
+            if row.error.is_empty() && !reached {
+                row.error = format!(
+                    "did not reach max|dq| <= {target:e} at any of the {ACCURACY_LEVELS} \
+                     tolerances (tightest: {:.2e}, {:.3} s)",
+                    row.max_diff, row.wall_s
+                );
+            }
+            rows.push(row);
+        }
+    }
+    Ok(rows)
+}
+
+/// `dt=...` for a fixed-step backend (its rows have no tolerance), else empty.
+fn tolerance_label(b: &BackendConfig) -> String {
+    match b {
+        BackendConfig::Rk4 { dt } => format!("dt={dt:.1e}"),
+        BackendConfig::GeneralizedAlpha { dt: Some(dt), .. } => format!("dt={dt:.1e}"),
+        _ => String::new(),
+    }
+}
+
+/// The reference run's records (the first of `total` runs).
+fn reference(
+    case: &Case,
+    ref_rtol: f64,
+    total: usize,
+    watch: &mut dyn Watch,
+) -> Result<Vec<Record>, CompareError> {
     let mut reference = case.clone();
     reference.solver.formulation = reference_formulation(case).map_err(CompareError::Case)?;
     reference.solver.backend = BackendConfig::Dopri5 {
         rtol: ref_rtol,
         atol: ref_rtol * 1e-2,
     };
-    let total = pairs.len() + 1;
-    let stopped = |watch: &dyn Watch, done| {
-        watch
-            .stop_requested()
-            .then_some(CompareError::Interrupted { done, total })
-    };
     watch.pair(0, total, "reference");
     let reference_run = run_one(&reference, watch);
-    if let Some(e) = stopped(watch, 0) {
-        return Err(e);
+    if watch.stop_requested() {
+        return Err(CompareError::Interrupted { done: 0, total });
     }
     let (refs, _, _) =
         reference_run.map_err(|e| CompareError::Case(format!("reference run failed: {e}")))?;
-    let mut rows = Vec::new();
-    for (k, (f, b)) in pairs.iter().enumerate() {
-        watch.pair(k + 1, total, &format!("{} / {}", f.name(), b.name()));
-        let mut c = case.clone();
-        c.solver.formulation = *f;
-        c.solver.backend = *b;
-        let mut row = CompareRow {
-            formulation: f.name().into(),
-            backend: b.name().into(),
-            rtol: b.rtol().unwrap_or(f64::NAN),
-            wall_s: f64::NAN,
-            steps: 0,
-            rejected: 0,
-            f_evals: 0,
-            jac_evals: 0,
-            max_phi: f64::NAN,
-            max_phi_dot: f64::NAN,
-            energy_error: f64::NAN,
-            max_diff: f64::NAN,
-            error: String::new(),
-        };
-        let ran = run_one(&c, watch);
-        if let Some(e) = stopped(watch, k + 1) {
-            return Err(e);
+    Ok(refs)
+}
+
+/// One pair's row against the reference records `refs`.
+fn run_pair(
+    case: &Case,
+    (f, b): (&FormulationKind, &BackendConfig),
+    refs: &[Record],
+    watch: &mut dyn Watch,
+) -> CompareRow {
+    let mut c = case.clone();
+    c.solver.formulation = *f;
+    c.solver.backend = *b;
+    let mut row = CompareRow {
+        formulation: f.name().into(),
+        backend: b.name().into(),
+        rtol: b.rtol().unwrap_or(f64::NAN),
+        wall_s: f64::NAN,
+        steps: 0,
+        rejected: 0,
+        f_evals: 0,
+        jac_evals: 0,
+        max_phi: f64::NAN,
+        max_phi_dot: f64::NAN,
+        energy_error: f64::NAN,
+        max_diff: f64::NAN,
+        error: String::new(),
+    };
+    match run_one(&c, watch) {
+        Ok((recs, s, wall)) => {
+            row.wall_s = wall;
+            row.steps = s.stats.steps;
+            row.rejected = s.stats.rejected_steps;
+            row.f_evals = s.stats.rhs_evals;
+            row.jac_evals = s.stats.jacobian_evals;
+            row.max_phi = recs.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
+            row.max_phi_dot = recs.iter().map(|r| r.phid_norm).fold(0.0, f64::max);
+            row.energy_error = energy_error(&recs);
+            row.max_diff = recs
+                .iter()
+                .zip(refs)
+                .flat_map(|(a, r)| a.q.iter().zip(&r.q).map(|(x, y)| (x - y).abs()))
+                .fold(0.0, f64::max);
         }
-        match ran {
-            Ok((recs, s, wall)) => {
-                row.wall_s = wall;
-                row.steps = s.stats.steps;
-                row.rejected = s.stats.rejected_steps;
-                row.f_evals = s.stats.rhs_evals;
-                row.jac_evals = s.stats.jacobian_evals;
-                row.max_phi = recs.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
-                row.max_phi_dot = recs.iter().map(|r| r.phid_norm).fold(0.0, f64::max);
-                row.energy_error = energy_error(&recs);
-                row.max_diff = recs
-                    .iter()
-                    .zip(&refs)
-                    .flat_map(|(a, r)| a.q.iter().zip(&r.q).map(|(x, y)| (x - y).abs()))
-                    .fold(0.0, f64::max);
-            }
-            Err(e) => row.error = e,
-        }
-        rows.push(row);
+        Err(e) => row.error = e,
     }
-    Ok(rows)
+    row
 }
 
 /// The table as text.
 pub fn format_table(rows: &[CompareRow]) -> String {
     let mut s = format!(
-        "{:<18} {:<14} {:>8} {:>9} {:>7} {:>5} {:>8} {:>6} {:>9} {:>9} {:>9} {:>9}\n",
+        "{:<18} {:<24} {:>8} {:>9} {:>7} {:>5} {:>8} {:>6} {:>9} {:>9} {:>9} {:>9}\n",
         "formulation",
         "backend",
         "rtol",
@@ -253,12 +346,12 @@ pub fn format_table(rows: &[CompareRow]) -> String {
         };
         if r.error.is_empty() {
             s += &format!(
-                "{:<18} {:<14} {:>8} {:>9.3} {:>7} {:>5} {:>8} {:>6} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e}\n",
+                "{:<18} {:<24} {:>8} {:>9.3} {:>7} {:>5} {:>8} {:>6} {:>9.2e} {:>9.2e} {:>9.2e} {:>9.2e}\n",
                 r.formulation, r.backend, rtol, r.wall_s, r.steps, r.rejected, r.f_evals, r.jac_evals, r.max_phi, r.max_phi_dot, r.energy_error, r.max_diff
             );
         } else {
             s += &format!(
-                "{:<18} {:<14} failed: {}\n",
+                "{:<18} {:<24} failed: {}\n",
                 r.formulation, r.backend, r.error
             );
         }

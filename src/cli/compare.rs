@@ -2,8 +2,8 @@
 //! against a tight reference, as a table, JSON or an HDF5 group.
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use wingdyn::analysis::compare::{
-    all_backends, all_formulations, compare as compare_pairs, format_table, reference_formulation,
-    sensible, CompareError, Watch,
+    all_backends, all_formulations, compare as compare_pairs, compare_at_accuracy, format_table,
+    reference_formulation, sensible, CompareError, Watch,
 };
 use wingdyn::case::Overrides;
 
@@ -34,13 +34,13 @@ impl Watch for Bar<'_> {
     }
 }
 
-/// `(rtol, rk4_dt, ref_rtol)`: the tolerance of the adaptive backends, the step of
-/// RK4 and the tolerance of the reference.
-type Accuracy = (f64, f64, f64);
+/// `(rtol, rk4_dt, ref_rtol, accuracy)`: the tolerance of the adaptive backends, the
+/// step of RK4, the tolerance of the reference, and the error to match (`--accuracy`).
+type Accuracy = (f64, f64, f64, Option<f64>);
 
 pub(crate) fn compare(
     case_path: &str,
-    (rtol, rk4_dt, ref_rtol): Accuracy,
+    (rtol, rk4_dt, ref_rtol, accuracy): Accuracy,
     t_end: Option<f64>,
     json: bool,
     output: Option<(String, bool)>,
@@ -55,6 +55,7 @@ pub(crate) fn compare(
         ("--rtol", rtol),
         ("--rk4-dt", rk4_dt),
         ("--ref-rtol", ref_rtol),
+        ("--accuracy", accuracy.unwrap_or(1.0)),
     ] {
         if !(v.is_finite() && v > 0.0) {
             return Err(format!("invalid {field} = {v}: allowed a finite number > 0").into());
@@ -92,7 +93,16 @@ pub(crate) fn compare(
         t_end: case.solver.t_end,
         interrupt,
     };
-    let rows = compare_pairs(case, &pairs, ref_rtol, &mut watch);
+    let rows = match accuracy {
+        Some(target) => compare_at_accuracy(
+            case,
+            &all_formulations(),
+            (ref_rtol, rk4_dt),
+            target,
+            &mut watch,
+        ),
+        None => compare_pairs(case, &pairs, ref_rtol, &mut watch),
+    };
     watch.bar.finish_and_clear();
     let rows = rows.map_err(|e| match e {
         CompareError::Interrupted { .. } => Failure {
@@ -104,8 +114,11 @@ pub(crate) fn compare(
     if json {
         out!("{}", serde_json::to_string_pretty(&rows)?);
     } else {
+        let matched = accuracy.map_or(String::new(), |a| {
+            format!("; each pair at the loosest tolerance within max|dq| <= {a:e}")
+        });
         out!(
-            "{}: t_end = {} s, reference: {} / dopri5 at rtol {ref_rtol:e}",
+            "{}: t_end = {} s, reference: {} / dopri5 at rtol {ref_rtol:e}{matched}",
             plan.name,
             case.solver.t_end,
             reference_formulation(case)?.name()

@@ -127,6 +127,11 @@ enum Command {
         /// End time in s (overrides solver.t_end).
         #[arg(long)]
         t_end: Option<f64>,
+        /// Work at matched accuracy: for each pair, the loosest tolerance (rtol 1e-3 to
+        /// 1e-10; fixed steps halved from --rk4-dt) whose run stays within this max
+        /// |q - q_ref| of the reference (replaces --rtol).
+        #[arg(long)]
+        accuracy: Option<f64>,
         /// Print JSON instead of the table.
         #[arg(long)]
         json: bool,
@@ -375,12 +380,13 @@ pub fn main() -> ExitCode {
             rk4_dt,
             ref_rtol,
             t_end,
+            accuracy,
             json,
             output,
             force,
         } => compare::compare(
             &case,
-            (rtol, rk4_dt, ref_rtol),
+            (rtol, rk4_dt, ref_rtol, accuracy),
             t_end,
             json,
             output.map(|o| (o, force)),
