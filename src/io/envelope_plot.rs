@@ -92,12 +92,16 @@ pub fn plot_envelope(path: &Path, out_dir: &Path) -> Result<PlotReport, PlotErro
     let (x_name, xs) =
         x_column.unwrap_or_else(|| ("point".to_string(), (0..n).map(|k| k as f64).collect()));
     // The other varying parameters group the points into lines.
+    let grouping: Vec<&(String, Column)> = columns
+        .iter()
+        .enumerate()
+        .filter(|(i, (_, c))| Some(*i) != x_at && c.distinct() > 1)
+        .map(|(_, c)| c)
+        .collect();
     let group_of = |k: usize| -> String {
-        columns
+        grouping
             .iter()
-            .enumerate()
-            .filter(|(i, (_, c))| Some(*i) != x_at && c.distinct() > 1)
-            .map(|(_, (name, c))| format!("{name} = {}", c.shown(k)))
+            .map(|(name, c)| format!("{name} = {}", c.shown(k)))
             .collect::<Vec<_>>()
             .join(", ")
     };

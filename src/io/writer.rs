@@ -166,7 +166,8 @@ pub struct H5Writer {
     has_aero: bool,
 }
 
-fn text(s: &str) -> hdf5::Result<VarLenUnicode> {
+/// `s` as an HDF5 variable-length UTF-8 string.
+pub(crate) fn text(s: &str) -> hdf5::Result<VarLenUnicode> {
     s.parse::<VarLenUnicode>()
         .map_err(|e| hdf5::Error::from(e.to_string().as_str()))
 }

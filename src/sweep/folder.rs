@@ -236,9 +236,14 @@ impl SweepFolder {
         self.manifest.points.is_empty()
     }
 
-    /// Point `k`'s file stem, `points/007`: three digits, more for larger sweeps.
+    /// Digits of the point numbers in file names: three, more for larger sweeps.
+    pub fn index_width(&self) -> usize {
+        self.len().saturating_sub(1).to_string().len().max(3)
+    }
+
+    /// Point `k`'s file stem, `points/007`.
     fn stem(&self, k: usize) -> PathBuf {
-        let width = self.len().saturating_sub(1).to_string().len().max(3);
+        let width = self.index_width();
         self.dir.join("points").join(format!("{k:0width$}"))
     }
 

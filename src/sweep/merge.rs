@@ -10,7 +10,7 @@ use toml::Value;
 
 use super::folder::{PointState, SweepFolder};
 use super::spec::show;
-use crate::io::writer::{set_num_attr, set_text_attr};
+use crate::io::writer::{set_num_attr, set_text_attr, text};
 
 /// The summarized quantities: name in `/sweep/summary`, unit, and what it is.
 pub const QUANTITIES: [(&str, &str, &str); 4] = [
@@ -91,10 +91,6 @@ pub struct PointSummary {
     pub wall: f64,
 }
 
-fn err(e: impl std::fmt::Display) -> hdf5::Error {
-    hdf5::Error::from(e.to_string().as_str())
-}
-
 fn open_read(path: &Path) -> hdf5::Result<File> {
     File::with_options()
         .with_fapl(|p| p.file_locking(false))
@@ -121,22 +117,19 @@ pub fn read_status(path: &Path) -> Result<(String, String), String> {
 pub fn summarize(path: &Path, wing: bool) -> hdf5::Result<PointSummary> {
     let f = open_read(path)?;
     let times = f.dataset("time")?.read_raw::<f64>()?;
-    let column = |name: &str, col: usize| -> Option<Vec<f64>> {
-        let a = f.dataset(name).ok()?.read_2d::<f64>().ok()?;
-        (col < a.ncols()).then(|| a.column(col).to_vec())
-    };
+    let table = |name: &str| f.dataset(name).ok()?.read_2d::<f64>().ok();
+    let column = |a: &Array2<f64>, col: usize| (col < a.ncols()).then(|| a.column(col).to_vec());
     let lift = f
         .dataset("aero/lift")
         .and_then(|d| d.read_raw::<f64>())
         .ok();
-    let root = |col| {
-        if wing {
-            column("structure/joint_loads", col)
-        } else {
-            None
-        }
+    let joint_loads = if wing {
+        table("structure/joint_loads")
+    } else {
+        None
     };
-    let tip = column("structure/tip", 2).map(|z| {
+    let root = |col| joint_loads.as_ref().and_then(|a| column(a, col));
+    let tip = table("structure/tip").and_then(|a| column(&a, 2)).map(|z| {
         let z0 = z.first().copied().unwrap_or(0.0);
         z.iter().map(|v| v - z0).collect::<Vec<_>>()
     });
@@ -197,10 +190,8 @@ pub fn merge(
     target: &Path,
 ) -> Result<MergeReport, crate::io::runfile::OutputError> {
     let states: Vec<PointState> = (0..folder.len()).map(|k| folder.state(k)).collect();
-    let wing = toml::from_str::<toml::Table>(
-        &std::fs::read_to_string(folder.dir.join("case.toml")).unwrap_or_default(),
-    )
-    .is_ok_and(|t| t.contains_key("wing"));
+    let base = std::fs::read_to_string(folder.dir.join("case.toml")).unwrap_or_default();
+    let wing = toml::from_str::<toml::Table>(&base).is_ok_and(|t| t.contains_key("wing"));
     let mut report = MergeReport::default();
     let summaries: Vec<Option<PointSummary>> = states
         .iter()
@@ -231,13 +222,9 @@ pub fn merge(
         })
         .collect();
     crate::io::partial::write_whole(target, true, |path| {
-        write_merged(path, folder, &states, &summaries)
+        write_merged(path, (folder, &base), &states, &summaries)
     })?;
     Ok(report)
-}
-
-fn text(s: &str) -> hdf5::Result<VarLenUnicode> {
-    s.parse::<VarLenUnicode>().map_err(err)
 }
 
 fn strings(g: &Group, name: &str, values: impl Iterator<Item = String>) -> hdf5::Result<()> {
@@ -253,15 +240,14 @@ fn numbers(g: &Group, name: &str, values: &[f64]) -> hdf5::Result<()> {
 
 fn write_merged(
     path: &str,
-    folder: &SweepFolder,
+    (folder, base): (&SweepFolder, &str),
     states: &[PointState],
     summaries: &[Option<PointSummary>],
 ) -> hdf5::Result<()> {
     let m = &folder.manifest;
     let file = crate::io::writer::create_file(path)?;
     let case = file.create_group("case")?;
-    let base = std::fs::read_to_string(folder.dir.join("case.toml")).unwrap_or_default();
-    set_text_attr(&case, "toml", &base)?;
+    set_text_attr(&case, "toml", base)?;
     set_text_attr(&case, "name", &m.name)?;
     set_text_attr(&case, "wingdyn_version", env!("CARGO_PKG_VERSION"))?;
     let sweep = file.create_group("sweep")?;

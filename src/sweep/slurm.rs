@@ -41,33 +41,25 @@ pub struct SlurmScripts {
 }
 
 /// The memory a point needs, MB: twice what its largest arrays take (the UVLM's
-/// influence matrices with their factorization and ground images; the wake at its
-/// full length; the structure's matrices), plus 200 MB for the program and HDF5's
-/// buffers; at least 256 MB.
+/// influence matrices with their factorization and ground images, and the wake at
+/// its full length; the structure's matrices are small beside them), plus 200 MB for
+/// the program and HDF5's buffers; at least 256 MB.
 pub fn memory_estimate_mb(case_text: &str) -> u64 {
     let Ok(file) = CaseFile::parse(case_text) else {
         return 256;
     };
-    let (aero, structure_dof, steps) = match &file {
-        CaseFile::Structure(c) => {
-            let dt = c
-                .aero
-                .as_ref()
-                .and_then(|a| a.time.dt)
-                .unwrap_or(c.solver.output_dt);
-            (c.aero.as_ref(), 12.0 * 20.0, c.solver.t_end / dt.max(1e-12))
-        }
-        CaseFile::Aerodynamic(c) => (Some(&c.aero), 0.0, c.aero.time.steps.unwrap_or(1000) as f64),
+    let (aero, t_end) = match &file {
+        CaseFile::Structure(c) => (c.aero.as_ref(), Some(c.solver.t_end)),
+        CaseFile::Aerodynamic(c) => (Some(&c.aero), None),
     };
-    let mut bytes = 3.0 * structure_dof * structure_dof * 8.0;
+    let mut bytes = 0.0;
     if let Some(a) = aero {
+        // The aero-only run's own step count; a coupled run's from its t_end.
+        let (steps, dt) = wingdyn_aero::time_grid(a);
+        let steps = t_end.map_or(steps as f64, |t| t / dt);
         let panels = (a.surface.nc * a.surface.ns) as f64;
         let images = if a.ground.is_some() { 2.0 } else { 1.0 };
-        let max_rows = match a.wake {
-            wingdyn_aero::WakeConfig::Prescribed { max_rows, .. }
-            | wingdyn_aero::WakeConfig::Free { max_rows, .. } => max_rows,
-        };
-        let rows = max_rows.map_or(steps, |r| (r as f64).min(steps));
+        let rows = a.wake.max_rows().map_or(steps, |r| (r as f64).min(steps));
         let wake_nodes = (rows + 1.0) * (a.surface.ns as f64 + 1.0) * images;
         bytes += 3.0 * panels * panels * 8.0 * images + wake_nodes * 3.0 * 8.0 * 8.0;
     }
@@ -124,7 +116,7 @@ pub fn write_scripts(
             .max()
             .unwrap_or(256),
     };
-    let width = folder.len().saturating_sub(1).to_string().len().max(3);
+    let width = folder.index_width();
     let slurm_dir = folder.dir.join("slurm");
     std::fs::create_dir_all(&slurm_dir).map_err(|e| SweepError::folder(&slurm_dir, e))?;
     let name = format!("wingdyn-{}", sanitize(&folder.manifest.name));
