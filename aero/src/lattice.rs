@@ -303,9 +303,10 @@ impl Mirrors {
     }
 }
 
-/// Velocity induced at `pts` by `seg` and its images (summed kernel).
+/// Velocity induced at `pts` by `seg` and its images, summed as `summation` says.
 /// With `images_only` the real segments' own contribution is left out.
 pub fn velocity_with_images(
+    summation: crate::summation::Summation,
     core: crate::kernels::Core,
     seg: &Segments,
     pts: &Points,
@@ -323,6 +324,6 @@ pub fn velocity_with_images(
     };
     let ext = used.extend_points(pts);
     let mut v = Velocities::zeros(ext.len());
-    crate::kernels::velocity_sum(core, seg, &ext, &mut v);
+    crate::summation::velocity_sum(summation, core, seg, &ext, &mut v);
     used.fold(&v, n, false)
 }

@@ -15,7 +15,7 @@
 //! - [`config`] (the serde tables), [`geometry`] (meshing of the configured planform),
 //!   the private `validate` ([`AeroConfig::validate`], which needs the mesh);
 //! - [`gust`] and [`motion`] (prescribed fields and rigid motion);
-//! - [`kernels`] (Biot-Savart), [`lattice`] (rings, segments, images), [`loads`]
+//! - [`kernels`] (Biot-Savart), [`summation`] (direct or treecode sums of them), [`lattice`] (rings, segments, images), [`loads`]
 //!   (unsteady Bernoulli loads);
 //! - [`solver`] ([`UvlmSolver`]) and [`runner`] ([`run_prescribed`]).
 #![warn(missing_docs)]
@@ -32,6 +32,7 @@ pub mod loads;
 pub mod motion;
 pub mod runner;
 pub mod solver;
+pub mod summation;
 mod table;
 pub mod theory;
 pub mod validate;
@@ -39,8 +40,8 @@ pub mod wake;
 
 pub use config::{
     AeroConfig, CamberConfig, ChordConfig, CoreConfig, FlightProfile, FlowConfig, GroundConfig,
-    GustConfig, LoadsConfig, MotionConfig, OutputConfig, Spacing, SurfaceConfig, TimeConfig,
-    WakeConfig,
+    GustConfig, LoadsConfig, MotionConfig, OutputConfig, Spacing, SummationConfig, SurfaceConfig,
+    TimeConfig, WakeConfig,
 };
 pub use error::AeroError;
 pub use geometry::{build_mesh, Mesh};

@@ -4,7 +4,7 @@
 
 use crate::config::{
     AeroConfig, CamberConfig, ChordConfig, CoreConfig, GustConfig, LoadsConfig, MotionConfig,
-    SurfaceConfig, TimeConfig,
+    SummationConfig, SurfaceConfig, TimeConfig,
 };
 use crate::error::AeroError;
 use crate::geometry::build_mesh;
@@ -68,6 +68,7 @@ impl AeroConfig {
                 ));
             }
         }
+        check_summation(&self.summation)?;
         check_gust(&self.gust, self.flow.speed)?;
         check_time(&self.time)?;
         check_loads(&self.loads)?;
@@ -106,6 +107,24 @@ fn check_dynamic_pressure(speed: f64, density: f64) -> Result<(), AeroError> {
             &format!("a speed whose dynamic pressure 1/2 rho U^2 (rho = {density}) is a finite number > 0"),
         ))
     }
+}
+
+/// The treecode's tolerance within the range its (theta, order) table covers.
+fn check_summation(s: &SummationConfig) -> Result<(), AeroError> {
+    if let SummationConfig::Tree { tolerance } = *s {
+        let (lo, hi) = SummationConfig::TOLERANCE_RANGE;
+        if !(tolerance.is_finite() && (lo..=hi).contains(&tolerance)) {
+            return Err(AeroError::invalid(
+                "summation.tolerance",
+                tolerance,
+                &format!(
+                    "in [{lo:e}, {hi:e}] (default {:e}), or summation.kind = \"direct\"",
+                    SummationConfig::DEFAULT_TOLERANCE
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The `[surface]` table: chord distribution, planform angles, camber and panel counts.

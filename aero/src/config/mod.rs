@@ -5,7 +5,7 @@
 //!
 //! The tables live in submodules, every type re-exported here: `surface` (planform
 //! and lattice), `flow` (free stream, prescribed motion, time stepping), `wake`
-//! (wake and vortex core), `environment` (ground and gust) and `output` (load
+//! (wake, vortex core and summation), `environment` (ground and gust) and `output` (load
 //! references and recording).
 
 use serde::{Deserialize, Serialize};
@@ -22,7 +22,7 @@ pub use environment::{FlightProfile, GroundConfig, GustConfig};
 pub use flow::{FlowConfig, MotionConfig, TimeConfig};
 pub use output::{LoadsConfig, OutputConfig};
 pub use surface::{chord_at, CamberConfig, ChordConfig, Spacing, SurfaceConfig};
-pub use wake::{CoreConfig, WakeConfig};
+pub use wake::{CoreConfig, SummationConfig, WakeConfig};
 
 /// Complete UVLM case: one lifting surface, the flow, its motion, ground, wake,
 /// vortex core, gust, time stepping, load references and output options.
@@ -52,6 +52,8 @@ pub struct AeroConfig {
     pub wake: WakeConfig,
     /// Vortex core model.
     pub core: CoreConfig,
+    /// Summation of the wake's induced velocities.
+    pub summation: SummationConfig,
     /// Gust field.
     pub gust: GustConfig,
     /// Time stepping.

@@ -1,5 +1,6 @@
-//! The wake model (prescribed or free, truncation, freezing, shedding position) and
-//! the vortex core applied to every segment.
+//! The wake model (prescribed or free, truncation, freezing, shedding position), the
+//! vortex core applied to every segment, and how the wake's induced velocities are
+//! summed.
 
 use serde::{Deserialize, Serialize};
 
@@ -135,6 +136,46 @@ impl CoreConfig {
             CoreConfig::Vatistas { .. } => CoreConfig::Vatistas { radius },
             CoreConfig::LambOseen { .. } => CoreConfig::LambOseen { radius },
             CoreConfig::CutOff { .. } => CoreConfig::CutOff { radius },
+        }
+    }
+}
+
+/// How the wake's induced velocities (on the wake nodes and on the wing) are summed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum SummationConfig {
+    /// Every vortex segment at every point (cost N^2 per step).
+    Direct {},
+    /// Treecode: far clusters by their multipole (Taylor) expansion (cost N log N).
+    Tree {
+        /// Relative 2-norm error of the velocities at the wake nodes against the direct
+        /// sum, in [`SummationConfig::TOLERANCE_RANGE`]; the wake's velocities on the wing are summed
+        /// [`SummationConfig::WASH_FACTOR`] times tighter (direct below the range).
+        /// Default [`SummationConfig::DEFAULT_TOLERANCE`].
+        #[serde(default = "default_tolerance")]
+        tolerance: f64,
+    },
+}
+
+fn default_tolerance() -> f64 {
+    SummationConfig::DEFAULT_TOLERANCE
+}
+
+impl SummationConfig {
+    /// The treecode's default tolerance.
+    pub const DEFAULT_TOLERANCE: f64 = 1e-3;
+    /// How much tighter than the wake's convection the wash on the wing is summed.
+    pub const WASH_FACTOR: f64 = 100.0;
+    /// Smallest and largest tolerance of the treecode. Below 1e-6 the far field's
+    /// neglect of the vortex core (relative (r_c / distance)^4) is no longer
+    /// negligible.
+    pub const TOLERANCE_RANGE: (f64, f64) = (1e-6, 1e-2);
+}
+
+impl Default for SummationConfig {
+    fn default() -> Self {
+        SummationConfig::Tree {
+            tolerance: SummationConfig::DEFAULT_TOLERANCE,
         }
     }
 }

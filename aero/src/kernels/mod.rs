@@ -33,39 +33,52 @@ mod soa;
 #[cfg(target_arch = "x86_64")]
 mod x86;
 
+use std::ops::Range;
+
 use rayon::prelude::*;
 
 pub use cores::Core;
 pub use isa::kernel_isa;
 pub use soa::{Points, Segments, Velocities};
 
-use isa::{isa, Isa};
+pub(crate) use isa::{isa, Isa};
 use portable::{seg_block_portable, FOUR_PI_INV};
-use soa::{seg_of, Out};
+use soa::seg_of;
+pub(crate) use soa::Out;
 
 /// Points per block of the summed kernel (outputs stay in L1).
 const BLOCK: usize = 128;
 /// Below this many segment-point pairs the kernels run on the calling thread.
 const PAR_THRESHOLD: usize = 1 << 15;
 
-fn sum_block(core: Core, seg: &Segments, px: &[f64], py: &[f64], pz: &[f64], out: Out) {
+/// Add the velocity of segments `range` of `seg` at the points (px, py, pz) to `out`
+/// (the summed kernel on one block; no counting).
+pub(crate) fn sum_block(
+    core: Core,
+    seg: &Segments,
+    range: Range<usize>,
+    px: &[f64],
+    py: &[f64],
+    pz: &[f64],
+    out: Out,
+) {
     match isa() {
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => {
             // SAFETY: the CPU supports AVX-512F (checked by `isa`).
-            unsafe { x86::sum_block_avx512(core, seg, px, py, pz, out) };
+            unsafe { x86::sum_block_avx512(core, seg, range, px, py, pz, out) };
             return;
         }
         #[cfg(target_arch = "x86_64")]
         Isa::Avx2 => {
             // SAFETY: the CPU supports AVX2 and FMA (checked by `isa`).
-            unsafe { x86::sum_block_avx2(core, seg, px, py, pz, out) };
+            unsafe { x86::sum_block_avx2(core, seg, range, px, py, pz, out) };
             return;
         }
         Isa::Portable => {}
     }
     let (u, v, w) = out;
-    for s in 0..seg.len() {
+    for s in range {
         let (a, b) = seg_of(seg, s);
         seg_block_portable(core, a, b, seg.gamma[s] * FOUR_PI_INV, px, py, pz, u, v, w);
     }
@@ -80,6 +93,7 @@ fn velocity_sum_core(core: Core, seg: &Segments, pts: &Points, out: &mut Velocit
         sum_block(
             core,
             seg,
+            0..seg.len(),
             &pts.x[r.clone()],
             &pts.y[r.clone()],
             &pts.z[r],
@@ -111,7 +125,13 @@ thread_local! {
 }
 
 fn count(seg: &Segments, pts: &Points) {
-    EVALUATIONS.with(|c| c.set(c.get() + (seg.len() * pts.len()) as u64));
+    add_evaluations((seg.len() * pts.len()) as u64);
+}
+
+/// Count `n` segment-point kernel evaluations on this thread (for the callers that
+/// run [`sum_block`] themselves).
+pub(crate) fn add_evaluations(n: u64) {
+    EVALUATIONS.with(|c| c.set(c.get() + n));
 }
 
 /// Segment-point kernel evaluations made by calls from this thread so far: the cost

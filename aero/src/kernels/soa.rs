@@ -117,7 +117,7 @@ impl Velocities {
 }
 
 /// Mutable u, v, w output slices of one block.
-pub(super) type Out<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [f64]);
+pub(crate) type Out<'a> = (&'a mut [f64], &'a mut [f64], &'a mut [f64]);
 
 /// End points A and B of segment `s`.
 pub(super) fn seg_of(seg: &Segments, s: usize) -> ([f64; 3], [f64; 3]) {

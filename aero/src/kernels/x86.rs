@@ -2,6 +2,8 @@
 //! Vatistas and cut-off cores (Lamb-Oseen and the remainder points use the portable
 //! loop), and the per-segment drivers compiled with those features.
 
+use std::ops::Range;
+
 use super::cores::{Core, Lamb};
 use super::portable::{seg_block, seg_block_portable, FOUR_PI_INV};
 use super::soa::{seg_of, Out, Points, Segments};
@@ -272,13 +274,14 @@ fn seg_block_avx512(
 pub(super) fn sum_block_avx2(
     core: Core,
     seg: &Segments,
+    range: Range<usize>,
     px: &[f64],
     py: &[f64],
     pz: &[f64],
     out: Out,
 ) {
     let (u, v, w) = out;
-    for s in 0..seg.len() {
+    for s in range {
         let (a, b) = seg_of(seg, s);
         seg_block_avx2(core, a, b, seg.gamma[s] * FOUR_PI_INV, px, py, pz, u, v, w);
     }
@@ -294,13 +297,14 @@ pub(super) fn matrix_col_avx2(core: Core, a: [f64; 3], b: [f64; 3], pts: &Points
 pub(super) fn sum_block_avx512(
     core: Core,
     seg: &Segments,
+    range: Range<usize>,
     px: &[f64],
     py: &[f64],
     pz: &[f64],
     out: Out,
 ) {
     let (u, v, w) = out;
-    for s in 0..seg.len() {
+    for s in range {
         let (a, b) = seg_of(seg, s);
         seg_block_avx512(core, a, b, seg.gamma[s] * FOUR_PI_INV, px, py, pz, u, v, w);
     }

@@ -48,7 +48,14 @@ impl UvlmSolver {
             }
             if !pts.is_empty() {
                 let segs = self.field_segments(geom, gamma);
-                let v = velocity_with_images(self.core, &segs, &pts, &self.mirrors, false);
+                let v = velocity_with_images(
+                    self.settings.convection_summation,
+                    self.core,
+                    &segs,
+                    &pts,
+                    &self.mirrors,
+                    false,
+                );
                 for (q, &(s, k)) in map.iter().enumerate() {
                     let wg = gust_velocity(
                         &self.settings.gust,
@@ -150,7 +157,14 @@ impl UvlmSolver {
         let gamma = self.gamma_prev.as_deref().unwrap_or(&zeros);
         let segs = self.field_segments(&geom, gamma);
         let pts = Points::from_slice(points);
-        let v = velocity_with_images(self.core, &segs, &pts, &self.mirrors, false);
+        let v = velocity_with_images(
+            self.settings.convection_summation,
+            self.core,
+            &segs,
+            &pts,
+            &self.mirrors,
+            false,
+        );
         Ok((0..points.len())
             .map(|q| {
                 let wg = gust_velocity(

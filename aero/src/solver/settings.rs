@@ -1,8 +1,9 @@
 //! The solver's physical and numerical settings, and the counters of its work.
 
-use crate::config::{AeroConfig, CoreConfig, GustConfig, WakeConfig};
+use crate::config::{AeroConfig, CoreConfig, GustConfig, SummationConfig, WakeConfig};
 use crate::error::AeroError;
 use crate::geometry::{auto_dt, root_pitch_point};
+use crate::summation::Summation;
 
 /// Physical and numerical settings of the solver (everything but the geometry).
 #[derive(Debug, Clone, PartialEq)]
@@ -17,6 +18,11 @@ pub struct SolverSettings {
     pub wake: WakeConfig,
     /// Vortex core.
     pub core: CoreConfig,
+    /// Summation of the velocities that move the free wake (at its nodes).
+    pub convection_summation: Summation,
+    /// Summation of the wake's velocities on the wing (its error enters the loads
+    /// directly, hence [`SummationConfig::WASH_FACTOR`] tighter).
+    pub wash_summation: Summation,
     /// Ground plane z = 0 (image method).
     pub ground: bool,
     /// Symmetry plane y = 0 (image method; totals doubled).
@@ -48,6 +54,8 @@ impl SolverSettings {
             dt,
             wake: cfg.wake.clone(),
             core,
+            convection_summation: convection_summation(&cfg.summation),
+            wash_summation: wash_summation(&cfg.summation),
             ground: cfg.ground.is_some(),
             symmetry: cfg.surface.symmetry,
             gust: cfg.gust.clone(),
@@ -59,6 +67,27 @@ impl SolverSettings {
             ref_chord: cfg.ref_chord(),
             age_cache: true,
         })
+    }
+}
+
+/// The summation of the velocities at the wake nodes.
+fn convection_summation(cfg: &SummationConfig) -> Summation {
+    match *cfg {
+        SummationConfig::Direct {} => Summation::Direct,
+        SummationConfig::Tree { tolerance } => Summation::tree(tolerance),
+    }
+}
+
+/// The summation of the wake's velocities on the wing: [`SummationConfig::WASH_FACTOR`]
+/// tighter than the convection, direct below the treecode's range.
+fn wash_summation(cfg: &SummationConfig) -> Summation {
+    match *cfg {
+        SummationConfig::Tree { tolerance }
+            if tolerance / SummationConfig::WASH_FACTOR >= SummationConfig::TOLERANCE_RANGE.0 =>
+        {
+            Summation::tree(tolerance / SummationConfig::WASH_FACTOR)
+        }
+        _ => Summation::Direct,
     }
 }
 
@@ -74,6 +103,8 @@ pub struct SolverStats {
     /// Wake rows whose influence was computed directly.
     pub direct_rows: usize,
     /// Segment-point kernel evaluations of the steps and trial steps (the cost of the
-    /// induced velocities: lattice, wake and images).
+    /// induced velocities: lattice, wake and images; the treecode's near field).
     pub kernel_evaluations: u64,
+    /// Point-cluster expansion evaluations of the treecode's far field.
+    pub expansion_evaluations: u64,
 }

@@ -85,8 +85,14 @@ impl UvlmSolver {
                 g,
             );
         }
-        let v_wake =
-            velocity_with_images(self.core, &wake, &geom.eval_points(), &self.mirrors, false);
+        let v_wake = velocity_with_images(
+            self.settings.wash_summation,
+            self.core,
+            &wake,
+            &geom.eval_points(),
+            &self.mirrors,
+            false,
+        );
         let mut wash = Wash::default();
         wash.push_projected(&v_wake, 0, &geom);
         let v_kin = vec![v_inf; np];

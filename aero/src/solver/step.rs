@@ -11,6 +11,7 @@ use crate::gust::gust_velocity;
 use crate::kernels::{Points, Velocities};
 use crate::lattice::{build_geometry, dot, velocity_with_images, Mirrors, PanelGeometry};
 use crate::loads::{compute_loads, StepLoads};
+use crate::summation::Summation;
 
 use super::caches::LuCache;
 use super::caches::Wash;
@@ -32,6 +33,7 @@ impl UvlmSolver {
         node_vel: &[[f64; 3]],
     ) -> Result<StepLoads, AeroError> {
         let evaluations = crate::kernels::evaluations();
+        let expansions = crate::summation::expansion_evaluations();
         // The converged iterate of a strongly coupled step was solved already: the
         // same inputs give the same solve.
         let (geom, gamma, loads) = match self.last_trial.take() {
@@ -46,6 +48,7 @@ impl UvlmSolver {
         self.t_prev = Some(t);
         self.stats.steps += 1;
         self.stats.kernel_evaluations += crate::kernels::evaluations() - evaluations;
+        self.stats.expansion_evaluations += crate::summation::expansion_evaluations() - expansions;
         Ok(loads)
     }
 
@@ -60,8 +63,10 @@ impl UvlmSolver {
         node_vel: &[[f64; 3]],
     ) -> Result<StepLoads, AeroError> {
         let evaluations = crate::kernels::evaluations();
+        let expansions = crate::summation::expansion_evaluations();
         let (geom, gamma, loads) = self.solve_at(t, nodes, node_vel)?;
         self.stats.kernel_evaluations += crate::kernels::evaluations() - evaluations;
+        self.stats.expansion_evaluations += crate::summation::expansion_evaluations() - expansions;
         self.last_trial = Some(Trial {
             t,
             nodes: nodes.to_vec(),
@@ -187,10 +192,24 @@ impl UvlmSolver {
         let v_img = if ground_images.0.is_empty() {
             Velocities::zeros(np)
         } else {
-            velocity_with_images(self.core, &wing_all, &geom.colloc, &ground_images, false)
+            velocity_with_images(
+                Summation::Direct,
+                self.core,
+                &wing_all,
+                &geom.colloc,
+                &ground_images,
+                false,
+            )
         };
         let fp = Points::from_slice(&geom.force_point);
-        let v_tr_wing = velocity_with_images(self.core, &wing_trail, &fp, &self.mirrors, false);
+        let v_tr_wing = velocity_with_images(
+            Summation::Direct,
+            self.core,
+            &wing_trail,
+            &fp,
+            &self.mirrors,
+            false,
+        );
         let mut v_tc = Vec::with_capacity(np);
         let mut v_ts = Vec::with_capacity(np);
         let mut w_tr = Vec::with_capacity(np);

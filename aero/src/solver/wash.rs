@@ -128,8 +128,14 @@ impl UvlmSolver {
         }
         let segs = self.wake_segments(geom, &from_row);
         if !segs.is_empty() {
-            let v =
-                velocity_with_images(self.core, &segs, &geom.eval_points(), &self.mirrors, false);
+            let v = velocity_with_images(
+                self.settings.wash_summation,
+                self.core,
+                &segs,
+                &geom.eval_points(),
+                &self.mirrors,
+                false,
+            );
             let mut direct = Wash::default();
             direct.push_projected(&v, 0, geom);
             out.add(&direct);

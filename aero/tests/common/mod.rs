@@ -40,3 +40,4 @@ pub fn harmonic_fit(t: &[f64], y: &[f64], omega: f64, n: usize) -> (f64, f64) {
     b *= 2.0 / n as f64;
     ((a * a + b * b).sqrt(), b.atan2(a))
 }
+pub mod vortex_sets;
