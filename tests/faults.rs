@@ -177,7 +177,8 @@ fn sigkill_leaves_a_file_that_opens() {
 #[test]
 fn sigint_during_spin_up() {
     let d = dir("spin");
-    // 20 000 spin-up steps of a fully free wake take minutes.
+    // 20 000 spin-up steps of a free wake (200 rows) take minutes in free air (near the
+    // ground this wake reaches the ground plane after about 150 steps).
     let text = edited(
         &edited(
             &bundled("paper-wing-heave-ground"),
@@ -189,7 +190,7 @@ fn sigint_during_spin_up() {
     );
     let case = case_file(&d, "spin", &text);
     let out = d.join("spin.h5");
-    let mut child = start_run(&case, &out, &[]);
+    let mut child = start_run(&case, &out, &["--free-air"]);
     std::thread::sleep(Duration::from_millis(1500));
     stop_with(&mut child, &["INT"], 130);
     assert_eq!(status(&out), ("interrupted".to_string(), 0));

@@ -10,7 +10,9 @@ use std::time::Instant;
 
 use vortex_sets::{ar4_wake, random_cloud, VortexSet};
 use wingdyn_aero::kernels::{evaluations, Core, Velocities};
-use wingdyn_aero::summation::{expansion_evaluations, velocity_sum, Summation, TreeParams};
+use wingdyn_aero::summation::{
+    expansion_evaluations, velocity_sum_mirrored, Summation, TreeParams,
+};
 
 fn errors(a: &Velocities, b: &Velocities) -> (f64, f64) {
     let (mut d2, mut n2, mut dmax, mut nmax) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);

@@ -324,6 +324,6 @@ pub fn velocity_with_images(
     };
     let ext = used.extend_points(pts);
     let mut v = Velocities::zeros(ext.len());
-    crate::summation::velocity_sum(summation, core, seg, &ext, &mut v);
+    crate::summation::velocity_sum_mirrored(summation, core, seg, &ext, used.0.len(), &mut v);
     used.fold(&v, n, false)
 }

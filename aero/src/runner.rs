@@ -42,6 +42,8 @@ pub struct AeroHistory {
     pub gamma: Vec<Vec<f64>>,
     /// Kernel evaluations since the start, after each step ([`crate::SolverStats`]).
     pub kernel_evaluations: Vec<u64>,
+    /// Treecode expansion evaluations since the start, after each step.
+    pub expansion_evaluations: Vec<u64>,
     /// Wake snapshots (every `output.wake_every` steps, and always the last step); at
     /// each such step one snapshot per surface, in surface order.
     pub wake: Vec<WakeSnapshot>,
@@ -113,6 +115,8 @@ pub fn run_prescribed(cfg: &AeroConfig) -> Result<AeroHistory, AeroError> {
         h.pitching_moment.push(loads.pitching_moment);
         h.strips.push(loads.strips);
         h.kernel_evaluations.push(solver.stats().kernel_evaluations);
+        h.expansion_evaluations
+            .push(solver.stats().expansion_evaluations);
         h.gamma.push(loads.gamma);
         let last = n + 1 == steps;
         if last || (every > 0 && n % every == 0) {

@@ -11,7 +11,9 @@ mod common;
 
 use common::vortex_sets::{ar4_config, ar4_wake, random_cloud, VortexSet};
 use wingdyn_aero::kernels::{velocity_sum as direct, Velocities};
-use wingdyn_aero::summation::{expansion_evaluations, velocity_sum, Summation, TreeParams};
+use wingdyn_aero::summation::{
+    expansion_evaluations, velocity_sum_mirrored, Summation, TreeParams,
+};
 use wingdyn_aero::{run_prescribed, AeroConfig, AeroError, SummationConfig};
 
 fn relative_error(a: &Velocities, b: &Velocities) -> f64 {
@@ -27,7 +29,7 @@ fn relative_error(a: &Velocities, b: &Velocities) -> f64 {
 fn tree(set: &VortexSet, s: Summation) -> (Velocities, u64) {
     let before = expansion_evaluations();
     let mut v = Velocities::zeros(set.pts.len());
-    velocity_sum(s, set.core, &set.segs, &set.pts, &mut v);
+    velocity_sum_mirrored(s, set.core, &set.segs, &set.pts, set.copies, &mut v);
     (v, expansion_evaluations() - before)
 }
 
@@ -133,4 +135,33 @@ fn tolerance_outside_its_range_is_refused_naming_the_field() {
     assert!(
         AeroConfig::from_toml_str("[summation]\nkind = \"direct\"\ntolerance = 1e-3\n").is_err()
     );
+}
+
+#[test]
+fn normal_velocity_near_the_ground_vanishes_as_for_the_direct_sum() {
+    // The wake nodes of the h = 0.5 c run closest to the ground, with their images: the
+    // image method makes the folded normal velocity w(x) - w(Mx) vanish as z -> 0. The
+    // treecode treats a point and its image alike (same batch, same clusters), so its
+    // error in the folded w must shrink with the height as the direct sum's w does.
+    let set = ar4_wake(16, 160, Some(0.5));
+    let n = set.pts.len() / 2;
+    let exact = reference(&set);
+    let folded_w = |v: &Velocities, i: usize| v.w[i] - v.w[n + i];
+    let worst = |copies: usize| {
+        let (v, far) = tree(
+            &VortexSet {
+                copies,
+                ..set.clone()
+            },
+            Summation::tree(1e-2),
+        );
+        assert!(far > 0);
+        (0..n)
+            .filter(|&i| set.pts.z[i] < 0.05)
+            .map(|i| (folded_w(&v, i) - folded_w(&exact, i)).abs() / set.pts.z[i])
+            .fold(0.0f64, f64::max)
+    };
+    let (paired, apart) = (worst(2), worst(1));
+    eprintln!("max |error of folded w| / z: images paired {paired:.2e}, apart {apart:.2e}");
+    assert!(paired < 0.5 * apart, "{paired:.2e} vs {apart:.2e}");
 }

@@ -24,6 +24,8 @@ pub struct AeroRow<'a> {
     pub nodes: &'a [[f64; 3]],
     /// The UVLM's kernel evaluations since the start.
     pub kernel_evaluations: u64,
+    /// The UVLM treecode's expansion evaluations since the start.
+    pub expansion_evaluations: u64,
 }
 
 /// The scalar series under `/aero`, in the order of [`AeroRow`]'s motion and loads.
@@ -75,6 +77,7 @@ pub struct AeroWriter {
     lattice: Column,
     strips: Vec<Column>,
     evaluations: Column,
+    expansions: Column,
     wake: WakeColumns,
     /// Row widths: panels, nodes, strips.
     widths: (usize, usize, usize),
@@ -148,6 +151,7 @@ impl AeroWriter {
             lattice: col("aero/lattice/nodes", &[nodes, 3], false)?,
             strips: strip_columns,
             evaluations: col("diagnostics/kernel_evaluations", &[], true)?,
+            expansions: col("diagnostics/expansion_evaluations", &[], true)?,
             wake,
             widths: (panels, nodes, strips),
             blocks: Blocks::new(flush_every),
@@ -177,6 +181,7 @@ impl AeroWriter {
             c.buf.push(*v);
         }
         self.evaluations.buf.push(r.kernel_evaluations as f64);
+        self.expansions.buf.push(r.expansion_evaluations as f64);
         self.circulation.buf.extend_from_slice(r.gamma);
         self.lattice.buf.extend(r.nodes.iter().flatten());
         for (c, (_, f)) in self.strips.iter_mut().zip(STRIPS) {
@@ -213,6 +218,7 @@ impl AeroWriter {
             &mut self.circulation,
             &mut self.lattice,
             &mut self.evaluations,
+            &mut self.expansions,
         ]
         .into_iter()
         .chain(self.scalars.iter_mut())
@@ -263,6 +269,7 @@ impl Sink<PrescribedRecord> for AeroWriter {
             strips: &l.strips,
             nodes: &r.nodes,
             kernel_evaluations: r.kernel_evaluations,
+            expansion_evaluations: r.expansion_evaluations,
         })
     }
 }
@@ -297,6 +304,7 @@ pub fn write_history(
             strips: h.strips.get(k).map_or(&[], |s| s.as_slice()),
             nodes: h.nodes.get(k).map_or(&[], |s| s.as_slice()),
             kernel_evaluations: h.kernel_evaluations.get(k).copied().unwrap_or(0),
+            expansion_evaluations: h.expansion_evaluations.get(k).copied().unwrap_or(0),
         };
         w.row(&row).map_err(|e| hdf5::Error::from(e.as_str()))?;
     }

@@ -417,6 +417,18 @@ impl H5Writer {
                 )
             }),
         )?;
+        self.add_typed(
+            "diagnostics/expansion_evaluations",
+            &[],
+            true,
+            Box::new(|r, _, o| {
+                o.push(
+                    r.aero
+                        .as_ref()
+                        .map_or(0.0, |a| a.sample.expansion_evaluations as f64),
+                )
+            }),
+        )?;
         self.add(
             "diagnostics/coupling_residual",
             &[],

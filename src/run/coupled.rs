@@ -609,6 +609,7 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
                 iterations: self.iterations,
                 residual: self.residual,
                 kernel_evaluations: aero.stats().kernel_evaluations,
+                expansion_evaluations: aero.stats().expansion_evaluations,
             },
             gamma: loads.gamma.clone(),
             delta_p: loads.delta_p.clone(),

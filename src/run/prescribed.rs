@@ -84,6 +84,7 @@ impl Strategy for PrescribedStep<'_> {
             nodes: self.nodes.clone(),
             wake,
             kernel_evaluations: self.aero.stats().kernel_evaluations,
+            expansion_evaluations: self.aero.stats().expansion_evaluations,
         }
     }
 

@@ -65,6 +65,8 @@ pub struct AeroSample {
     /// The UVLM's segment-point kernel evaluations since the start (steps and trial
     /// solves, spin-up included).
     pub kernel_evaluations: u64,
+    /// The UVLM treecode's point-cluster expansion evaluations since the start.
+    pub expansion_evaluations: u64,
 }
 
 /// Everything the aerodynamics gives at one output step of a coupled run.
@@ -146,4 +148,6 @@ pub struct PrescribedRecord {
     pub wake: Vec<wingdyn_aero::WakeSnapshot>,
     /// The UVLM's segment-point kernel evaluations since the start.
     pub kernel_evaluations: u64,
+    /// The UVLM treecode's point-cluster expansion evaluations since the start.
+    pub expansion_evaluations: u64,
 }

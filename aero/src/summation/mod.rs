@@ -98,13 +98,28 @@ pub fn velocity_sum(
     pts: &Points,
     out: &mut Velocities,
 ) {
+    velocity_sum_mirrored(summation, core, seg, pts, 1, out)
+}
+
+/// [`velocity_sum`] at points that are `copies` mirror images of n points (copy k of
+/// point i at k n + i, as [`crate::lattice::Mirrors::extend_points`] lays them out):
+/// the treecode then treats a point and its images alike, so that the velocity normal
+/// to a mirror plane vanishes on it as it does for the direct sum.
+pub fn velocity_sum_mirrored(
+    summation: Summation,
+    core: Core,
+    seg: &Segments,
+    pts: &Points,
+    copies: usize,
+    out: &mut Velocities,
+) {
     match summation {
         Summation::Tree(params)
             if seg.len() >= DIRECT_BELOW_SEGMENTS
                 && seg.len().saturating_mul(pts.len()) >= DIRECT_BELOW_PAIRS =>
         {
             let expansion = expansion::Expansion::new(params.order);
-            tree::SegmentTree::new(core, params, &expansion, seg).velocity(pts, out);
+            tree::SegmentTree::new(core, params, &expansion, seg).velocity(pts, copies, out);
         }
         _ => direct_sum(core, seg, pts, out),
     }

@@ -211,9 +211,10 @@ impl<'a> SegmentTree<'a> {
         (direct, far)
     }
 
-    /// Add the velocity induced at `pts` by the tree's segments to `out`.
-    pub(super) fn velocity(&self, pts: &Points, out: &mut Velocities) {
-        let (order, batches) = batches(pts);
+    /// Add the velocity induced at `pts` by the tree's segments to `out`;
+    /// `pts` holds `copies` mirror images of n points (copy k of point i at k n + i).
+    pub(super) fn velocity(&self, pts: &Points, copies: usize, out: &mut Velocities) {
+        let (order, batches) = batches(pts, copies);
         let sorted = Points {
             x: order.iter().map(|&i| pts.x[i]).collect(),
             y: order.iter().map(|&i| pts.y[i]).collect(),
@@ -245,30 +246,42 @@ impl<'a> SegmentTree<'a> {
     }
 }
 
-/// Target points grouped into batches of at most [`BATCH`] by median splits: the
-/// permutation (batch order -> point index) and the batches.
-fn batches(pts: &Points) -> (Vec<usize>, Vec<Batch>) {
+/// Target points grouped into batches of about [`BATCH`] by median splits of the
+/// first `pts.len() / copies` points; copy k of point i (at k n + i, the mirror images
+/// of the direct sum) joins the batch of point i, so that a point and its image see
+/// the same clusters the same way (the normal velocity on a mirror plane then
+/// vanishes as it does for the direct sum). Returns the permutation (batch order ->
+/// point index) and the batches.
+fn batches(pts: &Points, copies: usize) -> (Vec<usize>, Vec<Batch>) {
     let at = |i: usize| [pts.x[i], pts.y[i], pts.z[i]];
-    let mut order: Vec<usize> = (0..pts.len()).collect();
-    let mut out = Vec::with_capacity(pts.len() / BATCH + 1);
-    let mut todo = vec![(0usize, pts.len())];
+    let n = pts.len() / copies.max(1);
+    let per_batch = (BATCH / copies.max(1)).max(1);
+    let mut base: Vec<usize> = (0..n).collect();
+    let mut order = Vec::with_capacity(pts.len());
+    let mut out = Vec::with_capacity(n / per_batch + 1);
+    let mut todo = vec![(0usize, n)];
     while let Some((start, end)) = todo.pop() {
-        if end - start > BATCH {
-            split_median(&mut order[start..end], at);
+        if end - start > per_batch {
+            split_median(&mut base[start..end], at);
             let m = start + (end - start) / 2;
             todo.push((m, end));
             todo.push((start, m));
         } else {
-            let centre = box_centre(&order[start..end], at);
-            let radius = order[start..end]
+            let first = order.len();
+            for k in 0..copies.max(1) {
+                order.extend(base[start..end].iter().map(|&i| k * n + i));
+            }
+            let ids = &order[first..];
+            let centre = box_centre(ids, at);
+            let radius = ids
                 .iter()
                 .map(|&i| distance(at(i), centre))
                 .fold(0.0, f64::max);
             out.push(Batch {
                 centre,
                 radius,
-                start,
-                end,
+                start: first,
+                end: order.len(),
             });
         }
     }

@@ -5,9 +5,12 @@ use wingdyn_aero::kernels::{Core, Points, Segments};
 use wingdyn_aero::lattice::{grid_segments, Mirrors};
 use wingdyn_aero::{build_mesh, AeroConfig, GroundConfig, SummationConfig, UvlmSolver};
 
+#[derive(Clone)]
 /// A set: its segments, target points, name and the vortex core the solver uses on it.
 pub struct VortexSet {
     pub name: String,
+    /// Mirror copies in `pts` (2 with a ground plane: the points, then their images).
+    pub copies: usize,
     pub segs: Segments,
     pub pts: Points,
     pub core: Core,
@@ -50,6 +53,7 @@ pub fn random_cloud(n: usize, m: usize, seed: u64) -> VortexSet {
     }
     VortexSet {
         name: format!("random {n}"),
+        copies: 1,
         segs,
         pts,
         core: Core::Vatistas {
@@ -98,6 +102,7 @@ pub fn ar4_wake(ns: usize, steps: usize, ground: Option<f64>) -> VortexSet {
     let rc = cfg.core.radius_for(mesh.smallest_edge());
     VortexSet {
         name: format!("AR4 4x{ns} free wake, {steps} steps, {place}"),
+        copies: if ground.is_some() { 2 } else { 1 },
         segs,
         pts,
         core: Core::Vatistas { rc4: rc.powi(4) },
