@@ -4,6 +4,9 @@
 //! Run with `cargo bench -p wingdyn-aero`; figures are recorded in
 //! docs/performance-aero.md.
 
+#[path = "../tests/common/vortex_sets.rs"]
+mod vortex_sets;
+
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -11,7 +14,8 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use wingdyn_aero::kernels::{
     velocity_matrix, velocity_matrix_into, velocity_sum, Core, Points, Segments, Velocities,
 };
-use wingdyn_aero::{run_prescribed, AeroConfig, GroundConfig, WakeConfig};
+use wingdyn_aero::summation::{velocity_sum_mirrored, Summation};
+use wingdyn_aero::{run_prescribed, AeroConfig, GroundConfig, SummationConfig, WakeConfig};
 
 fn cloud(ns: usize, np: usize) -> (Segments, Points) {
     let mut seg = Segments::default();
@@ -119,6 +123,11 @@ fn cases(c: &mut Criterion) {
             b.iter(|| black_box(run_prescribed(&f).map(|h| h.cl[steps - 1])))
         });
     }
+    let mut direct = reference_case(160, WakeConfig::default(), None);
+    direct.summation = SummationConfig::Direct {};
+    g.bench_function("free_direct_sum/160_steps", |b| {
+        b.iter(|| black_box(run_prescribed(&direct).map(|h| h.cl[159])))
+    });
     let fg = reference_case(160, WakeConfig::default(), Some(0.5));
     g.bench_function("free_ground_h0.5/160_steps", |b| {
         b.iter(|| black_box(run_prescribed(&fg).map(|h| h.cl[159])))
@@ -126,5 +135,41 @@ fn cases(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, kernels, cases);
+/// The wake-node velocities of a rolled-up free wake (AR 4, 4 x 16 after 160 steps,
+/// 5296 segments; at h = 0.5 c with the images, 5474 points), direct and by the
+/// treecode at two tolerances, on one thread.
+fn summation(c: &mut Criterion) {
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("thread pool");
+    let mut g = c.benchmark_group("summation");
+    g.sample_size(10).measurement_time(Duration::from_secs(4));
+    for (name, set) in [
+        ("ar4_160_free_air", vortex_sets::ar4_wake(16, 160, None)),
+        ("ar4_160_ground", vortex_sets::ar4_wake(16, 160, Some(0.5))),
+    ] {
+        g.throughput(Throughput::Elements(
+            (set.segs.len() * set.pts.len()) as u64,
+        ));
+        for (label, s) in [
+            ("direct", Summation::Direct),
+            ("tree_1e-3", Summation::tree(1e-3)),
+            ("tree_1e-4", Summation::tree(1e-4)),
+        ] {
+            g.bench_function(format!("{name}/{label}/1-thread"), |b| {
+                b.iter(|| {
+                    one.install(|| {
+                        let mut v = Velocities::zeros(set.pts.len());
+                        velocity_sum_mirrored(s, set.core, &set.segs, &set.pts, set.copies, &mut v);
+                        black_box(v.u[0])
+                    })
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, kernels, cases, summation);
 criterion_main!(benches);

@@ -30,7 +30,7 @@ fn errors(a: &Velocities, b: &Velocities) -> (f64, f64) {
 fn timed(s: Summation, core: Core, set: &VortexSet) -> (Velocities, f64) {
     let t0 = Instant::now();
     let mut v = Velocities::zeros(set.pts.len());
-    velocity_sum(s, core, &set.segs, &set.pts, &mut v);
+    velocity_sum_mirrored(s, core, &set.segs, &set.pts, set.copies, &mut v);
     (v, t0.elapsed().as_secs_f64())
 }
 

@@ -203,6 +203,7 @@ impl Expansion {
     /// (px, py, pz) to `out`, with the widest vector instructions the CPU has.
     pub(super) fn add_velocity(
         &self,
+        scratch: &mut Scratch,
         moments: &[[f64; 3]],
         c: [f64; 3],
         px: &[f64],
@@ -214,15 +215,25 @@ impl Expansion {
             #[cfg(target_arch = "x86_64")]
             Isa::Avx512 => {
                 // SAFETY: the CPU supports AVX-512F (checked by `isa`).
-                unsafe { velocity_avx512(self, moments, c, (px, py, pz), out) }
+                unsafe { velocity_avx512(self, scratch, moments, c, (px, py, pz), out) }
             }
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => {
                 // SAFETY: the CPU supports AVX2 and FMA (checked by `isa`).
-                unsafe { velocity_avx2(self, moments, c, (px, py, pz), out) }
+                unsafe { velocity_avx2(self, scratch, moments, c, (px, py, pz), out) }
             }
-            Isa::Portable => velocity(self, moments, c, (px, py, pz), out),
+            Isa::Portable => velocity(self, scratch, moments, c, (px, py, pz), out),
         }
+    }
+}
+
+/// Working rows of the 1/r coefficients, [`LANES`] points each (allocated once per
+/// batch; the last row stays zero).
+pub(super) struct Scratch(Box<[[f64; LANES]; SLOTS]>);
+
+impl Scratch {
+    pub(super) fn new() -> Self {
+        Scratch(Box::new([[0.0; LANES]; SLOTS]))
     }
 }
 
@@ -231,26 +242,47 @@ type Targets<'a> = (&'a [f64], &'a [f64], &'a [f64]);
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn velocity_avx2(e: &Expansion, moments: &[[f64; 3]], c: [f64; 3], pts: Targets, out: Out) {
-    velocity(e, moments, c, pts, out)
+fn velocity_avx2(
+    e: &Expansion,
+    scratch: &mut Scratch,
+    moments: &[[f64; 3]],
+    c: [f64; 3],
+    pts: Targets,
+    out: Out,
+) {
+    velocity(e, scratch, moments, c, pts, out)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn velocity_avx512(e: &Expansion, moments: &[[f64; 3]], c: [f64; 3], pts: Targets, out: Out) {
-    velocity(e, moments, c, pts, out)
+fn velocity_avx512(
+    e: &Expansion,
+    scratch: &mut Scratch,
+    moments: &[[f64; 3]],
+    c: [f64; 3],
+    pts: Targets,
+    out: Out,
+) {
+    velocity(e, scratch, moments, c, pts, out)
 }
 
 /// The expansion's velocity at the points (see [`Expansion::add_velocity`]): the 1/r
 /// coefficients by the recurrence, then the curl of the potential, [`LANES`] points
 /// at a time.
 #[inline(always)]
-fn velocity(e: &Expansion, moments: &[[f64; 3]], c: [f64; 3], pts: Targets, out: Out) {
+fn velocity(
+    e: &Expansion,
+    scratch: &mut Scratch,
+    moments: &[[f64; 3]],
+    c: [f64; 3],
+    pts: Targets,
+    out: Out,
+) {
     let (px, py, pz) = pts;
     let (u, v, w) = out;
     let n = px.len();
     let coefficients = e.mi.len();
-    let mut a = [[0.0f64; LANES]; SLOTS];
+    let a = &mut scratch.0;
     for start in (0..n).step_by(LANES) {
         let len = (n - start).min(LANES);
         // Unused lanes get a harmless unit distance.
@@ -269,32 +301,35 @@ fn velocity(e: &Expansion, moments: &[[f64; 3]], c: [f64; 3], pts: Targets, out:
             let (c1, c2) = e.recurrence[m];
             let [i1, j1, k1] = e.mi.minus1[m];
             let [i2, j2, k2] = e.mi.minus2[m];
+            let (x1, y1, z1) = (&a[i1], &a[j1], &a[k1]);
+            let (x2, y2, z2) = (&a[i2], &a[j2], &a[k2]);
             let mut t = [0.0; LANES];
             for l in 0..LANES {
-                let first = dx[l] * a[i1][l] + dy[l] * a[j1][l] + dz[l] * a[k1][l];
-                let second = a[i2][l] + a[j2][l] + a[k2][l];
+                let first = dx[l] * x1[l] + dy[l] * y1[l] + dz[l] * z1[l];
+                let second = x2[l] + y2[l] + z2[l];
                 t[l] = (c1 * first - c2 * second) * inv_r2[l];
             }
             a[m] = t;
         }
-        let mut s = [[0.0; LANES]; 3];
+        let (mut su, mut sv, mut sw) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
         for m in 0..e.terms {
             let [ix, iy, iz] = e.mi.plus[m];
-            let f = e.gradient[m];
-            let mm = moments[m];
+            let [fx, fy, fz] = e.gradient[m];
+            let [mx, my, mz] = moments[m];
+            let (ax, ay, az) = (&a[ix], &a[iy], &a[iz]);
             for l in 0..LANES {
-                let gx = f[0] * a[ix][l];
-                let gy = f[1] * a[iy][l];
-                let gz = f[2] * a[iz][l];
-                s[0][l] += gy * mm[2] - gz * mm[1];
-                s[1][l] += gz * mm[0] - gx * mm[2];
-                s[2][l] += gx * mm[1] - gy * mm[0];
+                let gx = fx * ax[l];
+                let gy = fy * ay[l];
+                let gz = fz * az[l];
+                su[l] += gy * mz - gz * my;
+                sv[l] += gz * mx - gx * mz;
+                sw[l] += gx * my - gy * mx;
             }
         }
         for l in 0..len {
-            u[start + l] += s[0][l];
-            v[start + l] += s[1][l];
-            w[start + l] += s[2][l];
+            u[start + l] += su[l];
+            v[start + l] += sv[l];
+            w[start + l] += sw[l];
         }
     }
 }

@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use crate::kernels::{add_evaluations, sum_block, Core, Points, Segments, Velocities};
 
-use super::expansion::Expansion;
+use super::expansion::{Expansion, Scratch};
 use super::{add_expansion_evaluations, TreeParams};
 
 /// Segments per leaf cluster.
@@ -189,6 +189,7 @@ impl<'a> SegmentTree<'a> {
         let terms = self.expansion.terms();
         let cost = self.expansion.evaluation_cost();
         let (mut direct, mut far) = (0u64, 0u64);
+        let mut scratch = Scratch::new();
         let mut stack = vec![0usize];
         while let Some(k) = stack.pop() {
             let c = &self.clusters[k];
@@ -198,7 +199,8 @@ impl<'a> SegmentTree<'a> {
             let out3 = (&mut out.u[..], &mut out.v[..], &mut out.w[..]);
             if separated && count >= cost {
                 let m = &self.moments[k * terms..(k + 1) * terms];
-                self.expansion.add_velocity(m, c.centre, px, py, pz, out3);
+                self.expansion
+                    .add_velocity(&mut scratch, m, c.centre, px, py, pz, out3);
                 far += n as u64;
             } else if let (false, Some([c0, c1])) = (separated, c.children) {
                 stack.push(c1);
