@@ -200,29 +200,27 @@ impl Expansion {
     }
 
     /// Add the velocity of a cluster (moments `moments` about `c`) at the points
-    /// (px, py, pz) to `out`, with the widest vector instructions the CPU has.
+    /// `pts` to `out`, with the widest vector instructions the CPU has.
     pub(super) fn add_velocity(
         &self,
         scratch: &mut Scratch,
         moments: &[[f64; 3]],
         c: [f64; 3],
-        px: &[f64],
-        py: &[f64],
-        pz: &[f64],
+        pts: Targets,
         out: Out,
     ) {
         match isa() {
             #[cfg(target_arch = "x86_64")]
             Isa::Avx512 => {
                 // SAFETY: the CPU supports AVX-512F (checked by `isa`).
-                unsafe { velocity_avx512(self, scratch, moments, c, (px, py, pz), out) }
+                unsafe { velocity_avx512(self, scratch, moments, c, pts, out) }
             }
             #[cfg(target_arch = "x86_64")]
             Isa::Avx2 => {
                 // SAFETY: the CPU supports AVX2 and FMA (checked by `isa`).
-                unsafe { velocity_avx2(self, scratch, moments, c, (px, py, pz), out) }
+                unsafe { velocity_avx2(self, scratch, moments, c, pts, out) }
             }
-            Isa::Portable => velocity(self, scratch, moments, c, (px, py, pz), out),
+            Isa::Portable => velocity(self, scratch, moments, c, pts, out),
         }
     }
 }
@@ -238,7 +236,7 @@ impl Scratch {
 }
 
 /// Target points as x, y, z slices.
-type Targets<'a> = (&'a [f64], &'a [f64], &'a [f64]);
+pub(super) type Targets<'a> = (&'a [f64], &'a [f64], &'a [f64]);
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]

@@ -200,7 +200,7 @@ impl<'a> SegmentTree<'a> {
             if separated && count >= cost {
                 let m = &self.moments[k * terms..(k + 1) * terms];
                 self.expansion
-                    .add_velocity(&mut scratch, m, c.centre, px, py, pz, out3);
+                    .add_velocity(&mut scratch, m, c.centre, (px, py, pz), out3);
                 far += n as u64;
             } else if let (false, Some([c0, c1])) = (separated, c.children) {
                 stack.push(c1);

@@ -1,5 +1,7 @@
 //! Vortex segment sets and target points for checking fast summation against the
-//! direct sum: a random cloud and the free wakes the solver itself rolls up.
+//! direct sum: a random cloud and the free wakes the solver itself rolls up (shared by
+//! the tests, the treecode example and the benchmarks, each using a part).
+#![allow(dead_code)]
 
 use wingdyn_aero::kernels::{Core, Points, Segments};
 use wingdyn_aero::lattice::{grid_segments, Mirrors};
