@@ -91,13 +91,16 @@ impl<'a> SegmentTree<'a> {
         expansion: &'a Expansion,
         seg: &Segments,
     ) -> Self {
-        let mid = |i: usize| {
-            [
-                0.5 * (seg.ax[i] + seg.bx[i]),
-                0.5 * (seg.ay[i] + seg.by[i]),
-                0.5 * (seg.az[i] + seg.bz[i]),
-            ]
-        };
+        let mids: Vec<[f64; 3]> = (0..seg.len())
+            .map(|i| {
+                [
+                    0.5 * (seg.ax[i] + seg.bx[i]),
+                    0.5 * (seg.ay[i] + seg.by[i]),
+                    0.5 * (seg.az[i] + seg.bz[i]),
+                ]
+            })
+            .collect();
+        let mid = |i: usize| mids[i];
         let mut order: Vec<usize> = (0..seg.len()).collect();
         let mut clusters = Vec::with_capacity(2 * seg.len() / LEAF + 1);
         // Pre-order: a parent is pushed before its children.
@@ -138,34 +141,35 @@ impl<'a> SegmentTree<'a> {
                 [segs.bx[i], segs.by[i], segs.bz[i]],
             ]
         };
-        for c in &mut clusters {
-            let ids: Vec<usize> = (c.start..c.end).collect();
-            let centre = box_centre(&ids, |i| mid(order[i]));
-            let radius = ids
-                .iter()
-                .flat_map(|&i| ends(i))
-                .map(|p| distance(p, centre))
+        // Centres and radii, then the leaves' moments: independent per cluster.
+        clusters.par_iter_mut().for_each(|c| {
+            let ids = &order[c.start..c.end];
+            c.centre = box_centre(ids, mid);
+            c.radius = (c.start..c.end)
+                .flat_map(ends)
+                .map(|p| distance(p, c.centre))
                 .fold(0.0, f64::max);
-            c.centre = centre;
-            c.radius = radius;
-        }
+        });
         let terms = expansion.terms();
         let mut moments = vec![[0.0; 3]; clusters.len() * terms];
-        // Children come after their parent: walk backwards so they are ready.
+        moments
+            .par_chunks_mut(terms)
+            .zip(clusters.par_iter())
+            .filter(|(_, c)| c.children.is_none())
+            .for_each(|(own, c)| {
+                expansion.add_segment_moments(&segs, c.start..c.end, c.centre, own)
+            });
+        // Parents from their children's moments: children come after their parent, so
+        // walking backwards finds them ready.
         for n in (0..clusters.len()).rev() {
             let c = &clusters[n];
             let (own, after) = moments[n * terms..].split_at_mut(terms);
-            match c.children {
-                None => expansion.add_segment_moments(&segs, c.start..c.end, c.centre, own),
-                Some(children) => {
-                    for k in children {
-                        // Children have larger indices: their moments lie in `after`.
-                        let off = (k - n - 1) * terms;
-                        let cc = clusters[k].centre;
-                        let delta = [0, 1, 2].map(|i| cc[i] - c.centre[i]);
-                        expansion.add_shifted(&after[off..off + terms], delta, own);
-                    }
-                }
+            for k in c.children.into_iter().flatten() {
+                // Children have larger indices: their moments lie in `after`.
+                let off = (k - n - 1) * terms;
+                let cc = clusters[k].centre;
+                let delta = [0, 1, 2].map(|i| cc[i] - c.centre[i]);
+                expansion.add_shifted(&after[off..off + terms], delta, own);
             }
         }
         SegmentTree {
