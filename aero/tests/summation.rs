@@ -42,7 +42,7 @@ fn reference(set: &VortexSet) -> Velocities {
 #[test]
 fn every_tolerance_holds_on_random_and_wake_sets_with_images() {
     let sets = [
-        random_cloud(6000, 4000, 11),
+        random_cloud(20000, 10000, 7),
         ar4_wake(16, 160, None),
         ar4_wake(16, 160, Some(0.5)),
     ];
