@@ -604,3 +604,41 @@ fn fields_a_kind_does_not_take_are_refused() {
         assert_mentions(&e, &[field, "would be ignored"]);
     }
 }
+
+/// A case whose estimated memory (the lattice's influence matrices and the wake at
+/// full length, docs/cases.md) exceeds what the machine has available is refused
+/// before anything is allocated, naming the run length (the wake dominates here) and
+/// the figures. 5000 spanwise panels over 1e6 steps need about 1.9 TB: more than any
+/// machine this runs on.
+#[test]
+fn a_case_larger_than_the_machines_memory_is_refused_naming_the_field() {
+    let plan_error = |text: &str| {
+        let file = wingdyn::case::CaseFile::parse(text).expect("parses");
+        wingdyn::case::Plan::build(file, text, "big")
+            .err()
+            .map(|e| e.to_string())
+            .expect("refused")
+    };
+    let aero = "[aero.surface]\nspan = 4.0\nnc = 1\nns = 5000\n[aero.time]\nsteps = 1000000\n";
+    assert_mentions(
+        &plan_error(aero),
+        &[
+            "aero.time.steps",
+            "1000000 aero steps of wake",
+            "MB",
+            "available",
+            "max_rows",
+        ],
+    );
+    let coupled = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/paper-wing-heave-ground.toml"
+    ))
+    .unwrap()
+    .replace("ns = 12", "ns = 5000")
+    .replace("t_end = 4.0", "t_end = 25000.0");
+    assert_mentions(
+        &plan_error(&coupled),
+        &["solver.t_end", "aero steps of wake", "MB"],
+    );
+}

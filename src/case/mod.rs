@@ -4,6 +4,7 @@
 mod aero_only;
 mod backend;
 mod kind;
+mod memory;
 mod model;
 mod overrides;
 pub mod plan;
@@ -14,6 +15,7 @@ mod validate;
 pub use aero_only::AeroCase;
 pub use backend::{BackendConfig, MethodJob, BACKEND_NAMES, DEFAULT_RK4_DT, DEFAULT_TOLERANCES};
 pub use kind::{CaseFile, CaseKind};
+pub use memory::{memory_estimate_mb, MemoryEstimate};
 pub use model::model_builds;
 pub use overrides::Overrides;
 pub use plan::{CoupledAeroPlan, Plan, PlanKind, PrescribedPlan, StructurePlan};

@@ -99,6 +99,7 @@ impl Plan {
             "" => default_name.to_string(),
             n => n.to_string(),
         };
+        super::memory::check_memory(&file)?;
         let (output, kind) = match file {
             CaseFile::Structure(case) => {
                 let output = case.output.clone();

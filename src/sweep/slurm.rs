@@ -8,7 +8,7 @@ use std::process::Command;
 
 use super::folder::{PointState, SweepFolder};
 use super::SweepError;
-use crate::case::CaseFile;
+use crate::case::memory_estimate_mb;
 
 /// Resources and placement of the job array.
 #[derive(Debug, Clone)]
@@ -38,33 +38,6 @@ pub struct SlurmScripts {
     pub submit: PathBuf,
     /// Points in the array (those not complete).
     pub points: usize,
-}
-
-/// The memory a point needs, MB: twice what its largest arrays take (the UVLM's
-/// influence matrices with their factorization and ground images, and the wake at
-/// its full length; the structure's matrices are small beside them), plus 200 MB for
-/// the program and HDF5's buffers; at least 256 MB.
-pub fn memory_estimate_mb(case_text: &str) -> u64 {
-    let Ok(file) = CaseFile::parse(case_text) else {
-        return 256;
-    };
-    let (aero, t_end) = match &file {
-        CaseFile::Structure(c) => (c.aero.as_ref(), Some(c.solver.t_end)),
-        CaseFile::Aerodynamic(c) => (Some(&c.aero), None),
-    };
-    let mut bytes = 0.0;
-    if let Some(a) = aero {
-        // The aero-only run's own step count; a coupled run's from its t_end.
-        let (steps, dt) = wingdyn_aero::time_grid(a);
-        let steps = t_end.map_or(steps as f64, |t| t / dt);
-        let panels = (a.surface.nc * a.surface.ns) as f64;
-        let images = if a.ground.is_some() { 2.0 } else { 1.0 };
-        let rows = a.wake.max_rows().map_or(steps, |r| (r as f64).min(steps));
-        let wake_nodes = (rows + 1.0) * (a.surface.ns as f64 + 1.0) * images;
-        bytes += 3.0 * panels * panels * 8.0 * images + wake_nodes * 3.0 * 8.0 * 8.0;
-    }
-    let mb = 2.0 * bytes / 1e6 + 200.0;
-    (mb.ceil() as u64).max(256)
 }
 
 /// Quote `s` for bash.
