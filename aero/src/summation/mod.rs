@@ -57,7 +57,7 @@ const TOLERANCE_TABLE: [(f64, f64, usize); 5] = [
 
 /// Below this many segment-point pairs, or this few segments, the direct sum is used:
 /// the tree cannot gain there.
-const DIRECT_BELOW_PAIRS: usize = 1 << 23;
+const DIRECT_BELOW_PAIRS: usize = 1 << 21;
 const DIRECT_BELOW_SEGMENTS: usize = 256;
 
 impl Summation {
