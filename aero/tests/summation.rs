@@ -95,7 +95,8 @@ fn expansion_error_falls_geometrically_with_the_order() {
 #[test]
 fn free_wake_loads_near_the_ground_equal_the_direct_sum() {
     // AR 4, 4 x 16, 160 free-wake steps at h = 0.5 c: the wake reaches 5296 segments and
-    // the treecode runs from step 60 on. Measured at the default tolerance 1e-3:
+    // the treecode runs from about step 45 on (the images double the points). Measured at
+    // the default tolerance 1e-3:
     // 7.3e-7 on CL, 1.9e-6 on Cm; the issue asks for 1e-4.
     let mut cfg: AeroConfig = ar4_config(16, 160, Some(0.5));
     let exact = run_prescribed(&cfg).unwrap();

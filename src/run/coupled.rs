@@ -24,6 +24,7 @@
 //! trapezoidal rule on the loads at the step's ends); the run records it beside the
 //! mechanical energy, so that `E(t) + D(t) - E(0) = W(t)` can be checked (for a root
 //! at rest).
+use wingdyn_aero::summation::Summation;
 use wingdyn_aero::{AeroError, StepLoads, UvlmSolver};
 use wingdyn_solver::{Stats, Stepper};
 
@@ -345,13 +346,13 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         t_next: f64,
         breaks: &[f64],
     ) -> Result<(), RunError> {
-        let (f_star, u_star) = self.loads_at(t_next, y_start)?;
+        let (f_star, _) = self.loads_at(t_next, y_start)?;
         let due = self
             .jacobian
             .as_ref()
             .is_none_or(|j| j.age >= self.cfg.jacobian_every || j.drift > 0.5);
         if due {
-            self.jacobian = Some(self.load_jacobian(t_next, y_start, (&f_star, &u_star))?);
+            self.jacobian = Some(self.load_jacobian(t_next, y_start)?);
         }
         let Some(jac) = self.jacobian.as_mut() else {
             return Ok(());
@@ -431,14 +432,21 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         ))
     }
 
-    /// Forward differences of [`CoupledStep::loads_at`] about `y` (loads `f0`
-    /// there), one state component at a time, with steps of 1e-7 (1 + |y_j|).
-    fn load_jacobian(
-        &mut self,
-        t: f64,
-        y: &[f64],
-        (f0, u0): (&[f64], &[f64]),
-    ) -> Result<LoadJacobian, RunError> {
+    /// Forward differences of [`CoupledStep::loads_at`] about `y`, one state
+    /// component at a time, with steps of 1e-7 (1 + |y_j|), every influence summed
+    /// directly (`UvlmSolver::set_summation`).
+    fn load_jacobian(&mut self, t: f64, y: &[f64]) -> Result<LoadJacobian, RunError> {
+        let settings = self.aero.settings();
+        let configured = (settings.convection_summation, settings.wash_summation);
+        self.aero
+            .set_summation(Summation::Direct, Summation::Direct);
+        let jac = self.load_differences(t, y);
+        self.aero.set_summation(configured.0, configured.1);
+        jac
+    }
+
+    fn load_differences(&mut self, t: f64, y: &[f64]) -> Result<LoadJacobian, RunError> {
+        let (f0, u0) = self.loads_at(t, y)?;
         let (n, m) = (f0.len(), y.len());
         let (mut natural, mut unsteady) = (Mat::zeros(n, m), Mat::zeros(n, m));
         let mut yp = y.to_vec();

@@ -47,23 +47,9 @@ impl UvlmSolver {
                 }
             }
             if !pts.is_empty() {
-                let segs = self.field_segments(geom, gamma);
-                let v = velocity_with_images(
-                    self.settings.convection_summation,
-                    self.core,
-                    &segs,
-                    &pts,
-                    &self.mirrors,
-                    false,
-                );
+                let v = self.field_velocity(geom, gamma, &pts, t);
                 for (q, &(s, k)) in map.iter().enumerate() {
-                    let wg = gust_velocity(
-                        &self.settings.gust,
-                        (self.settings.speed, self.settings.density),
-                        pts.x[q],
-                        t,
-                    );
-                    vel[s][k] = [v_inf[0] + v.u[q], v_inf[1] + v.v[q], v_inf[2] + wg + v.w[q]];
+                    vel[s][k] = v[q];
                 }
             }
         }
@@ -155,26 +141,35 @@ impl UvlmSolver {
         )?;
         let zeros = vec![0.0; self.n_panels];
         let gamma = self.gamma_prev.as_deref().unwrap_or(&zeros);
-        let segs = self.field_segments(&geom, gamma);
-        let pts = Points::from_slice(points);
+        Ok(self.field_velocity(&geom, gamma, &Points::from_slice(points), t))
+    }
+
+    /// The free stream, the gust at time `t` and the velocity induced by wing
+    /// (circulations `gamma`), wake and images, at `pts`: the field the free wake
+    /// moves in.
+    fn field_velocity(
+        &self,
+        geom: &PanelGeometry,
+        gamma: &[f64],
+        pts: &Points,
+        t: f64,
+    ) -> Vec<[f64; 3]> {
+        let segs = self.field_segments(geom, gamma);
         let v = velocity_with_images(
             self.settings.convection_summation,
             self.core,
             &segs,
-            &pts,
+            pts,
             &self.mirrors,
             false,
         );
-        Ok((0..points.len())
+        let v_inf = self.v_inf();
+        let flow = (self.settings.speed, self.settings.density);
+        (0..pts.len())
             .map(|q| {
-                let wg = gust_velocity(
-                    &self.settings.gust,
-                    (self.settings.speed, self.settings.density),
-                    pts.x[q],
-                    t,
-                );
-                [self.settings.speed + v.u[q], v.v[q], wg + v.w[q]]
+                let wg = gust_velocity(&self.settings.gust, flow, pts.x[q], t);
+                [v_inf[0] + v.u[q], v_inf[1] + v.v[q], v_inf[2] + wg + v.w[q]]
             })
-            .collect())
+            .collect()
     }
 }

@@ -29,6 +29,7 @@
 //! invariant in reduced time, so a model built at one speed and density serves every
 //! other one by scaling ([`ModalAero::transfer`]).
 
+use crate::summation::Summation;
 use faer::linalg::solvers::Solve;
 use faer::{c64, Mat};
 
@@ -274,6 +275,8 @@ impl UvlmSolver {
         settings.gust = GustConfig::None;
         settings.age_cache = false;
         let mut r = UvlmSolver::new(settings, self.dims.clone())?;
+        // Central differences below.
+        r.set_summation(Summation::Direct, Summation::Direct);
         let dt = r.settings.dt;
         let t_ref = rows as f64 * dt;
         let geom = build_geometry(

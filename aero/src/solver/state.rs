@@ -5,6 +5,7 @@ use crate::error::AeroError;
 use crate::kernels::Core;
 use crate::lattice::{Mirrors, PanelGeometry, SurfaceDims};
 use crate::loads::{LoadRefs, StepLoads};
+use crate::summation::Summation;
 use crate::validate::check_pos;
 use crate::wake::{Wake, WakeSnapshot};
 
@@ -131,6 +132,15 @@ impl UvlmSolver {
     /// Settings.
     pub fn settings(&self) -> &SolverSettings {
         &self.settings
+    }
+    /// Sum the wake convection and the wash on the lattice as given from now on.
+    /// Finite differences of the load map (a linearization) need
+    /// [`Summation::Direct`]: a treecode's choice between expansions and kernels
+    /// switches with the geometry, which makes the map rough at the scale of a
+    /// difference step.
+    pub fn set_summation(&mut self, convection: Summation, wash: Summation) {
+        self.settings.convection_summation = convection;
+        self.settings.wash_summation = wash;
     }
     /// Surface sizes.
     pub fn dims(&self) -> &[SurfaceDims] {
