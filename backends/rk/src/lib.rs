@@ -6,12 +6,13 @@
 //!   `rtol`/`atol`, PI step control, first-same-as-last), exact stops and a
 //!   fourth-order continuous extension for dense output (Hairer, Norsett & Wanner,
 //!   Solving Ordinary Differential Equations I, sections II.4-II.6);
-//! * [`GeneralizedAlpha`]: the implicit generalized-alpha method for first-order
-//!   systems with a fixed step and controlled high-frequency damping (for stiff
-//!   structures on the aero step).
+//! * [`GeneralizedAlpha`]: the implicit generalized-alpha method with a fixed step
+//!   and controlled high-frequency damping (for stiff structures on the aero step),
+//!   on explicit ODEs and on the index-3 DAE of natural coordinates.
 //!
-//! All accept only explicit ODEs ([`wingdyn_solver::Form::Explicit`]); a DAE is
-//! refused with an error that names the implicit backends.
+//! The Runge-Kutta methods accept only explicit ODEs
+//! ([`wingdyn_solver::Form::Explicit`]); a DAE is refused with an error that names
+//! the implicit backends.
 //!
 //! # Example
 //! ```
@@ -36,7 +37,7 @@ mod galpha;
 mod rk4;
 
 pub use dopri5::{Dopri5, Dopri5Stepper};
-pub use galpha::{GeneralizedAlpha, GeneralizedAlphaStepper};
+pub use galpha::{GeneralizedAlpha, GeneralizedAlphaStepper, INDEX3_RHO_MAX};
 pub use rk4::{Rk4, Rk4Stepper};
 
 use wingdyn_solver::{Form, SolverError};

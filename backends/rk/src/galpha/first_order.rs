@@ -1,4 +1,4 @@
-//! The generalized-alpha method for first-order systems `y' = f(t, y)` (Jansen,
+//! Generalized-alpha for first-order systems `y' = f(t, y)` (Jansen,
 //! Whiting & Hulbert, "A generalized-alpha method for integrating the filtered
 //! Navier-Stokes equations with a stabilized finite element method", Comput.
 //! Methods Appl. Mech. Engrg. 190, 2000): implicit, second order, unconditionally
@@ -25,46 +25,12 @@
 use faer::linalg::solvers::{PartialPivLu, Solve};
 use faer::Mat;
 use wingdyn_solver::{
-    check_finite, check_in_step, check_initial, check_stop, check_time, replace_state, Form,
-    Method, Problem, SolverError, Stats, Stepper,
+    check_finite, check_in_step, check_initial, check_stop, check_time, replace_state, Problem,
+    SolverError, Stats, Stepper,
 };
 
-use crate::{check_explicit, hermite, next_fixed_step};
-
-/// Newton's iterations converge when the weighted RMS of the last update of `y`, with
-/// weights `NEWTON_ATOL + NEWTON_RTOL |y|`, is below 1: far below the method's own
-/// truncation error at the steps it is used with.
-const NEWTON_RTOL: f64 = 1e-9;
-const NEWTON_ATOL: f64 = 1e-10;
-/// Newton iterations per attempt before the Jacobian is refreshed and the step tried
-/// again.
-const NEWTON_MAX: usize = 8;
-/// A contraction of the Newton updates slower than this refreshes the Jacobian at the
-/// next step.
-const SLOW_RATE: f64 = 0.2;
-
-/// The generalized-alpha method with a fixed step `dt` and high-frequency spectral
-/// radius `rho_inf`; a step is shortened only to land exactly on a stop time.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GeneralizedAlpha {
-    /// Step size (s, > 0).
-    pub dt: f64,
-    /// Spectral radius at infinite frequency, in [0, 1].
-    pub rho_inf: f64,
-    /// Largest number of steps before [`SolverError::TooManySteps`].
-    pub max_steps: usize,
-}
-
-impl GeneralizedAlpha {
-    /// The method with step `dt` and `rho_inf`, a budget of ten million steps.
-    pub fn new(dt: f64, rho_inf: f64) -> Self {
-        Self {
-            dt,
-            rho_inf,
-            max_steps: 10_000_000,
-        }
-    }
-}
+use super::{GeneralizedAlpha, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL, SLOW_RATE};
+use crate::{hermite, next_fixed_step};
 
 /// The method's coefficients.
 #[derive(Debug, Clone, Copy)]
@@ -86,8 +52,8 @@ impl Coefficients {
     }
 }
 
-/// A running [`GeneralizedAlpha`] integration.
-pub struct GeneralizedAlphaStepper<P> {
+/// A running first-order generalized-alpha integration.
+pub struct FirstOrderStepper<P> {
     problem: P,
     dt: f64,
     c: Coefficients,
@@ -112,34 +78,15 @@ pub struct GeneralizedAlphaStepper<P> {
     stats: Stats,
 }
 
-impl Method for GeneralizedAlpha {
-    type Stepper<P: Problem> = GeneralizedAlphaStepper<P>;
-
-    fn name(&self) -> &'static str {
-        "generalized-alpha"
-    }
-
-    fn check_form(&self, form: Form) -> Result<(), SolverError> {
-        check_explicit("generalized-alpha", form)
-    }
-
-    fn init<P: Problem>(
-        &self,
+impl<P: Problem> FirstOrderStepper<P> {
+    /// Start at `(t0, y0)` with the method's rate `f(t0, y0)`; `dt` and `rho_inf` are
+    /// checked by the caller.
+    pub(super) fn new(
         mut problem: P,
+        method: &GeneralizedAlpha,
         t0: f64,
         y0: &[f64],
-    ) -> Result<GeneralizedAlphaStepper<P>, SolverError> {
-        self.check_form(problem.form())?;
-        if !(self.dt.is_finite() && self.dt > 0.0) {
-            return Err(SolverError::invalid("dt", self.dt, "a finite step > 0 s"));
-        }
-        if !(0.0..=1.0).contains(&self.rho_inf) {
-            return Err(SolverError::invalid(
-                "rho_inf",
-                self.rho_inf,
-                "0 <= rho_inf <= 1",
-            ));
-        }
+    ) -> Result<Self, SolverError> {
         let n = problem.dim();
         check_initial(t0, y0, n)?;
         let mut v = vec![0.0; n];
@@ -147,11 +94,11 @@ impl Method for GeneralizedAlpha {
             .rhs(t0, y0, &mut v)
             .map_err(|source| SolverError::Problem { t: t0, source })?;
         check_finite(t0, &v)?;
-        Ok(GeneralizedAlphaStepper {
+        Ok(Self {
             problem,
-            dt: self.dt,
-            c: Coefficients::new(self.rho_inf),
-            max_steps: self.max_steps,
+            dt: method.dt,
+            c: Coefficients::new(method.rho_inf),
+            max_steps: method.max_steps,
             t: t0,
             y: y0.to_vec(),
             v,
@@ -170,9 +117,7 @@ impl Method for GeneralizedAlpha {
             },
         })
     }
-}
 
-impl<P: Problem> GeneralizedAlphaStepper<P> {
     /// Evaluate the Jacobian of `f` at the current state.
     fn refresh_jacobian(&mut self) -> Result<(), SolverError> {
         let t = self.t;
@@ -249,7 +194,7 @@ impl<P: Problem> GeneralizedAlphaStepper<P> {
     }
 }
 
-impl<P: Problem> Stepper<P> for GeneralizedAlphaStepper<P> {
+impl<P: Problem> Stepper<P> for FirstOrderStepper<P> {
     fn t(&self) -> f64 {
         self.t
     }

@@ -1,0 +1,508 @@
+//! Generalized-alpha on the index-3 DAE of a constrained mechanical system (Arnold &
+//! Bruls, "Convergence of the generalized-alpha scheme for constrained mechanical
+//! systems", Multibody Syst. Dyn. 18, 2007; coefficients of Chung & Hulbert, J. Appl.
+//! Mech. 60, 1993). The problem is stated as `M y' = f` with `y = [q, v, lambda]`:
+//!
+//! ```text
+//! q' = v,   M_vv v' = f_v(q, v, lambda, t),   0 = g(q, t)
+//! ```
+//!
+//! (the first block row of `M` the identity, the last `m` rows zero). A step of size
+//! `h` solves for the accelerations `vd = v'_n+1` and `lambda_n+1`, with the
+//! method's acceleration-like variable `a` and
+//!
+//! ```text
+//! (1 - a_m) a_n+1 + a_m a_n = (1 - a_f) vd_n+1 + a_f vd_n
+//! q_n+1 = q_n + h v_n + h^2 (1/2 - beta) a_n + h^2 beta a_n+1
+//! v_n+1 = v_n + h (1 - gamma) a_n + h gamma a_n+1
+//! M_vv vd_n+1 = f_v(q_n+1, v_n+1, lambda_n+1),   0 = g(q_n+1)
+//! a_m = (2 rho - 1) / (rho + 1), a_f = rho / (rho + 1),
+//! gamma = 1/2 + a_f - a_m, beta = (gamma + 1/2)^2 / 4
+//! ```
+//!
+//! The constraints hold at every step's end to Newton's tolerance; their time
+//! derivative does not (the velocities drift at O(h^2)). With `beta' = (1 - a_m) /
+//! (h^2 beta (1 - a_f))` and `gamma' = gamma / (h beta)` the Newton matrix in
+//! `(vd, lambda)` with the constraint rows scaled by `beta'`,
+//!
+//! ```text
+//! [ M_vv - J_vq / beta' - gamma' J_vv / beta'    -J_vl ]
+//! [ J_gq + gamma' J_gv                    beta' J_gl ]
+//! ```
+//!
+//! stays of order one as `h -> 0` (the unscaled form has condition number O(h^-4)).
+//! `J` is the problem's `df/dy`, kept over steps while Newton contracts fast.
+use faer::linalg::solvers::{PartialPivLu, Solve};
+use faer::Mat;
+use wingdyn_solver::{
+    check_finite, check_in_step, check_initial, check_stop, check_time, replace_state, Form,
+    Problem, SolverError, Stats, Stepper,
+};
+
+use super::{GeneralizedAlpha, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL, SLOW_RATE};
+use crate::{hermite, next_fixed_step};
+
+/// The largest `rho_inf` on an index-3 DAE. The errors of the accelerations and
+/// multipliers are multiplied by `-rho_inf` per step (the algebraic part of the
+/// recurrence), so at 1 they never decay: on a pendulum the multiplier grows to
+/// 200 x its physical value and Newton fails after 1600 steps (3800 at 0.99), where
+/// 0.95 runs 40 000 steps with bounded energy (tests/galpha_index3.rs).
+pub const INDEX3_RHO_MAX: f64 = 0.95;
+
+/// Chung & Hulbert's coefficients for `rho_inf`.
+#[derive(Debug, Clone, Copy)]
+struct Coefficients {
+    alpha_m: f64,
+    alpha_f: f64,
+    gamma: f64,
+    beta: f64,
+}
+
+impl Coefficients {
+    fn new(rho: f64) -> Self {
+        let alpha_m = (2.0 * rho - 1.0) / (rho + 1.0);
+        let alpha_f = rho / (rho + 1.0);
+        let gamma = 0.5 + alpha_f - alpha_m;
+        Self {
+            alpha_m,
+            alpha_f,
+            gamma,
+            beta: 0.25 * (gamma + 0.5).powi(2),
+        }
+    }
+
+    /// `(beta', gamma')` for the step `h`.
+    fn scales(&self, h: f64) -> (f64, f64) {
+        (
+            (1.0 - self.alpha_m) / (h * h * self.beta * (1.0 - self.alpha_f)),
+            self.gamma / (h * self.beta),
+        )
+    }
+}
+
+/// The block sizes of `y = [q, v, lambda]`: `n` coordinates, `m` constraints.
+#[derive(Debug, Clone, Copy)]
+struct Blocks {
+    n: usize,
+    m: usize,
+}
+
+impl Blocks {
+    /// The blocks of the mass matrix `diag(I, M_vv, 0)`, or why it is not of that form.
+    fn of(mass: Option<&Mat<f64>>, dim: usize) -> Result<Self, SolverError> {
+        let refuse = |why: &str| SolverError::UnsupportedForm {
+            method: "generalized-alpha",
+            form: "an index-3 DAE".into(),
+            hint: format!(
+                "it takes the second-order form y = [q, v, lambda] with mass matrix \
+                 diag(I, M, 0) (the natural-coordinate index-3 formulation); {why}"
+            ),
+        };
+        let mass = mass.ok_or_else(|| refuse("this problem has no mass matrix"))?;
+        let zero_row = |i: usize| (0..dim).all(|j| mass[(i, j)] == 0.0);
+        let m = (0..dim).rev().take_while(|&i| zero_row(i)).count();
+        if (dim - m) % 2 != 0 || dim == m {
+            return Err(refuse("its differential part is not two equal blocks"));
+        }
+        let n = (dim - m) / 2;
+        for i in 0..dim {
+            for j in 0..dim {
+                let expected = match (i < n, j < n) {
+                    (true, _) => f64::from(u8::from(i == j)),
+                    (false, true) => 0.0,
+                    _ if i >= 2 * n || j >= 2 * n => 0.0,
+                    _ => continue,
+                };
+                if mass[(i, j)] != expected {
+                    return Err(refuse(&format!(
+                        "its mass matrix has {} at ({i}, {j}) where the form has {expected}",
+                        mass[(i, j)]
+                    )));
+                }
+            }
+        }
+        Ok(Self { n, m })
+    }
+}
+
+/// The state at a step boundary: `y`, `y'` and the method's accelerations.
+#[derive(Debug, Clone)]
+struct Point {
+    t: f64,
+    y: Vec<f64>,
+    yp: Vec<f64>,
+    /// The method's acceleration-like variable `a`.
+    acc: Vec<f64>,
+}
+
+/// A running generalized-alpha integration of an index-3 DAE.
+pub struct Index3Stepper<P> {
+    problem: P,
+    dt: f64,
+    c: Coefficients,
+    max_steps: usize,
+    blocks: Blocks,
+    now: Point,
+    prev: Point,
+    /// `M_vv` and its factorization (accelerations at a (re)start).
+    mass_vv: PartialPivLu<f64>,
+    mass: Mat<f64>,
+    /// `df/dy` and the factorized Newton matrix with the step it was built for.
+    jac: Mat<f64>,
+    lu: Option<(f64, PartialPivLu<f64>)>,
+    stale: bool,
+    stage: Vec<f64>,
+    f: Vec<f64>,
+    /// Where the inputs last changed, for [`Stepper::rewind`].
+    mark: Option<Point>,
+    stats: Stats,
+}
+
+impl<P: Problem> Index3Stepper<P> {
+    /// Start at `(t0, y0)`; `y0` must satisfy the constraints and carry consistent
+    /// multipliers (the accelerations follow from them).
+    pub(super) fn new(
+        problem: P,
+        method: &GeneralizedAlpha,
+        t0: f64,
+        y0: &[f64],
+    ) -> Result<Self, SolverError> {
+        debug_assert_eq!(problem.form(), Form::Mass { index: 3 });
+        if method.rho_inf > INDEX3_RHO_MAX {
+            return Err(SolverError::invalid(
+                "rho_inf",
+                method.rho_inf,
+                format!(
+                    "0 <= rho_inf <= {INDEX3_RHO_MAX} on an index-3 DAE (at 1 the errors \
+                     of the multipliers never decay)"
+                ),
+            ));
+        }
+        let dim = problem.dim();
+        check_initial(t0, y0, dim)?;
+        let blocks = Blocks::of(problem.mass(), dim)?;
+        let n = blocks.n;
+        let mass = Mat::from_fn(n, n, |i, j| {
+            problem.mass().map_or(0.0, |m| m[(n + i, n + j)])
+        });
+        let point = Point {
+            t: t0,
+            y: y0.to_vec(),
+            yp: vec![0.0; dim],
+            acc: vec![0.0; n],
+        };
+        let mut stepper = Self {
+            problem,
+            dt: method.dt,
+            c: Coefficients::new(method.rho_inf),
+            max_steps: method.max_steps,
+            blocks,
+            prev: point.clone(),
+            now: point,
+            mass_vv: mass.partial_piv_lu(),
+            mass,
+            jac: Mat::zeros(dim, dim),
+            lu: None,
+            stale: true,
+            stage: vec![0.0; dim],
+            f: vec![0.0; dim],
+            mark: None,
+            stats: Stats::default(),
+        };
+        stepper.start_rates()?;
+        stepper.stats.restarts = 0;
+        Ok(stepper)
+    }
+
+    /// `y'` and the method's accelerations from the equations at the current state:
+    /// `vd = M_vv^-1 f_v`, `a = vd` (the start of a history).
+    fn start_rates(&mut self) -> Result<(), SolverError> {
+        let Blocks { n, .. } = self.blocks;
+        let t = self.now.t;
+        self.stats.rhs_evals += 1;
+        self.problem
+            .rhs(t, &self.now.y, &mut self.f)
+            .map_err(|source| SolverError::Problem { t, source })?;
+        let mut vd = Mat::from_fn(n, 1, |i, _| self.f[n + i]);
+        self.mass_vv.solve_in_place(vd.as_mut());
+        let yp = &mut self.now.yp;
+        yp.fill(0.0);
+        yp[..n].copy_from_slice(&self.now.y[n..2 * n]);
+        for i in 0..n {
+            yp[n + i] = vd[(i, 0)];
+            self.now.acc[i] = vd[(i, 0)];
+        }
+        check_finite(t, yp)?;
+        self.stats.restarts += 1;
+        self.prev = self.now.clone();
+        Ok(())
+    }
+
+    fn refresh_jacobian(&mut self) -> Result<(), SolverError> {
+        let t = self.now.t;
+        self.problem
+            .rhs_jacobian(t, &self.now.y, &mut self.jac)
+            .map_err(|source| SolverError::Problem { t, source })?;
+        self.stats.jacobian_evals += 1;
+        self.stale = false;
+        self.lu = None;
+        Ok(())
+    }
+
+    /// The factorized, scaled Newton matrix for the step `h` (module docs).
+    fn newton_matrix(&mut self, h: f64) {
+        if self.lu.as_ref().is_some_and(|(hl, _)| *hl == h) {
+            return;
+        }
+        let Blocks { n, m } = self.blocks;
+        let (bp, gp) = self.c.scales(h);
+        let j = &self.jac;
+        let matrix = Mat::from_fn(n + m, n + m, |r, c| match (r < n, c < n) {
+            (true, true) => self.mass[(r, c)] - (j[(n + r, c)] + gp * j[(n + r, n + c)]) / bp,
+            (true, false) => -j[(n + r, n + c)],
+            (false, true) => j[(n + r, c)] + gp * j[(n + r, n + c)],
+            (false, false) => bp * j[(n + r, n + c)],
+        });
+        self.lu = Some((h, matrix.partial_piv_lu()));
+    }
+
+    /// The method's `a_n+1` from the accelerations `vd` at the step's end.
+    fn next_acc(&self, vd: &[f64], out: &mut [f64]) {
+        let Coefficients {
+            alpha_m, alpha_f, ..
+        } = self.c;
+        for i in 0..out.len() {
+            out[i] = (alpha_f * self.now.yp[self.blocks.n + i] + (1.0 - alpha_f) * vd[i]
+                - alpha_m * self.now.acc[i])
+                / (1.0 - alpha_m);
+        }
+    }
+
+    /// `[q, v]` at the step's end for the method's `a_n+1`, into `stage`.
+    fn end_state(&mut self, h: f64, acc: &[f64]) {
+        let Blocks { n, .. } = self.blocks;
+        let Coefficients { gamma, beta, .. } = self.c;
+        let (q, v, a) = (&self.now.y[..n], &self.now.y[n..2 * n], &self.now.acc);
+        for i in 0..n {
+            self.stage[i] = q[i] + h * v[i] + h * h * ((0.5 - beta) * a[i] + beta * acc[i]);
+            self.stage[n + i] = v[i] + h * ((1.0 - gamma) * a[i] + gamma * acc[i]);
+        }
+    }
+
+    /// Newton's iteration for `(vd, lambda)` at the end of a step of size `h`;
+    /// `Ok(None)` when it does not converge with the current Jacobian.
+    fn solve_step(&mut self, h: f64) -> Result<Option<Vec<f64>>, SolverError> {
+        self.newton_matrix(h);
+        let Blocks { n, m } = self.blocks;
+        let (bp, gp) = self.c.scales(h);
+        // Unknowns (vd, lambda), started from the last step's values.
+        let mut x: Vec<f64> = self.now.yp[n..2 * n]
+            .iter()
+            .chain(&self.now.y[2 * n..])
+            .copied()
+            .collect();
+        let mut acc = vec![0.0; n];
+        let mut last_norm = f64::INFINITY;
+        let ts = self.now.t + h;
+        for it in 0..NEWTON_MAX {
+            self.next_acc(&x[..n], &mut acc);
+            self.end_state(h, &acc);
+            self.stage[2 * n..].copy_from_slice(&x[n..]);
+            self.stats.rhs_evals += 1;
+            self.problem
+                .rhs(ts, &self.stage, &mut self.f)
+                .map_err(|source| SolverError::Problem {
+                    t: self.now.t,
+                    source,
+                })?;
+            let mut r = Mat::from_fn(n + m, 1, |i, _| {
+                if i < n {
+                    let mv: f64 = (0..n).map(|j| self.mass[(i, j)] * x[j]).sum();
+                    self.f[n + i] - mv
+                } else {
+                    -bp * self.f[n + i]
+                }
+            });
+            let Some((_, lu)) = self.lu.as_ref() else {
+                return Ok(None);
+            };
+            lu.solve_in_place(r.as_mut());
+            self.stats.linear_solves += 1;
+            self.stats.nonlinear_iterations += 1;
+            let mut sum = 0.0;
+            for i in 0..n {
+                let dvd = r[(i, 0)];
+                let wq = NEWTON_ATOL + NEWTON_RTOL * self.stage[i].abs();
+                let wv = NEWTON_ATOL + NEWTON_RTOL * self.stage[n + i].abs();
+                sum += (dvd / (bp * wq)).powi(2) + (gp * dvd / (bp * wv)).powi(2);
+            }
+            for (xi, d) in x.iter_mut().zip(r.col(0).iter()) {
+                *xi += d;
+            }
+            let norm = (sum / (2 * n).max(1) as f64).sqrt();
+            if !norm.is_finite() {
+                return Ok(None);
+            }
+            if it > 0 && norm > SLOW_RATE * last_norm {
+                self.stale = true;
+            }
+            if norm <= 1.0 {
+                return Ok(Some(x));
+            }
+            last_norm = norm;
+        }
+        Ok(None)
+    }
+
+    /// Take the converged `(vd, lambda)` of a step of size `h` ending at `t_new`.
+    fn accept(&mut self, h: f64, t_new: f64, x: &[f64]) -> Result<(), SolverError> {
+        let Blocks { n, .. } = self.blocks;
+        let mut acc = vec![0.0; n];
+        self.next_acc(&x[..n], &mut acc);
+        self.end_state(h, &acc);
+        std::mem::swap(&mut self.prev, &mut self.now);
+        let (prev, now) = (&self.prev, &mut self.now);
+        now.t = t_new;
+        now.y[..2 * n].copy_from_slice(&self.stage[..2 * n]);
+        now.y[2 * n..].copy_from_slice(&x[n..]);
+        now.yp[..n].copy_from_slice(&self.stage[n..2 * n]);
+        now.yp[n..2 * n].copy_from_slice(&x[..n]);
+        for (k, lam) in x[n..].iter().enumerate() {
+            now.yp[2 * n + k] = (lam - prev.y[2 * n + k]) / h;
+        }
+        now.acc.copy_from_slice(&acc);
+        check_finite(t_new, &now.y)
+    }
+}
+
+impl<P: Problem> Stepper<P> for Index3Stepper<P> {
+    fn t(&self) -> f64 {
+        self.now.t
+    }
+    fn y(&self) -> &[f64] {
+        &self.now.y
+    }
+    fn yp(&self) -> &[f64] {
+        &self.now.yp
+    }
+
+    fn step(&mut self, t_limit: f64) -> Result<f64, SolverError> {
+        let t = self.now.t;
+        check_stop(t, t_limit)?;
+        if self.stats.steps >= self.max_steps {
+            return Err(SolverError::TooManySteps {
+                t,
+                max_steps: self.max_steps,
+            });
+        }
+        let Some((h, last)) = next_fixed_step(t, t_limit, self.dt) else {
+            return Ok(t);
+        };
+        if self.stale {
+            self.refresh_jacobian()?;
+        }
+        let x = match self.solve_step(h)? {
+            Some(x) => x,
+            None => {
+                self.stats.rejected_steps += 1;
+                self.refresh_jacobian()?;
+                self.solve_step(h)?
+                    .ok_or_else(|| SolverError::NonlinearConvergence {
+                        t,
+                        detail: format!(
+                            "generalized-alpha (index 3): Newton did not converge in \
+                             {NEWTON_MAX} iterations with a fresh Jacobian (step {h:e} s)"
+                        ),
+                    })?
+            }
+        };
+        let t_new = if last { t_limit } else { t + h };
+        self.accept(h, t_new, &x)?;
+        self.stats.steps += 1;
+        Ok(t_new)
+    }
+
+    fn advance_to(&mut self, t_stop: f64) -> Result<(), SolverError> {
+        check_stop(self.now.t, t_stop)?;
+        while self.now.t < t_stop {
+            let before = self.now.t;
+            self.step(t_stop)?;
+            if self.now.t == before {
+                self.now.t = t_stop;
+            }
+        }
+        Ok(())
+    }
+
+    /// Cubic Hermite in `q` (with `v`) and in `v` (with `vd`), linear in `lambda`.
+    fn interpolate(&self, t: f64, y: &mut [f64]) -> Result<(), SolverError> {
+        let (p, c) = (&self.prev, &self.now);
+        check_in_step(p.t, c.t, t)?;
+        let n2 = 2 * self.blocks.n;
+        hermite(
+            p.t,
+            c.t,
+            &p.y[..n2],
+            &p.yp[..n2],
+            &c.y[..n2],
+            &c.yp[..n2],
+            t,
+            &mut y[..n2],
+        );
+        let s = if c.t > p.t {
+            (t - p.t) / (c.t - p.t)
+        } else {
+            1.0
+        };
+        for k in n2..y.len() {
+            y[k] = p.y[k] + s * (c.y[k] - p.y[k]);
+        }
+        Ok(())
+    }
+
+    /// The accelerations restart from the equations at the current state; the
+    /// Jacobian is kept.
+    fn restart(&mut self) -> Result<(), SolverError> {
+        self.start_rates()
+    }
+
+    fn set_state(&mut self, y: &[f64]) -> Result<(), SolverError> {
+        replace_state(self.now.t, &mut self.now.y, y)?;
+        self.restart()
+    }
+
+    fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+        check_time("t", t)?;
+        self.now.t = t;
+        self.set_state(y)
+    }
+
+    /// The history carries on (the next step evaluates the new inputs at its end);
+    /// the state is marked for [`Stepper::rewind`].
+    fn inputs_changed(&mut self) -> Result<(), SolverError> {
+        self.mark = Some(self.now.clone());
+        Ok(())
+    }
+
+    /// Back to the marked state with its history; elsewhere a [`Stepper::reset`].
+    fn rewind(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+        match &self.mark {
+            Some(mark) if mark.t == t && mark.y.as_slice() == y => {
+                self.now = mark.clone();
+                self.prev = mark.clone();
+                Ok(())
+            }
+            _ => self.reset(t, y),
+        }
+    }
+
+    fn stats(&self) -> Stats {
+        self.stats
+    }
+    fn problem(&self) -> &P {
+        &self.problem
+    }
+    fn problem_mut(&mut self) -> &mut P {
+        &mut self.problem
+    }
+}

@@ -1,0 +1,170 @@
+//! The generalized-alpha method: implicit, fixed step, second order, with the
+//! damping of the frequencies the step cannot resolve set by the spectral radius at
+//! infinite frequency `rho_inf` (1: none; 0: annihilated in one step). Two forms of
+//! one method, chosen by the problem's form:
+//!
+//! * explicit ODEs `y' = f(t, y)` (joint coordinates, index-1): the first-order
+//!   method of Jansen, Whiting & Hulbert ([`first_order`]);
+//! * index-3 DAEs in the second-order form `y = [q, v, lambda]`, `q' = v`,
+//!   `M v' = f(q, v, lambda, t)`, `0 = Phi(q, t)` (the natural-coordinate index-3
+//!   formulation): Chung & Hulbert's method on the accelerations with the
+//!   constraints at the step's end (Arnold & Bruls, [`index3`]).
+mod first_order;
+mod index3;
+
+use wingdyn_solver::{Form, Method, Problem, SolverError, Stats, Stepper};
+
+pub use first_order::FirstOrderStepper;
+pub use index3::{Index3Stepper, INDEX3_RHO_MAX};
+
+/// Newton's iterations converge when the weighted RMS of the last update of the
+/// state, with weights `NEWTON_ATOL + NEWTON_RTOL |y|`, is below 1: far below the
+/// method's own truncation error at the steps it is used with.
+const NEWTON_RTOL: f64 = 1e-9;
+const NEWTON_ATOL: f64 = 1e-10;
+/// Newton iterations per attempt before the Jacobian is refreshed and the step tried
+/// again.
+const NEWTON_MAX: usize = 8;
+/// A contraction of the Newton updates slower than this refreshes the Jacobian at the
+/// next step.
+const SLOW_RATE: f64 = 0.2;
+
+/// The generalized-alpha method with a fixed step `dt` and high-frequency spectral
+/// radius `rho_inf`; a step is shortened only to land exactly on a stop time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GeneralizedAlpha {
+    /// Step size (s, > 0).
+    pub dt: f64,
+    /// Spectral radius at infinite frequency, in [0, 1].
+    pub rho_inf: f64,
+    /// Largest number of steps before [`SolverError::TooManySteps`].
+    pub max_steps: usize,
+}
+
+impl GeneralizedAlpha {
+    /// The method with step `dt` and `rho_inf`, a budget of ten million steps.
+    pub fn new(dt: f64, rho_inf: f64) -> Self {
+        Self {
+            dt,
+            rho_inf,
+            max_steps: 10_000_000,
+        }
+    }
+
+    fn check_options(&self) -> Result<(), SolverError> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(SolverError::invalid("dt", self.dt, "a finite step > 0 s"));
+        }
+        if !(0.0..=1.0).contains(&self.rho_inf) {
+            return Err(SolverError::invalid(
+                "rho_inf",
+                self.rho_inf,
+                "0 <= rho_inf <= 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A running [`GeneralizedAlpha`] integration, in the form the problem asked for.
+pub enum GeneralizedAlphaStepper<P> {
+    /// On an explicit ODE.
+    FirstOrder(FirstOrderStepper<P>),
+    /// On an index-3 DAE in second-order form.
+    Index3(Index3Stepper<P>),
+}
+
+impl Method for GeneralizedAlpha {
+    type Stepper<P: Problem> = GeneralizedAlphaStepper<P>;
+
+    fn name(&self) -> &'static str {
+        "generalized-alpha"
+    }
+
+    fn check_form(&self, form: Form) -> Result<(), SolverError> {
+        match form {
+            Form::Explicit | Form::Mass { index: 3 } => Ok(()),
+            other => Err(SolverError::UnsupportedForm {
+                method: "generalized-alpha",
+                form: other.describe(),
+                hint: "generalized-alpha integrates y' = f(t, y) (the joint-coordinate or \
+                       index-1 formulation) and the index-3 DAE of natural coordinates; \
+                       use one of those, or ida for the GGL form"
+                    .into(),
+            }),
+        }
+    }
+
+    fn init<P: Problem>(
+        &self,
+        problem: P,
+        t0: f64,
+        y0: &[f64],
+    ) -> Result<GeneralizedAlphaStepper<P>, SolverError> {
+        self.check_form(problem.form())?;
+        self.check_options()?;
+        Ok(match problem.form() {
+            Form::Mass { index: 3 } => {
+                GeneralizedAlphaStepper::Index3(Index3Stepper::new(problem, self, t0, y0)?)
+            }
+            _ => {
+                GeneralizedAlphaStepper::FirstOrder(FirstOrderStepper::new(problem, self, t0, y0)?)
+            }
+        })
+    }
+}
+
+/// Each [`Stepper`] call goes to the form's own stepper.
+macro_rules! delegate {
+    ($self:ident, $s:ident => $e:expr) => {
+        match $self {
+            GeneralizedAlphaStepper::FirstOrder($s) => $e,
+            GeneralizedAlphaStepper::Index3($s) => $e,
+        }
+    };
+}
+
+impl<P: Problem> Stepper<P> for GeneralizedAlphaStepper<P> {
+    fn t(&self) -> f64 {
+        delegate!(self, s => s.t())
+    }
+    fn y(&self) -> &[f64] {
+        delegate!(self, s => s.y())
+    }
+    fn yp(&self) -> &[f64] {
+        delegate!(self, s => s.yp())
+    }
+    fn advance_to(&mut self, t_stop: f64) -> Result<(), SolverError> {
+        delegate!(self, s => s.advance_to(t_stop))
+    }
+    fn step(&mut self, t_limit: f64) -> Result<f64, SolverError> {
+        delegate!(self, s => s.step(t_limit))
+    }
+    fn interpolate(&self, t: f64, y: &mut [f64]) -> Result<(), SolverError> {
+        delegate!(self, s => s.interpolate(t, y))
+    }
+    fn restart(&mut self) -> Result<(), SolverError> {
+        delegate!(self, s => s.restart())
+    }
+    fn set_state(&mut self, y: &[f64]) -> Result<(), SolverError> {
+        delegate!(self, s => s.set_state(y))
+    }
+    fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+        delegate!(self, s => s.reset(t, y))
+    }
+    fn inputs_changed(&mut self) -> Result<(), SolverError> {
+        delegate!(self, s => s.inputs_changed())
+    }
+    fn rewind(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+        delegate!(self, s => s.rewind(t, y))
+    }
+    fn stats(&self) -> Stats {
+        delegate!(self, s => s.stats())
+    }
+    fn problem(&self) -> &P {
+        delegate!(self, s => s.problem())
+    }
+    fn problem_mut(&mut self) -> &mut P {
+        delegate!(self, s => s.problem_mut())
+    }
+}

@@ -1,0 +1,269 @@
+//! Generalized-alpha on the index-3 DAE (Arnold & Bruls 2007) on the pendulum in
+//! natural (Cartesian) coordinates: one point of mass m on a massless rod of length l,
+//! `y = [x, z, u, w, lambda]`, `m u' = -2 x lambda`, `m w' = -m g - 2 z lambda`,
+//! `0 = x^2 + z^2 - l^2`. The reference is the angle's ODE `theta'' = -(g/l) sin
+//! theta` by Dopri5 at rtol 1e-12 (1e-10 m on the positions, far below the errors
+//! measured).
+use wingdyn_rk::{Dopri5, GeneralizedAlpha};
+use wingdyn_solver::{solve, Form, Method, Problem, ProblemError, Stepper};
+
+const G: f64 = 9.81;
+const L: f64 = 1.0;
+const M: f64 = 2.0;
+const THETA0: f64 = 1.0;
+
+struct Pendulum {
+    mass: wingdyn_solver::DenseMatrix,
+}
+
+impl Pendulum {
+    fn new() -> Self {
+        let d = [1.0, 1.0, M, M, 0.0];
+        Self {
+            mass: wingdyn_solver::DenseMatrix::from_fn(
+                5,
+                5,
+                |i, j| if i == j { d[i] } else { 0.0 },
+            ),
+        }
+    }
+
+    /// At rest at `THETA0` from the hanging position, with the consistent multiplier
+    /// (from the second derivative of the constraint at rest: lambda = -m g z / (2 l^2)).
+    fn y0() -> Vec<f64> {
+        let (x, z) = (L * THETA0.sin(), -L * THETA0.cos());
+        vec![x, z, 0.0, 0.0, -M * G * z / (2.0 * L * L)]
+    }
+
+    fn energy(y: &[f64]) -> f64 {
+        0.5 * M * (y[2] * y[2] + y[3] * y[3]) + M * G * y[1]
+    }
+}
+
+impl Problem for Pendulum {
+    fn dim(&self) -> usize {
+        5
+    }
+    fn form(&self) -> Form {
+        Form::Mass { index: 3 }
+    }
+    fn mass(&self) -> Option<&wingdyn_solver::DenseMatrix> {
+        Some(&self.mass)
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        let (x, z, u, w, lam) = (y[0], y[1], y[2], y[3], y[4]);
+        f[0] = u;
+        f[1] = w;
+        f[2] = -2.0 * x * lam;
+        f[3] = -M * G - 2.0 * z * lam;
+        f[4] = x * x + z * z - L * L;
+        Ok(())
+    }
+}
+
+/// The angle's ODE, for the reference.
+struct Angle;
+impl Problem for Angle {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn form(&self) -> Form {
+        Form::Explicit
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        f[0] = y[1];
+        f[1] = -(G / L) * y[0].sin();
+        Ok(())
+    }
+}
+
+/// Positions (x, z) of the reference at `times`.
+fn reference(times: &[f64]) -> Vec<[f64; 2]> {
+    let sol = solve(
+        &Dopri5::new(1e-12, 1e-14),
+        Angle,
+        0.0,
+        &[THETA0, 0.0],
+        times,
+        false,
+    )
+    .expect("reference");
+    sol.y
+        .iter()
+        .map(|y| [L * y[0].sin(), -L * y[0].cos()])
+        .collect()
+}
+
+fn fitted_order(h: &[f64], err: &[f64]) -> f64 {
+    let x: Vec<f64> = h.iter().map(|v| v.ln()).collect();
+    let y: Vec<f64> = err.iter().map(|v| v.ln()).collect();
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+/// Position error at t = 2 s (about 1.0 periods) for each step.
+fn position_errors(rho: f64, hs: &[f64]) -> Vec<f64> {
+    let t_end = 2.0;
+    let exact = reference(&[t_end])[0];
+    hs.iter()
+        .map(|&h| {
+            let mut s = GeneralizedAlpha::new(h, rho)
+                .init(Pendulum::new(), 0.0, &Pendulum::y0())
+                .expect("init");
+            s.advance_to(t_end).expect("advance");
+            let y = s.y();
+            (y[0] - exact[0]).abs().max((y[1] - exact[1]).abs())
+        })
+        .collect()
+}
+
+/// Arnold & Bruls (2007, theorem 1) prove second order for the positions of the
+/// index-3 scheme whatever rho_inf, given the second-order condition gamma = 1/2 +
+/// alpha_f - alpha_m (Chung & Hulbert's coefficients satisfy it). The issue asks for
+/// a fitted slope within 0.1 of 2 on a pendulum (measured 2.000, 2.001, 2.009).
+#[test]
+fn positions_converge_at_second_order() {
+    let hs = [0.01, 0.005, 0.0025, 0.00125];
+    for rho in [0.95, 0.8, 0.5] {
+        let errs = position_errors(rho, &hs);
+        let p = fitted_order(&hs, &errs);
+        println!("rho_inf {rho}: errors {errs:?}, slope {p:.3}");
+        assert!(
+            (p - 2.0).abs() < 0.1,
+            "rho_inf {rho}: slope {p}, errors {errs:?}"
+        );
+    }
+}
+
+/// At the least damping the index-3 form allows (rho_inf = 0.95: the accelerations'
+/// and multipliers' errors are multiplied by -rho_inf per step, so at 1 they never
+/// decay; measured at 1 and 0.99, the multiplier grows to 200 x its physical value and
+/// Newton fails at 7.9 s and 19.1 s) the energy error on the undamped pendulum stays
+/// bounded, oscillating with the motion, instead of drifting. Over 200 s (about 100
+/// periods) at h = 5 ms the largest error after 100 s is no larger than 1.5 x the
+/// largest in the first 40 s, and below 2e-4 of the energy in play (m g l (1 - cos
+/// theta0) = 9.0 J; measured 8.5e-5 in both). The position constraint holds at
+/// every step to Newton's tolerance; the velocity constraint, which index-3 does not
+/// enforce, drifts by O(h^2) and stays bounded too.
+#[test]
+fn energy_and_drift_stay_bounded_at_low_damping() {
+    let h = 0.005;
+    let mut s = GeneralizedAlpha::new(h, 0.95)
+        .init(Pendulum::new(), 0.0, &Pendulum::y0())
+        .expect("init");
+    let e0 = Pendulum::energy(&Pendulum::y0());
+    let scale = M * G * L * (1.0 - THETA0.cos());
+    let (mut early, mut late, mut position, mut velocity) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+    for k in 1..=40_000 {
+        s.advance_to(k as f64 * h).expect("advance");
+        let y = s.y();
+        let de = (Pendulum::energy(y) - e0).abs() / scale;
+        if k as f64 * h <= 40.0 {
+            early = early.max(de);
+        } else if k as f64 * h >= 100.0 {
+            late = late.max(de);
+        }
+        position = position.max((y[0] * y[0] + y[1] * y[1] - L * L).abs());
+        velocity = velocity.max((2.0 * (y[0] * y[2] + y[1] * y[3])).abs());
+    }
+    println!(
+        "energy error / scale: first 40 s {early:.2e}, last 100 s {late:.2e}; \
+         drift |Phi| {position:.1e} m^2, |Phi_q v| {velocity:.1e} m^2/s"
+    );
+    assert!(late <= 1.5 * early, "{late} against {early}");
+    assert!(late < 2e-4, "{late}");
+    assert!(position < 1e-8, "{position}");
+    assert!(velocity < 1e-3, "{velocity}");
+}
+
+/// The velocity drift falls with the step as h^2 (Arnold & Bruls 2007: the index-3
+/// scheme's velocities are second order but not on the velocity constraint's
+/// manifold): halving h divides the largest |Phi_q v| over 2 s by more than 3
+/// (measured 4.0: 8.9e-4 and 2.2e-4 m^2/s).
+#[test]
+fn velocity_drift_falls_with_the_step() {
+    let drift = |h: f64| {
+        let mut s = GeneralizedAlpha::new(h, 0.5)
+            .init(Pendulum::new(), 0.0, &Pendulum::y0())
+            .expect("init");
+        let mut d = 0.0_f64;
+        let n = (2.0 / h).round() as usize;
+        for k in 1..=n {
+            s.advance_to(k as f64 * h).expect("advance");
+            let y = s.y();
+            d = d.max((2.0 * (y[0] * y[2] + y[1] * y[3])).abs());
+        }
+        d
+    };
+    let (d1, d2) = (drift(0.01), drift(0.005));
+    println!("velocity drift: {d1:.2e} at 10 ms, {d2:.2e} at 5 ms");
+    assert!(d1 / d2 > 3.0, "{d1} / {d2}");
+}
+
+/// Dense output between steps: cubic Hermite in the positions, whose error at the
+/// midpoints of 10 ms steps stays within 3 x the error at the step ends (both
+/// O(h^2) against the reference; measured 5.28e-4 at both).
+#[test]
+fn interpolation_between_steps_is_as_accurate_as_the_steps() {
+    let h = 0.01;
+    let mut s = GeneralizedAlpha::new(h, 0.5)
+        .init(Pendulum::new(), 0.0, &Pendulum::y0())
+        .expect("init");
+    let n = 100;
+    let mids: Vec<f64> = (0..n).map(|k| (k as f64 + 0.5) * h).collect();
+    let ends: Vec<f64> = (1..=n).map(|k| k as f64 * h).collect();
+    let (rm, re) = (reference(&mids), reference(&ends));
+    let (mut at_mid, mut at_end) = (0.0_f64, 0.0_f64);
+    let mut y = vec![0.0; 5];
+    for k in 0..n {
+        s.step(ends[n - 1]).expect("step");
+        s.interpolate(mids[k], &mut y).expect("interpolate");
+        at_mid = at_mid.max((y[0] - rm[k][0]).abs().max((y[1] - rm[k][1]).abs()));
+        let e = s.y();
+        at_end = at_end.max((e[0] - re[k][0]).abs().max((e[1] - re[k][1]).abs()));
+    }
+    println!("position error: midpoints {at_mid:.2e}, step ends {at_end:.2e}");
+    assert!(at_mid <= 3.0 * at_end, "{at_mid} against {at_end}");
+}
+
+/// rho_inf above the index-3 form's limit is refused, naming it.
+#[test]
+fn undamped_index_3_is_refused() {
+    let err = GeneralizedAlpha::new(0.01, 1.0)
+        .init(Pendulum::new(), 0.0, &Pendulum::y0())
+        .err()
+        .expect("refused");
+    assert!(err.to_string().contains("rho_inf"), "{err}");
+}
+
+/// A DAE that is not in second-order form is refused with the reason.
+#[test]
+fn other_index_3_forms_are_refused() {
+    struct Scrambled(wingdyn_solver::DenseMatrix);
+    impl Problem for Scrambled {
+        fn dim(&self) -> usize {
+            3
+        }
+        fn form(&self) -> Form {
+            Form::Mass { index: 3 }
+        }
+        fn mass(&self) -> Option<&wingdyn_solver::DenseMatrix> {
+            Some(&self.0)
+        }
+        fn rhs(&mut self, _t: f64, _y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+            f.fill(0.0);
+            Ok(())
+        }
+    }
+    let mass =
+        wingdyn_solver::DenseMatrix::from_fn(3, 3, |i, j| if i == j && i < 2 { 2.0 } else { 0.0 });
+    let err = GeneralizedAlpha::new(0.01, 0.5)
+        .init(Scrambled(mass), 0.0, &[0.0; 3])
+        .err()
+        .expect("refused");
+    let text = err.to_string();
+    assert!(text.contains("diag(I, M, 0)"), "{text}");
+}
