@@ -319,3 +319,61 @@ fn dae_forms_with_ida_on_pendulums() {
         }
     }
 }
+
+/// Generalized-alpha on the index-3 DAE of natural coordinates (Arnold & Bruls 2007)
+/// against the same method on joint coordinates (Chung & Hulbert 1993 / Jansen et al.
+/// 2000) and the tight reference, on the paper wing released from its tip load (1 s,
+/// fixed steps 4, 2, 1 and 0.5 ms, rho_inf 0.5). Both are second order in the
+/// positions: the fitted slope of the error against the step is within 0.1 of 2 (the
+/// issue's criterion). At each step the two formulations' errors are within a factor
+/// 2 of each other (the same method on two sets of equations of the same motion;
+/// measured ratios printed), and the position constraints hold to 1e-9 at every
+/// output (Newton's tolerance on the natural coordinates).
+#[test]
+fn generalized_alpha_on_natural_coordinates_is_second_order() {
+    let mut base = case("paper-wing.toml", 1.0, 0.01);
+    base.solver.backend = BackendConfig::GeneralizedAlpha {
+        dt: None,
+        rho_inf: 0.5,
+    };
+    let refs = reference_run(&base);
+    let steps = [1e-3, 5e-4, 2.5e-4, 1.25e-4];
+    let mut errors = vec![];
+    for f in [FormulationKind::Index3, FormulationKind::JointCoordinates] {
+        let mut errs = vec![];
+        for &dt in &steps {
+            let mut c = base.clone();
+            c.solver.formulation = f;
+            c.solver.backend = BackendConfig::GeneralizedAlpha {
+                dt: Some(dt),
+                rho_inf: 0.5,
+            };
+            let recs = run(&c).unwrap_or_else(|e| panic!("{} dt {dt}: {e}", f.name()));
+            if f == FormulationKind::Index3 {
+                let drift = recs.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
+                assert!(drift < 1e-9, "index-3 dt {dt}: |Phi| {drift:e}");
+            }
+            errs.push(relative_error(&recs, &refs));
+        }
+        let slope = fitted_slope(&steps, &errs);
+        println!("{}: errors {errs:?}, slope {slope:.3}", f.name());
+        assert!((slope - 2.0).abs() < 0.1, "{}: slope {slope}", f.name());
+        errors.push(errs);
+    }
+    for (k, dt) in steps.iter().enumerate() {
+        let ratio = errors[0][k] / errors[1][k];
+        println!("dt {dt:e}: index-3 / joint coordinates error ratio {ratio:.3}");
+        assert!((0.5..=2.0).contains(&ratio), "dt {dt}: ratio {ratio}");
+    }
+}
+
+/// Least-squares slope of log(err) against log(h).
+fn fitted_slope(h: &[f64], err: &[f64]) -> f64 {
+    let x: Vec<f64> = h.iter().map(|v| v.ln()).collect();
+    let y: Vec<f64> = err.iter().map(|v| v.ln()).collect();
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+    sxy / sxx
+}

@@ -125,6 +125,21 @@ impl Case {
                 ));
             }
         }
+        if let (FormulationKind::Index3, BackendConfig::GeneralizedAlpha { rho_inf, .. }) =
+            (s.formulation, s.backend)
+        {
+            if rho_inf > wingdyn_rk::INDEX3_RHO_MAX {
+                return Err(ModelError::invalid(
+                    "solver.backend.rho_inf",
+                    rho_inf,
+                    format!(
+                        "0 <= rho_inf <= {} with the index-3 formulation (at 1 the errors of \
+                         its multipliers never decay; joint coordinates take 1)",
+                        wingdyn_rk::INDEX3_RHO_MAX
+                    ),
+                ));
+            }
+        }
         if let FormulationKind::Index1 { alpha, beta, .. } = s.formulation {
             for (f, v) in [("alpha", alpha), ("beta", beta)] {
                 if !(v.is_finite() && v >= 0.0) {

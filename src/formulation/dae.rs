@@ -62,13 +62,11 @@ impl Problem for Index3 {
         let (q, rest) = y.split_at(n);
         let (v, lam) = rest.split_at(n);
         f[..n].copy_from_slice(v);
-        self.model.forces(q, v, t, &mut f[n..2 * n]);
-        self.model.phi_q(q, &mut self.phi_q);
-        let mut r = vec![0.0; n];
-        add_matvec_t(&self.phi_q, lam, &mut r);
-        for i in 0..n {
-            f[n + i] -= r[i];
-        }
+        let force = &mut f[n..2 * n];
+        self.model.forces(q, v, t, force);
+        // Phi_q^T lambda from the sparse entries: a dense Phi_q is mostly zeros.
+        self.model
+            .for_phi_q(q, |r, j, value| force[j] -= value * lam[r]);
         self.model.phi(q, t, &mut f[2 * n..]);
         Ok(())
     }

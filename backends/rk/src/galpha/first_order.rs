@@ -29,7 +29,7 @@ use wingdyn_solver::{
     SolverError, Stats, Stepper,
 };
 
-use super::{GeneralizedAlpha, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL, SLOW_RATE};
+use super::{matrix_serves, GeneralizedAlpha, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL, SLOW_RATE};
 use crate::{hermite, next_fixed_step};
 
 /// The method's coefficients.
@@ -132,7 +132,11 @@ impl<P: Problem> FirstOrderStepper<P> {
 
     /// The factorized iteration matrix `a_m I - a_f gamma h J` for the step `h`.
     fn iteration_matrix(&mut self, h: f64) -> Result<(), SolverError> {
-        if self.lu.as_ref().is_some_and(|(hl, _)| *hl == h) {
+        if self
+            .lu
+            .as_ref()
+            .is_some_and(|(hl, _)| matrix_serves(*hl, h))
+        {
             return Ok(());
         }
         let n = self.y.len();

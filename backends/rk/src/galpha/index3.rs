@@ -39,7 +39,8 @@ use wingdyn_solver::{
     Problem, SolverError, Stats, Stepper,
 };
 
-use super::{GeneralizedAlpha, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL, SLOW_RATE};
+use super::newton_lu::NewtonLu;
+use super::{matrix_serves, GeneralizedAlpha, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL, SLOW_RATE};
 use crate::{hermite, next_fixed_step};
 
 /// The largest `rho_inf` on an index-3 DAE. The errors of the accelerations and
@@ -147,9 +148,14 @@ pub struct Index3Stepper<P> {
     /// `M_vv` and its factorization (accelerations at a (re)start).
     mass_vv: PartialPivLu<f64>,
     mass: Mat<f64>,
+    /// The nonzeros `(i, j, M_ij)` of `M_vv`, row by row (for `M_vv vd` in each
+    /// Newton residual: the mass matrix of natural coordinates is block-sparse).
+    mass_entries: Vec<(usize, usize, f64)>,
     /// `df/dy` and the factorized Newton matrix with the step it was built for.
     jac: Mat<f64>,
-    lu: Option<(f64, PartialPivLu<f64>)>,
+    lu: Option<(f64, NewtonLu)>,
+    /// Whether `lu` predates `jac` (its symbolic factorization is reused).
+    refactor: bool,
     stale: bool,
     stage: Vec<f64>,
     f: Vec<f64>,
@@ -200,9 +206,15 @@ impl<P: Problem> Index3Stepper<P> {
             prev: point.clone(),
             now: point,
             mass_vv: mass.partial_piv_lu(),
+            mass_entries: (0..n)
+                .flat_map(|i| (0..n).map(move |j| (i, j)))
+                .filter(|&(i, j)| mass[(i, j)] != 0.0)
+                .map(|(i, j)| (i, j, mass[(i, j)]))
+                .collect(),
             mass,
             jac: Mat::zeros(dim, dim),
             lu: None,
+            refactor: true,
             stale: true,
             stage: vec![0.0; dim],
             f: vec![0.0; dim],
@@ -245,15 +257,21 @@ impl<P: Problem> Index3Stepper<P> {
             .map_err(|source| SolverError::Problem { t, source })?;
         self.stats.jacobian_evals += 1;
         self.stale = false;
-        self.lu = None;
+        self.refactor = true;
         Ok(())
     }
 
     /// The factorized, scaled Newton matrix for the step `h` (module docs).
     fn newton_matrix(&mut self, h: f64) {
-        if self.lu.as_ref().is_some_and(|(hl, _)| *hl == h) {
+        if !self.refactor
+            && self
+                .lu
+                .as_ref()
+                .is_some_and(|(hl, _)| matrix_serves(*hl, h))
+        {
             return;
         }
+        self.refactor = false;
         let Blocks { n, m } = self.blocks;
         let (bp, gp) = self.c.scales(h);
         let j = &self.jac;
@@ -263,7 +281,8 @@ impl<P: Problem> Index3Stepper<P> {
             (false, true) => j[(n + r, c)] + gp * j[(n + r, n + c)],
             (false, false) => bp * j[(n + r, n + c)],
         });
-        self.lu = Some((h, matrix.partial_piv_lu()));
+        let previous = self.lu.take().map(|(_, lu)| lu);
+        self.lu = Some((h, NewtonLu::factor(&matrix, previous)));
     }
 
     /// The method's `a_n+1` from the accelerations `vd` at the step's end.
@@ -295,13 +314,9 @@ impl<P: Problem> Index3Stepper<P> {
         self.newton_matrix(h);
         let Blocks { n, m } = self.blocks;
         let (bp, gp) = self.c.scales(h);
-        // Unknowns (vd, lambda), started from the last step's values.
-        let mut x: Vec<f64> = self.now.yp[n..2 * n]
-            .iter()
-            .chain(&self.now.y[2 * n..])
-            .copied()
-            .collect();
+        let mut x = self.predicted();
         let mut acc = vec![0.0; n];
+        let mut mv = vec![0.0; n];
         let mut last_norm = f64::INFINITY;
         let ts = self.now.t + h;
         for it in 0..NEWTON_MAX {
@@ -315,18 +330,21 @@ impl<P: Problem> Index3Stepper<P> {
                     t: self.now.t,
                     source,
                 })?;
+            mv.fill(0.0);
+            for &(i, j, mij) in &self.mass_entries {
+                mv[i] += mij * x[j];
+            }
             let mut r = Mat::from_fn(n + m, 1, |i, _| {
                 if i < n {
-                    let mv: f64 = (0..n).map(|j| self.mass[(i, j)] * x[j]).sum();
-                    self.f[n + i] - mv
+                    self.f[n + i] - mv[i]
                 } else {
                     -bp * self.f[n + i]
                 }
             });
-            let Some((_, lu)) = self.lu.as_ref() else {
+            let Some((_, lu)) = self.lu.as_mut() else {
                 return Ok(None);
             };
-            lu.solve_in_place(r.as_mut());
+            lu.solve(r.as_mut());
             self.stats.linear_solves += 1;
             self.stats.nonlinear_iterations += 1;
             let mut sum = 0.0;
@@ -343,15 +361,39 @@ impl<P: Problem> Index3Stepper<P> {
             if !norm.is_finite() {
                 return Ok(None);
             }
-            if it > 0 && norm > SLOW_RATE * last_norm {
+            let rate = norm / last_norm;
+            if it > 0 && rate > SLOW_RATE {
                 self.stale = true;
             }
-            if norm <= 1.0 {
+            // The error left after this update, from the rate of contraction so far
+            // (Hairer & Wanner, Solving ODEs II, IV.8): rate / (1 - rate) |update|.
+            let left = if it > 0 && rate < 1.0 {
+                norm * rate / (1.0 - rate)
+            } else {
+                norm
+            };
+            if norm <= 1.0 || left <= 1.0 {
                 return Ok(Some(x));
             }
             last_norm = norm;
         }
         Ok(None)
+    }
+
+    /// Newton's start for `(vd, lambda)`: extrapolated linearly from the last two
+    /// step ends (the last step's values after a restart).
+    fn predicted(&self) -> Vec<f64> {
+        let n = self.blocks.n;
+        let (p, c) = (&self.prev, &self.now);
+        let (hp, h) = (c.t - p.t, self.dt);
+        let s = if hp > 0.0 { h / hp } else { 0.0 };
+        let at = |cur: f64, old: f64| cur + s * (cur - old);
+        c.yp[n..2 * n]
+            .iter()
+            .zip(&p.yp[n..2 * n])
+            .chain(c.y[2 * n..].iter().zip(&p.y[2 * n..]))
+            .map(|(&cur, &old)| at(cur, old))
+            .collect()
     }
 
     /// Take the converged `(vd, lambda)` of a step of size `h` ending at `t_new`.

@@ -11,6 +11,7 @@
 //!   constraints at the step's end (Arnold & Bruls, [`index3`]).
 mod first_order;
 mod index3;
+mod newton_lu;
 
 use wingdyn_solver::{Form, Method, Problem, SolverError, Stats, Stepper};
 
@@ -28,6 +29,18 @@ const NEWTON_MAX: usize = 8;
 /// A contraction of the Newton updates slower than this refreshes the Jacobian at the
 /// next step.
 const SLOW_RATE: f64 = 0.2;
+
+/// A factorized Newton matrix built for step `built` serves a step `h` within this
+/// relative difference: the steps cut to land on stop times differ from `dt` by
+/// round-off (or little more), and the matrix only sets Newton's rate of
+/// convergence, not its answer; refactoring for each of them cost 80 % of a
+/// natural-coordinate run on the paper wing.
+const STEP_SLACK: f64 = 0.05;
+
+/// Whether the Newton matrix of step `built` serves the step `h`.
+fn matrix_serves(built: f64, h: f64) -> bool {
+    (built - h).abs() <= STEP_SLACK * h
+}
 
 /// The generalized-alpha method with a fixed step `dt` and high-frequency spectral
 /// radius `rho_inf`; a step is shortened only to land exactly on a stop time.
