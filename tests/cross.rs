@@ -323,12 +323,14 @@ fn dae_forms_with_ida_on_pendulums() {
 /// Generalized-alpha on the index-3 DAE of natural coordinates (Arnold & Bruls 2007)
 /// against the same method on joint coordinates (Chung & Hulbert 1993 / Jansen et al.
 /// 2000) and the tight reference, on the paper wing released from its tip load (1 s,
-/// fixed steps 4, 2, 1 and 0.5 ms, rho_inf 0.5). Both are second order in the
+/// fixed steps 1, 0.5, 0.25 and 0.125 ms, rho_inf 0.5). Both are second order in the
 /// positions: the fitted slope of the error against the step is within 0.1 of 2 (the
-/// issue's criterion). At each step the two formulations' errors are within a factor
-/// 2 of each other (the same method on two sets of equations of the same motion;
-/// measured ratios printed), and the position constraints hold to 1e-9 at every
-/// output (Newton's tolerance on the natural coordinates).
+/// issue's criterion; measured 1.994 and 1.997, relative errors 5.2e-3 ... 8.2e-5 and
+/// 4.6e-3 ... 7.3e-5; from 4 ms the slope is 1.7, the wing's kilohertz modes not yet
+/// resolved). At each step the two formulations' errors are within a factor 2 of each
+/// other (the same method on two sets of equations of the same motion; measured 1.12),
+/// and the position constraints hold to 1e-9 at every output (Newton's tolerance on
+/// the natural coordinates).
 #[test]
 fn generalized_alpha_on_natural_coordinates_is_second_order() {
     let mut base = case("paper-wing.toml", 1.0, 0.01);
