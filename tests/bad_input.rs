@@ -635,7 +635,8 @@ fn a_case_larger_than_the_machines_memory_is_refused_naming_the_field() {
         "/cases/paper-wing-heave-ground.toml"
     ))
     .unwrap()
-    .replace("ns = 12", "ns = 5000")
+    .replace("ns = 12", "ns = 2500")
+    .replace("radius = 0.05", "radius = 0.005")
     .replace("t_end = 4.0", "t_end = 25000.0");
     assert_mentions(
         &plan_error(&coupled),

@@ -379,3 +379,43 @@ fn fitted_slope(h: &[f64], err: &[f64]) -> f64 {
     let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
     sxy / sxx
 }
+
+/// The same method on a chain whose ground slots are massless natural coordinates
+/// (`cases/cantilever.toml` with six bodies, `root = "ground"`: the mass matrix has
+/// zero rows, so the start's accelerations and multipliers come from the index-1
+/// system, not from M^-1), released from its tip load, 1 s at 0.25 and 0.125 ms:
+/// second order (error ratio 4 +/- 0.4 on halving the step; measured 4.04, relative
+/// errors 1.36e-4 and 3.37e-5; from 1 to 0.5 ms the ratio is 2.0, the chain's stiff
+/// modes not yet resolved) and within a factor 2 of the joint-coordinate error at the
+/// same step (measured 1.12).
+#[test]
+fn generalized_alpha_on_natural_coordinates_with_massless_ground_slots() {
+    let mut base = case("cantilever.toml", 1.0, 0.01);
+    base.wing.as_mut().unwrap().bodies = 6;
+    let refs = reference_run(&base);
+    let error = |f: FormulationKind, dt: f64| {
+        let mut c = base.clone();
+        c.solver.formulation = f;
+        c.solver.backend = BackendConfig::GeneralizedAlpha {
+            dt: Some(dt),
+            rho_inf: 0.5,
+        };
+        relative_error(
+            &run(&c).unwrap_or_else(|e| panic!("{} dt {dt}: {e}", f.name())),
+            &refs,
+        )
+    };
+    let (coarse, fine) = (
+        error(FormulationKind::Index3, 2.5e-4),
+        error(FormulationKind::Index3, 1.25e-4),
+    );
+    let joint = error(FormulationKind::JointCoordinates, 1.25e-4);
+    println!(
+        "index-3: {coarse:.3e} at 0.25 ms, {fine:.3e} at 0.125 ms; joint coordinates {joint:.3e}"
+    );
+    assert!((3.6..=4.4).contains(&(coarse / fine)), "{coarse} / {fine}");
+    assert!(
+        (0.5..=2.0).contains(&(fine / joint)),
+        "{fine} against {joint}"
+    );
+}

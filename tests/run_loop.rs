@@ -38,6 +38,12 @@ impl<P: Problem> Problem for Watched<P> {
     ) -> Result<(), ProblemError> {
         self.inner.rhs_jacobian(t, y, jac)
     }
+    fn mass(&self) -> Option<&DenseMatrix> {
+        self.inner.mass()
+    }
+    fn second_order_coordinates(&self) -> Option<usize> {
+        self.inner.second_order_coordinates()
+    }
 }
 
 impl<P: Structural> Structural for Watched<P> {
@@ -53,7 +59,7 @@ impl<P: Structural> Structural for Watched<P> {
     fn state_from(&mut self, t: f64, th: &[f64], thd: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64> {
         self.inner.state_from(t, th, thd, q, qd)
     }
-    fn project(&mut self, t: f64, y: &mut [f64]) -> bool {
+    fn project(&mut self, t: f64, y: &mut [f64]) -> Option<f64> {
         self.inner.project(t, y)
     }
 }

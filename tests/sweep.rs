@@ -234,7 +234,9 @@ fn sigint_stops_the_points_and_a_rerun_finishes_them() {
         assert!(t0.elapsed().as_secs() < 30, "the points did not start");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    std::thread::sleep(std::time::Duration::from_millis(300));
+    // The files exist before the 40 spin-up steps are done; the first record follows
+    // (about 0.3 s on an idle machine, more under load). A run takes over 2 s.
+    std::thread::sleep(std::time::Duration::from_millis(800));
     let kill = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()

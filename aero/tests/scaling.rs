@@ -6,8 +6,9 @@
 use wingdyn_aero::{run_prescribed, AeroConfig};
 
 /// The seed's harmonic heave at k = 0.3 near the ground (h/c = 0.25), free wake,
-/// `scale` times its size, with the default core unless `core` gives one.
-fn case(scale: f64, core: Option<f64>) -> AeroConfig {
+/// `scale` times its size, with the default core unless `core` gives one, the wake's
+/// influences summed directly (`direct`) or by the default treecode.
+fn case(scale: f64, core: Option<f64>, direct: bool) -> AeroConfig {
     let path = format!(
         "{}/../cases/aero-ar4-heave-k0.3-h0.25.toml",
         env!("CARGO_MANIFEST_DIR")
@@ -33,6 +34,10 @@ fn case(scale: f64, core: Option<f64>) -> AeroConfig {
         };
         text = text.replace(from, &to);
     }
+    if direct {
+        assert!(!text.contains("[aero.summation]"));
+        text.push_str("\n[aero.summation]\nkind = \"direct\"\n");
+    }
     AeroConfig::from_case_str(&text).expect("scaled case")
 }
 
@@ -57,20 +62,26 @@ fn relative(a: &[Vec<f64>; 3], b: &[Vec<f64>; 3]) -> f64 {
 }
 
 /// Scaled by 0.1 and 10, the coefficients equal the case's own to round-off over the
-/// 84 free-wake steps (measured 4.5e-15 and 6.1e-15; the scaled lengths are not exact
-/// in binary, hence the bound 1e-12); with the core fixed in metres they move by the
-/// whole coefficient (1.2 at a tenth of the size).
+/// 84 free-wake steps with the direct sum (measured 4.5e-15 and 6.1e-15; the scaled
+/// lengths are not exact in binary, hence the bound 1e-12). With the default treecode
+/// they agree within its load accuracy instead (1e-5: the bound the issue asks of the
+/// treecode's loads is 1e-4; measured below), since round-off in a scaled length can
+/// tip a cluster's acceptance test the other way. With the core fixed in metres they
+/// move by the whole coefficient (1.2 at a tenth of the size).
 #[test]
 fn a_case_scaled_by_a_tenth_or_ten_gives_the_same_coefficients() {
-    let base = coefficients(&case(1.0, None));
+    let base = coefficients(&case(1.0, None, true));
+    let tree = coefficients(&case(1.0, None, false));
     for scale in [0.1, 10.0] {
-        let d = relative(&base, &coefficients(&case(scale, None)));
-        eprintln!("scale {scale}: coefficients within {d:.2e}");
+        let d = relative(&base, &coefficients(&case(scale, None, true)));
+        let t = relative(&tree, &coefficients(&case(scale, None, false)));
+        eprintln!("scale {scale}: coefficients within {d:.2e} (direct), {t:.2e} (treecode)");
         assert!(d < 1e-12, "scale {scale}: {d:e}");
+        assert!(t < 1e-5, "scale {scale}, treecode: {t:e}");
     }
     // The same at a tenth of the size with the core fixed at the full-size case's
     // 0.02 m (now 80 % of the smallest panel edge): the coefficients move by far more.
-    let fixed = relative(&base, &coefficients(&case(0.1, Some(0.02))));
+    let fixed = relative(&base, &coefficients(&case(0.1, Some(0.02), true)));
     eprintln!("scale 0.1, core fixed at 0.02 m: {fixed:.2e}");
     assert!(fixed > 1e-2, "{fixed:e}");
 }

@@ -48,6 +48,9 @@ pub fn estimate(file: &CaseFile) -> Option<MemoryEstimate> {
         CaseFile::Structure(c) => (c.aero.as_ref()?, Some(c.solver.t_end)),
         CaseFile::Aerodynamic(c) => (&c.aero, None),
     };
+    // An invalid table is refused by the validation with its field; its sizes may be
+    // anything (the time grid of a lattice of 10^18 panels would not fit in memory).
+    aero.validate().ok()?;
     // The aero-only run's own step count; a coupled run's from its t_end.
     let (steps, dt) = wingdyn_aero::time_grid(aero);
     let steps = t_end.map_or(steps as f64, |t| t / dt);

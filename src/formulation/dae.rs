@@ -57,6 +57,9 @@ impl Problem for Index3 {
     fn mass(&self) -> Option<&Mat<f64>> {
         Some(&self.mass)
     }
+    fn second_order_coordinates(&self) -> Option<usize> {
+        Some(self.model.nq())
+    }
     fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
         let n = self.model.nq();
         let (q, rest) = y.split_at(n);

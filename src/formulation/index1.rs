@@ -27,6 +27,9 @@ pub struct Index1 {
     pub beta: f64,
     /// Project after every output step.
     pub projection: bool,
+    /// The violation above which the projection acts
+    /// ([`Index1::with_projection_tolerances`]).
+    projection_threshold: f64,
     solver: Solver,
     /// `Phi_q` for the projection (dense normal equations, once per output step).
     phi_q: Mat<f64>,
@@ -198,11 +201,19 @@ impl Index1 {
             phit: vec![0.0; m],
             rate: vec![0.0; m],
             jac_rhs: Mat::zeros(0, 0),
+            projection_threshold: PROJECTION_FLOOR,
             model,
             alpha,
             beta,
             projection,
         }
+    }
+
+    /// The projection's threshold for a backend of tolerances `(rtol, atol)` (`None`
+    /// for a fixed-step one): a multiple of the position error the tolerance accepts.
+    pub fn with_projection_tolerances(mut self, tolerances: Option<(f64, f64)>) -> Self {
+        self.projection_threshold = projection_threshold(&self.model, tolerances);
+        self
     }
 
     /// The Lagrange multipliers of the constraints at `(q, q', t)` (without Baumgarte
@@ -406,38 +417,51 @@ impl Structural for Index1 {
     ) -> Vec<f64> {
         q.iter().chain(qd).copied().collect()
     }
-    fn project(&mut self, t: f64, y: &mut [f64]) -> bool {
+    fn project(&mut self, t: f64, y: &mut [f64]) -> Option<f64> {
         if !self.projection {
-            return false;
+            return None;
         }
         project(
             &self.model,
             t,
             y,
-            &mut self.phi_q,
-            &mut self.phi,
-            &mut self.phit,
+            self.projection_threshold,
+            (&mut self.phi_q, &mut self.phi, &mut self.phit),
         )
     }
 }
 
-/// Violation below which the state is left alone: projecting away round-off would
-/// only restart the integrator.
-const PROJECTION_THRESHOLD: f64 = 1e-10;
+/// Violation below which the state is left alone whatever the tolerance (and with a
+/// fixed-step backend): projecting away round-off would only disturb the integrator.
+const PROJECTION_FLOOR: f64 = 1e-10;
+
+/// With an adaptive backend, a violation within this many times the position error
+/// the tolerance accepts on the structure's size (`atol + rtol max |q|`) is left
+/// alone: the integrator's own error is of that order, and projecting it away at each
+/// output costs a restart of the step history for nothing the tolerance promises.
+const PROJECTION_TOLERANCE_FACTOR: f64 = 10.0;
+
+/// The violation above which [`project`] acts, for tolerances `(rtol, atol)` (`None`:
+/// a fixed-step backend) on `model`.
+fn projection_threshold(model: &Model, tolerances: Option<(f64, f64)>) -> f64 {
+    let size = model.q_ref.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+    tolerances.map_or(PROJECTION_FLOOR, |(rtol, atol)| {
+        (PROJECTION_TOLERANCE_FACTOR * (atol + rtol * size)).max(PROJECTION_FLOOR)
+    })
+}
 
 /// Minimum-norm projection of `y = [q, q', ...]` onto `Phi = 0` (Gauss-Newton, up to
 /// five iterations) and `Phi_q q' + Phi_t = 0`, when either violation exceeds
-/// [`PROJECTION_THRESHOLD`]; returns whether the state changed.
+/// `threshold`; returns the largest violation before, `None` if it did not act.
 pub(crate) fn project(
     model: &Model,
     t: f64,
     y: &mut [f64],
-    phi_q: &mut Mat<f64>,
-    phi: &mut [f64],
-    phit: &mut [f64],
-) -> bool {
+    threshold: f64,
+    (phi_q, phi, phit): (&mut Mat<f64>, &mut [f64], &mut [f64]),
+) -> Option<f64> {
     let n = model.nq();
-    {
+    let before = {
         model.phi(&y[..n], t, phi);
         model.phi_q(&y[..n], phi_q);
         model.phi_t(t, phit);
@@ -449,10 +473,11 @@ pub(crate) fn project(
             .zip(phit.iter())
             .map(|((p, r), pt)| p.abs().max((r + pt).abs()))
             .fold(0.0f64, f64::max);
-        if worst < PROJECTION_THRESHOLD {
-            return false;
+        if worst < threshold {
+            return None;
         }
-    }
+        worst
+    };
     let solve_normal = |phi_q: &Mat<f64>, r: &[f64]| -> Option<Vec<f64>> {
         let a = phi_q * phi_q.transpose();
         let llt = a.llt(Side::Lower).ok()?;
@@ -476,7 +501,7 @@ pub(crate) fn project(
                     y[i] -= dq[i];
                 }
             }
-            None => return false,
+            None => return None,
         }
     }
     model.phi_q(&y[..n], phi_q);
@@ -491,7 +516,7 @@ pub(crate) fn project(
             y[n + i] -= dv[i];
         }
     }
-    true
+    Some(before)
 }
 
 #[cfg(test)]
@@ -584,7 +609,13 @@ mod tests {
                     .collect();
                 let (mut pq, mut p, mut pt) = (Mat::zeros(m, n), vec![0.0; m], vec![0.0; m]);
                 if on {
-                    project(&model, t, &mut y, &mut pq, &mut p, &mut pt);
+                    project(
+                        &model,
+                        t,
+                        &mut y,
+                        PROJECTION_FLOOR,
+                        (&mut pq, &mut p, &mut pt),
+                    );
                 }
                 let (q, qd) = y.split_at(n);
                 // |A^-1| |A| for the componentwise condition.

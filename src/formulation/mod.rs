@@ -126,9 +126,10 @@ pub trait Structural: Problem {
         q: &[f64],
         qd: &[f64],
     ) -> Vec<f64>;
-    /// Project the state onto the constraint manifold; returns whether it changed it.
-    fn project(&mut self, _t: f64, _y: &mut [f64]) -> bool {
-        false
+    /// Project the state onto the constraint manifold; returns the largest
+    /// violation it removed, `None` when it left the state alone.
+    fn project(&mut self, _t: f64, _y: &mut [f64]) -> Option<f64> {
+        None
     }
     /// The generalized force of natural-coordinate forces `q_force` in the
     /// equations of the state at `y` (joint coordinates: `R^T Q`), the space of a

@@ -277,6 +277,11 @@ impl H5Writer {
             scalar(|r| r.phid_norm),
         )?;
         w.add(
+            "structure/constraint_projected",
+            &[],
+            scalar(|r| r.projected),
+        )?;
+        w.add(
             "structure/energy/kinetic",
             &[],
             scalar(|r| r.energy.kinetic),

@@ -233,7 +233,8 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         } else if changed {
             self.stepper.inputs_changed()?;
         }
-        advance_structure(&mut self.stepper, t_next, breaks)?;
+        let removed = advance_structure(&mut self.stepper, t_next, breaks)?;
+        self.probe.projected(removed);
         self.probe.pose(&mut self.stepper);
         self.lattice.carry(&self.probe.q, &self.probe.qd);
         Ok(())
@@ -387,7 +388,8 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             model.external_t0 = t;
             self.stepper.inputs_changed()?;
         }
-        advance_structure(&mut self.stepper, t_next, breaks)?;
+        let removed = advance_structure(&mut self.stepper, t_next, breaks)?;
+        self.probe.projected(removed);
         self.probe.pose(&mut self.stepper);
         self.lattice.carry(&self.probe.q, &self.probe.qd);
         // The loads the step assumed at its end, and their trapezoidal mean for the

@@ -62,7 +62,12 @@ pub(crate) fn dispatch<J: ProblemJob>(plan: &StructurePlan, job: J) -> Ended {
             alpha,
             beta,
             projection,
-        } => on_backend(plan, job, Index1::new(model, alpha, beta, projection)),
+        } => on_backend(
+            plan,
+            job,
+            Index1::new(model, alpha, beta, projection)
+                .with_projection_tolerances(plan.case.solver.backend.tolerances()),
+        ),
         FormulationKind::Ggl => on_backend(plan, job, Ggl::new(model)),
         FormulationKind::Index3 => on_backend(plan, job, Index3::new(model)),
     }

@@ -112,6 +112,7 @@ pub(crate) fn structural_record(
         qd: qd.to_vec(),
         phi_norm,
         phid_norm,
+        projected: 0.0,
         dissipated,
         wall,
         aero: None,

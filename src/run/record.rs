@@ -21,6 +21,9 @@ pub struct Record {
     pub phi_norm: f64,
     /// Max |Phi_q q' + Phi_t| (velocity-level violation).
     pub phid_norm: f64,
+    /// The largest violation (position or velocity level) the projection removed
+    /// since the last record; 0 if it did not act.
+    pub projected: f64,
     /// Energy terms (J).
     pub energy: Energy,
     /// Energy dissipated by the dampers since the start (J, trapezoidal rule over

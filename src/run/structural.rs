@@ -29,12 +29,13 @@ fn break_at<P: Structural, S: Stepper<P>>(stepper: &mut S, tb: f64) -> Result<()
 
 /// Advance `stepper` to `t_next` through `breaks` (each after the stepper's time is
 /// stopped on and restarted at), then project the state onto the constraints if the
-/// formulation asks.
+/// formulation asks; returns the largest violation the projection removed (0 if it
+/// did not act).
 pub(crate) fn advance_structure<P: Structural, S: Stepper<P>>(
     stepper: &mut S,
     t_next: f64,
     breaks: &[f64],
-) -> Result<(), RunError> {
+) -> Result<f64, RunError> {
     for &tb in breaks {
         if tb > stepper.t() {
             break_at(stepper, tb)?;
@@ -45,14 +46,15 @@ pub(crate) fn advance_structure<P: Structural, S: Stepper<P>>(
         stepper.advance_to(t_next)?;
     }
     let mut y = stepper.y().to_vec();
-    if stepper.problem_mut().project(t_next, &mut y) {
-        // The projection moves the state by its drift, far inside what the step-size
-        // control tolerates: the integrator goes on with its step size (a method that
-        // cannot keep it restarts) instead of starting from a first-step guess at
-        // every output.
-        stepper.rewind(t_next, &y)?;
-    }
-    Ok(())
+    let Some(removed) = stepper.problem_mut().project(t_next, &mut y) else {
+        return Ok(0.0);
+    };
+    // The projection moves the state by its drift, far inside what the step-size
+    // control tolerates: the integrator goes on with its step size (a method that
+    // cannot keep it restarts) instead of starting from a first-step guess at every
+    // output.
+    stepper.rewind(t_next, &y)?;
+    Ok(removed)
 }
 
 /// The natural coordinates of a structural state and the integrals over the run:
@@ -66,6 +68,8 @@ pub(crate) struct StructureProbe {
     prescribed: PrescribedWork,
     dissipated: f64,
     work: (f64, Vec<f64>),
+    /// The largest violation projected away since the last record.
+    projected: f64,
 }
 
 impl StructureProbe {
@@ -78,7 +82,13 @@ impl StructureProbe {
             prescribed: PrescribedWork::new(problem.model()),
             dissipated: 0.0,
             work: (0.0, Vec::new()),
+            projected: 0.0,
         }
+    }
+
+    /// Take note of a violation the projection removed (from [`advance_structure`]).
+    pub(crate) fn projected(&mut self, removed: f64) {
+        self.projected = self.projected.max(removed);
     }
 
     /// Natural coordinates of the stepper's state.
@@ -97,9 +107,10 @@ impl StructureProbe {
         self.work = self.prescribed.sample(model, t, &self.q, &self.qd);
     }
 
-    /// The structural record of the last sample.
-    pub(crate) fn record<P: Structural>(&self, problem: &P, t: f64, wall: f64) -> Record {
-        structural_record(
+    /// The structural record of the last sample (and the projections since the
+    /// last record).
+    pub(crate) fn record<P: Structural>(&mut self, problem: &P, t: f64, wall: f64) -> Record {
+        let mut r = structural_record(
             problem.model(),
             t,
             &self.q,
@@ -107,7 +118,9 @@ impl StructureProbe {
             self.dissipated,
             self.work.clone(),
             wall,
-        )
+        );
+        r.projected = std::mem::take(&mut self.projected);
+        r
     }
 }
 
@@ -142,7 +155,9 @@ impl<P: Structural, S: Stepper<P>> Strategy for StructureStep<P, S> {
     }
 
     fn advance(&mut self, t_next: f64, breaks: &[f64]) -> Result<(), RunError> {
-        advance_structure(&mut self.stepper, t_next, breaks)
+        let removed = advance_structure(&mut self.stepper, t_next, breaks)?;
+        self.probe.projected(removed);
+        Ok(())
     }
 
     fn sample(&mut self) {

@@ -145,6 +145,15 @@ pub trait Problem {
         Ok(())
     }
 
+    /// For a mass-form DAE of a mechanical system in second-order form, `y = [q, v,
+    /// lambda]` with `q' = v` (mass matrix `diag(I, M, 0)`), the number of
+    /// coordinates `q`: methods for such systems (generalized-alpha) read the blocks
+    /// from it. `None` (the default) leaves them to be read from the mass matrix,
+    /// which a mass `M` with zero rows (massless coordinates) makes ambiguous.
+    fn second_order_coordinates(&self) -> Option<usize> {
+        None
+    }
+
     /// Which components are differential (`true`) and which algebraic (`false`).
     /// The default marks as algebraic the components whose column of the mass
     /// matrix is zero.
@@ -199,5 +208,8 @@ impl<P: Problem + ?Sized> Problem for Box<P> {
     }
     fn differential(&self) -> Vec<bool> {
         (**self).differential()
+    }
+    fn second_order_coordinates(&self) -> Option<usize> {
+        (**self).second_order_coordinates()
     }
 }

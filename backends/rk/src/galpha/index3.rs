@@ -32,7 +32,7 @@
 //!
 //! stays of order one as `h -> 0` (the unscaled form has condition number O(h^-4)).
 //! `J` is the problem's `df/dy`, kept over steps while Newton contracts fast.
-use faer::linalg::solvers::{PartialPivLu, Solve};
+use faer::linalg::solvers::Solve;
 use faer::Mat;
 use wingdyn_solver::{
     check_finite, check_in_step, check_initial, check_stop, check_time, replace_state, Form,
@@ -49,6 +49,10 @@ use crate::{hermite, next_fixed_step};
 /// 200 x its physical value and Newton fails after 1600 steps (3800 at 0.99), where
 /// 0.95 runs 40 000 steps with bounded energy (tests/galpha_index3.rs).
 pub const INDEX3_RHO_MAX: f64 = 0.95;
+
+/// The time step (s) of the second differences of the constraints at a start, cut
+/// where the coordinates move more than 1e-3 of their size in it.
+const CURVATURE_STEP: f64 = 1e-3;
 
 /// Chung & Hulbert's coefficients for `rho_inf`.
 #[derive(Debug, Clone, Copy)]
@@ -89,8 +93,14 @@ struct Blocks {
 }
 
 impl Blocks {
-    /// The blocks of the mass matrix `diag(I, M_vv, 0)`, or why it is not of that form.
-    fn of(mass: Option<&Mat<f64>>, dim: usize) -> Result<Self, SolverError> {
+    /// The blocks of the mass matrix `diag(I, M_vv, 0)`, with `n` as the problem
+    /// declares it ([`Problem::second_order_coordinates`]) or, where it does not, read
+    /// from the trailing zero rows of the mass matrix; or why it is not of that form.
+    fn of(
+        mass: Option<&Mat<f64>>,
+        dim: usize,
+        declared: Option<usize>,
+    ) -> Result<Self, SolverError> {
         let refuse = |why: &str| SolverError::UnsupportedForm {
             method: "generalized-alpha",
             form: "an index-3 DAE".into(),
@@ -100,12 +110,23 @@ impl Blocks {
             ),
         };
         let mass = mass.ok_or_else(|| refuse("this problem has no mass matrix"))?;
-        let zero_row = |i: usize| (0..dim).all(|j| mass[(i, j)] == 0.0);
-        let m = (0..dim).rev().take_while(|&i| zero_row(i)).count();
-        if (dim - m) % 2 != 0 || dim == m {
-            return Err(refuse("its differential part is not two equal blocks"));
-        }
-        let n = (dim - m) / 2;
+        let n = match declared {
+            Some(n) if 2 * n <= dim && n > 0 => n,
+            Some(n) => {
+                return Err(refuse(&format!(
+                    "it declares {n} coordinates of {dim} unknowns"
+                )))
+            }
+            None => {
+                let zero_row = |i: usize| (0..dim).all(|j| mass[(i, j)] == 0.0);
+                let m = (0..dim).rev().take_while(|&i| zero_row(i)).count();
+                if !(dim - m).is_multiple_of(2) || dim == m {
+                    return Err(refuse("its differential part is not two equal blocks"));
+                }
+                (dim - m) / 2
+            }
+        };
+        let m = dim - 2 * n;
         for i in 0..dim {
             for j in 0..dim {
                 let expected = match (i < n, j < n) {
@@ -145,8 +166,7 @@ pub struct Index3Stepper<P> {
     blocks: Blocks,
     now: Point,
     prev: Point,
-    /// `M_vv` and its factorization (accelerations at a (re)start).
-    mass_vv: PartialPivLu<f64>,
+    /// `M_vv` (singular where coordinates are massless).
     mass: Mat<f64>,
     /// The nonzeros `(i, j, M_ij)` of `M_vv`, row by row (for `M_vv vd` in each
     /// Newton residual: the mass matrix of natural coordinates is block-sparse).
@@ -186,7 +206,7 @@ impl<P: Problem> Index3Stepper<P> {
         }
         let dim = problem.dim();
         check_initial(t0, y0, dim)?;
-        let blocks = Blocks::of(problem.mass(), dim)?;
+        let blocks = Blocks::of(problem.mass(), dim, problem.second_order_coordinates())?;
         let n = blocks.n;
         let mass = Mat::from_fn(n, n, |i, j| {
             problem.mass().map_or(0.0, |m| m[(n + i, n + j)])
@@ -205,7 +225,6 @@ impl<P: Problem> Index3Stepper<P> {
             blocks,
             prev: point.clone(),
             now: point,
-            mass_vv: mass.partial_piv_lu(),
             mass_entries: (0..n)
                 .flat_map(|i| (0..n).map(move |j| (i, j)))
                 .filter(|&(i, j)| mass[(i, j)] != 0.0)
@@ -226,28 +245,92 @@ impl<P: Problem> Index3Stepper<P> {
         Ok(stepper)
     }
 
-    /// `y'` and the method's accelerations from the equations at the current state:
-    /// `vd = M_vv^-1 f_v`, `a = vd` (the start of a history).
+    /// `y'`, the multipliers and the method's accelerations at the current state (the
+    /// start of a history). The accelerations and multipliers solve the index-1 system
+    ///
+    /// ```text
+    /// [ M_vv   -J_vl ] [ vd     ]   [ f_v(q, v, 0, t) ]
+    /// [ J_gq    0    ] [ lambda ] = [ -c              ]
+    /// ```
+    ///
+    /// with `c` the second time derivative of the constraints along the motion less
+    /// `J_gq vd`, by central differences of `g(q + s v, t + s)` (Richardson-extrapolated:
+    /// O(s^4)). Unlike `M_vv^-1 f_v` it holds where `M_vv` is singular (massless
+    /// coordinates fixed by constraints) and does not need consistent multipliers.
     fn start_rates(&mut self) -> Result<(), SolverError> {
-        let Blocks { n, .. } = self.blocks;
+        let Blocks { n, m } = self.blocks;
         let t = self.now.t;
-        self.stats.rhs_evals += 1;
-        self.problem
-            .rhs(t, &self.now.y, &mut self.f)
-            .map_err(|source| SolverError::Problem { t, source })?;
-        let mut vd = Mat::from_fn(n, 1, |i, _| self.f[n + i]);
-        self.mass_vv.solve_in_place(vd.as_mut());
-        let yp = &mut self.now.yp;
-        yp.fill(0.0);
-        yp[..n].copy_from_slice(&self.now.y[n..2 * n]);
+        self.refresh_jacobian()?;
+        let mut probe = self.now.y.clone();
+        probe[2 * n..].fill(0.0);
+        let f0 = self.evaluate(t, &probe)?;
+        let c = self.constraint_curvature(t, &probe)?;
+        let j = &self.jac;
+        let a = Mat::from_fn(n + m, n + m, |r, k| match (r < n, k < n) {
+            (true, true) => self.mass[(r, k)],
+            (true, false) => -j[(n + r, n + k)],
+            (false, true) => j[(n + r, k)],
+            (false, false) => 0.0,
+        });
+        let mut x = Mat::from_fn(n + m, 1, |r, _| if r < n { f0[n + r] } else { -c[r - n] });
+        a.partial_piv_lu().solve_in_place(x.as_mut());
+        let now = &mut self.now;
+        now.yp.fill(0.0);
+        now.yp[..n].copy_from_slice(&now.y[n..2 * n]);
         for i in 0..n {
-            yp[n + i] = vd[(i, 0)];
-            self.now.acc[i] = vd[(i, 0)];
+            now.yp[n + i] = x[(i, 0)];
+            now.acc[i] = x[(i, 0)];
         }
-        check_finite(t, yp)?;
+        for k in 0..m {
+            now.y[2 * n + k] = x[(n + k, 0)];
+        }
+        check_finite(t, &now.yp)?;
+        check_finite(t, &now.y)?;
         self.stats.restarts += 1;
         self.prev = self.now.clone();
         Ok(())
+    }
+
+    /// `f(t, y)`, counted.
+    fn evaluate(&mut self, t: f64, y: &[f64]) -> Result<Vec<f64>, SolverError> {
+        let mut f = vec![0.0; y.len()];
+        self.stats.rhs_evals += 1;
+        self.problem
+            .rhs(t, y, &mut f)
+            .map_err(|source| SolverError::Problem { t, source })?;
+        Ok(f)
+    }
+
+    /// `d^2 g / dt^2 - J_gq vd` at `(t, y)`: the second difference of the constraint
+    /// rows along `(q + s v, t + s)`, at `s` and `s / 2`, extrapolated.
+    fn constraint_curvature(&mut self, t: f64, y: &[f64]) -> Result<Vec<f64>, SolverError> {
+        let Blocks { n, m } = self.blocks;
+        let size = y[..n].iter().fold(1.0f64, |a, v| a.max(v.abs()));
+        let speed = y[n..2 * n].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let s = CURVATURE_STEP * (size / speed.max(f64::MIN_POSITIVE)).min(1.0);
+        let g0 = self.evaluate(t, y)?;
+        let mut second = |s: f64| -> Result<Vec<f64>, SolverError> {
+            let mut d = vec![0.0; m];
+            for sign in [1.0, -1.0] {
+                let mut shifted = y.to_vec();
+                for i in 0..n {
+                    shifted[i] += sign * s * y[n + i];
+                }
+                let g = self.evaluate(t + sign * s, &shifted)?;
+                for k in 0..m {
+                    d[k] += g[2 * n + k];
+                }
+            }
+            Ok((0..m)
+                .map(|k| (d[k] - 2.0 * g0[2 * n + k]) / (s * s))
+                .collect())
+        };
+        let (coarse, fine) = (second(s)?, second(0.5 * s)?);
+        Ok(fine
+            .iter()
+            .zip(&coarse)
+            .map(|(f, c)| (4.0 * f - c) / 3.0)
+            .collect())
     }
 
     fn refresh_jacobian(&mut self) -> Result<(), SolverError> {
@@ -496,8 +579,8 @@ impl<P: Problem> Stepper<P> for Index3Stepper<P> {
         } else {
             1.0
         };
-        for k in n2..y.len() {
-            y[k] = p.y[k] + s * (c.y[k] - p.y[k]);
+        for ((out, a), b) in y[n2..].iter_mut().zip(&p.y[n2..]).zip(&c.y[n2..]) {
+            *out = a + s * (b - a);
         }
         Ok(())
     }
