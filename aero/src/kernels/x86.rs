@@ -4,14 +4,19 @@
 
 use std::ops::Range;
 
-use super::cores::{Core, Lamb};
+use super::cores::{Core, Lamb, TINY};
 use super::portable::{seg_block, seg_block_portable, FOUR_PI_INV};
 use super::soa::{seg_of, Out, Points, Segments};
 
-/// AVX2 + FMA version of [`seg_block`] for the Vatistas and cut-off cores: the square
-/// roots and the division are replaced by a single-precision reciprocal square root
-/// refined by three Newton steps (12 -> 24 -> 48 -> full double precision bits), so the
-/// loop has no sqrt or div instructions.
+/// AVX2 + FMA version of [`seg_block`] for the Vatistas and cut-off cores: four lanes,
+/// the hardware square root and division (two or three `vsqrtpd` and one `vdivpd` per
+/// four evaluations), the cross product taken as r0 x r1 and r2 as r1 - r0 so the loop
+/// holds only A and r0.
+///
+/// The square root and divide unit runs beside the multiply-add pipes, so this beats a
+/// single-precision reciprocal square root refined by Newton steps, whose 30-odd extra
+/// multiply-adds lengthen the chain: on a Zen 1 EPYC (256-bit operations split in two)
+/// 1.4e8 against 8.6e7 evaluations per second and core.
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments)]
 fn seg_block_avx2(
@@ -45,33 +50,20 @@ fn seg_block_avx2(
             return;
         }
     };
-    #[inline]
-    #[target_feature(enable = "avx2,fma")]
-    fn rsqrt(x: __m256d) -> __m256d {
-        let y0 = _mm256_cvtps_pd(_mm_rsqrt_ps(_mm256_cvtpd_ps(x)));
-        let hx = _mm256_mul_pd(_mm256_set1_pd(0.5), x);
-        let th = _mm256_set1_pd(1.5);
-        let y1 = _mm256_mul_pd(y0, _mm256_fnmadd_pd(hx, _mm256_mul_pd(y0, y0), th));
-        let y2 = _mm256_mul_pd(y1, _mm256_fnmadd_pd(hx, _mm256_mul_pd(y1, y1), th));
-        _mm256_mul_pd(y2, _mm256_fnmadd_pd(hx, _mm256_mul_pd(y2, y2), th))
-    }
-    let floor = _mm256_set1_pd(1e-30);
+    // The portable loop's guards (TINY under each root and in the core denominator), so
+    // both give v = 0 at end points and on the segment's line.
+    let tiny = _mm256_set1_pd(TINY);
     let (ax, ay, az) = (
         _mm256_set1_pd(a[0]),
         _mm256_set1_pd(a[1]),
         _mm256_set1_pd(a[2]),
-    );
-    let (bx, by, bz) = (
-        _mm256_set1_pd(b[0]),
-        _mm256_set1_pd(b[1]),
-        _mm256_set1_pd(b[2]),
     );
     let (ox, oy, oz) = (
         _mm256_set1_pd(r0x),
         _mm256_set1_pd(r0y),
         _mm256_set1_pd(r0z),
     );
-    let vk4 = _mm256_set1_pd(k4);
+    let vk4 = _mm256_set1_pd(k4 + TINY);
     let vrc = _mm256_set1_pd(rc2l2);
     let vs = _mm256_set1_pd(scale);
     let mut p = 0;
@@ -90,37 +82,43 @@ fn seg_block_avx2(
             _mm256_sub_pd(z, az),
         );
         let (r2x, r2y, r2z) = (
-            _mm256_sub_pd(x, bx),
-            _mm256_sub_pd(y, by),
-            _mm256_sub_pd(z, bz),
+            _mm256_sub_pd(r1x, ox),
+            _mm256_sub_pd(r1y, oy),
+            _mm256_sub_pd(r1z, oz),
         );
-        let cx = _mm256_fmsub_pd(r1y, r2z, _mm256_mul_pd(r1z, r2y));
-        let cy = _mm256_fmsub_pd(r1z, r2x, _mm256_mul_pd(r1x, r2z));
-        let cz = _mm256_fmsub_pd(r1x, r2y, _mm256_mul_pd(r1y, r2x));
+        // r1 x r2 = r1 x (r1 - r0) = r0 x r1.
+        let cx = _mm256_fmsub_pd(oy, r1z, _mm256_mul_pd(oz, r1y));
+        let cy = _mm256_fmsub_pd(oz, r1x, _mm256_mul_pd(ox, r1z));
+        let cz = _mm256_fmsub_pd(ox, r1y, _mm256_mul_pd(oy, r1x));
         let c2 = _mm256_fmadd_pd(cx, cx, _mm256_fmadd_pd(cy, cy, _mm256_mul_pd(cz, cz)));
         let q1 = _mm256_fmadd_pd(r1x, r1x, _mm256_fmadd_pd(r1y, r1y, _mm256_mul_pd(r1z, r1z)));
         let q2 = _mm256_fmadd_pd(r2x, r2x, _mm256_fmadd_pd(r2y, r2y, _mm256_mul_pd(r2z, r2z)));
-        let y1 = rsqrt(_mm256_max_pd(q1, floor));
-        let y2 = rsqrt(_mm256_max_pd(q2, floor));
+        let s1 = _mm256_sqrt_pd(_mm256_add_pd(q1, tiny));
+        let s2 = _mm256_sqrt_pd(_mm256_add_pd(q2, tiny));
         let d1 = _mm256_fmadd_pd(ox, r1x, _mm256_fmadd_pd(oy, r1y, _mm256_mul_pd(oz, r1z)));
         let d2 = _mm256_fmadd_pd(ox, r2x, _mm256_fmadd_pd(oy, r2y, _mm256_mul_pd(oz, r2z)));
-        let num = _mm256_fmsub_pd(d1, y1, _mm256_mul_pd(d2, y2));
-        let kf = if vat {
-            rsqrt(_mm256_max_pd(_mm256_fmadd_pd(c2, c2, vk4), floor))
+        // r0 . (r1/|r1| - r2/|r2|) K = [(r0.r1)|r2| - (r0.r2)|r1|] / (|r1||r2| den).
+        let num = _mm256_fmsub_pd(d1, s2, _mm256_mul_pd(d2, s1));
+        let (num, den) = if vat {
+            (num, _mm256_sqrt_pd(_mm256_fmadd_pd(c2, c2, vk4)))
         } else {
-            let y3 = rsqrt(_mm256_max_pd(c2, floor));
             let keep = _mm256_cmp_pd::<_CMP_GT_OQ>(c2, vrc);
-            _mm256_and_pd(keep, _mm256_mul_pd(y3, y3))
+            (_mm256_and_pd(keep, num), _mm256_add_pd(c2, tiny))
         };
-        let f = _mm256_mul_pd(vs, _mm256_mul_pd(num, kf));
+        let f = _mm256_div_pd(num, _mm256_mul_pd(_mm256_mul_pd(s1, s2), den));
+        let (fx, fy, fz) = (
+            _mm256_mul_pd(f, cx),
+            _mm256_mul_pd(f, cy),
+            _mm256_mul_pd(f, cz),
+        );
         // SAFETY: as for the loads.
         unsafe {
             let pu = u.as_mut_ptr().add(p);
             let pv = v.as_mut_ptr().add(p);
             let pw = w.as_mut_ptr().add(p);
-            _mm256_storeu_pd(pu, _mm256_fmadd_pd(f, cx, _mm256_loadu_pd(pu)));
-            _mm256_storeu_pd(pv, _mm256_fmadd_pd(f, cy, _mm256_loadu_pd(pv)));
-            _mm256_storeu_pd(pw, _mm256_fmadd_pd(f, cz, _mm256_loadu_pd(pw)));
+            _mm256_storeu_pd(pu, _mm256_fmadd_pd(vs, fx, _mm256_loadu_pd(pu)));
+            _mm256_storeu_pd(pv, _mm256_fmadd_pd(vs, fy, _mm256_loadu_pd(pv)));
+            _mm256_storeu_pd(pw, _mm256_fmadd_pd(vs, fz, _mm256_loadu_pd(pw)));
         }
         p += 4;
     }
