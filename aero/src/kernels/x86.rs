@@ -8,10 +8,74 @@ use super::cores::{Core, Lamb, TINY};
 use super::portable::{seg_block, seg_block_portable, FOUR_PI_INV};
 use super::soa::{seg_of, Out, Points, Segments};
 
-/// AVX2 + FMA version of [`seg_block`] for the Vatistas and cut-off cores: four lanes,
-/// the hardware square root and division (two or three `vsqrtpd` and one `vdivpd` per
-/// four evaluations), the cross product taken as r0 x r1 and r2 as r1 - r0 so the loop
-/// holds only A and r0.
+/// One segment's constants broadcast to the four lanes of [`seg_block_avx2`].
+#[derive(Clone, Copy)]
+struct SegmentLanes {
+    a: [std::arch::x86_64::__m256d; 3],
+    r0: [std::arch::x86_64::__m256d; 3],
+    /// (r_c |r0|)^4 + TINY for Vatistas.
+    k4: std::arch::x86_64::__m256d,
+    /// r_c^2 |r0|^2 for the cut-off.
+    rc2l2: std::arch::x86_64::__m256d,
+    vatistas: bool,
+}
+
+/// The segment's velocity per unit circulation / (4 pi) at four points: the three
+/// components of f c with c = r1 x r2.
+#[inline]
+#[target_feature(enable = "avx2,fma")]
+fn lanes_avx2(
+    s: &SegmentLanes,
+    x: std::arch::x86_64::__m256d,
+    y: std::arch::x86_64::__m256d,
+    z: std::arch::x86_64::__m256d,
+) -> [std::arch::x86_64::__m256d; 3] {
+    use std::arch::x86_64::*;
+    // The portable loop's guards (TINY under each root and in the core denominator), so
+    // both give v = 0 at end points and on the segment's line.
+    let tiny = _mm256_set1_pd(TINY);
+    let [ox, oy, oz] = s.r0;
+    let (r1x, r1y, r1z) = (
+        _mm256_sub_pd(x, s.a[0]),
+        _mm256_sub_pd(y, s.a[1]),
+        _mm256_sub_pd(z, s.a[2]),
+    );
+    let (r2x, r2y, r2z) = (
+        _mm256_sub_pd(r1x, ox),
+        _mm256_sub_pd(r1y, oy),
+        _mm256_sub_pd(r1z, oz),
+    );
+    // r1 x r2 = r1 x (r1 - r0) = r0 x r1.
+    let cx = _mm256_fmsub_pd(oy, r1z, _mm256_mul_pd(oz, r1y));
+    let cy = _mm256_fmsub_pd(oz, r1x, _mm256_mul_pd(ox, r1z));
+    let cz = _mm256_fmsub_pd(ox, r1y, _mm256_mul_pd(oy, r1x));
+    let c2 = _mm256_fmadd_pd(cx, cx, _mm256_fmadd_pd(cy, cy, _mm256_mul_pd(cz, cz)));
+    let q1 = _mm256_fmadd_pd(r1x, r1x, _mm256_fmadd_pd(r1y, r1y, _mm256_mul_pd(r1z, r1z)));
+    let q2 = _mm256_fmadd_pd(r2x, r2x, _mm256_fmadd_pd(r2y, r2y, _mm256_mul_pd(r2z, r2z)));
+    let s1 = _mm256_sqrt_pd(_mm256_add_pd(q1, tiny));
+    let s2 = _mm256_sqrt_pd(_mm256_add_pd(q2, tiny));
+    let d1 = _mm256_fmadd_pd(ox, r1x, _mm256_fmadd_pd(oy, r1y, _mm256_mul_pd(oz, r1z)));
+    let d2 = _mm256_fmadd_pd(ox, r2x, _mm256_fmadd_pd(oy, r2y, _mm256_mul_pd(oz, r2z)));
+    // r0 . (r1/|r1| - r2/|r2|) K = [(r0.r1)|r2| - (r0.r2)|r1|] / (|r1||r2| den).
+    let num = _mm256_fmsub_pd(d1, s2, _mm256_mul_pd(d2, s1));
+    let (num, den) = if s.vatistas {
+        (num, _mm256_sqrt_pd(_mm256_fmadd_pd(c2, c2, s.k4)))
+    } else {
+        let keep = _mm256_cmp_pd::<_CMP_GT_OQ>(c2, s.rc2l2);
+        (_mm256_and_pd(keep, num), _mm256_add_pd(c2, tiny))
+    };
+    let f = _mm256_div_pd(num, _mm256_mul_pd(_mm256_mul_pd(s1, s2), den));
+    [
+        _mm256_mul_pd(f, cx),
+        _mm256_mul_pd(f, cy),
+        _mm256_mul_pd(f, cz),
+    ]
+}
+
+/// AVX2 + FMA version of [`seg_block`] for the Vatistas and cut-off cores: four lanes
+/// (the last partial group through masked loads and stores), the hardware square root
+/// and division (two or three `vsqrtpd` and one `vdivpd` per four evaluations), the
+/// cross product taken as r0 x r1 and r2 as r1 - r0 so the loop holds only A and r0.
 ///
 /// The square root and divide unit runs beside the multiply-add pipes, so this beats a
 /// single-precision reciprocal square root refined by Newton steps, whose 30-odd extra
@@ -39,9 +103,9 @@ fn seg_block_avx2(
         .min(u.len())
         .min(v.len())
         .min(w.len());
-    let (r0x, r0y, r0z) = (b[0] - a[0], b[1] - a[1], b[2] - a[2]);
-    let l2 = r0x * r0x + r0y * r0y + r0z * r0z;
-    let (vat, k4, rc2l2) = match core {
+    let r0 = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+    let l2 = r0[0] * r0[0] + r0[1] * r0[1] + r0[2] * r0[2];
+    let (vatistas, k4, rc2l2) = match core {
         Core::Vatistas { rc4 } => (true, rc4 * l2 * l2, 0.0),
         Core::CutOff { rc2 } => (false, 0.0, rc2 * l2),
         Core::LambOseen { a: k } => {
@@ -50,92 +114,51 @@ fn seg_block_avx2(
             return;
         }
     };
-    // The portable loop's guards (TINY under each root and in the core denominator), so
-    // both give v = 0 at end points and on the segment's line.
-    let tiny = _mm256_set1_pd(TINY);
-    let (ax, ay, az) = (
-        _mm256_set1_pd(a[0]),
-        _mm256_set1_pd(a[1]),
-        _mm256_set1_pd(a[2]),
-    );
-    let (ox, oy, oz) = (
-        _mm256_set1_pd(r0x),
-        _mm256_set1_pd(r0y),
-        _mm256_set1_pd(r0z),
-    );
-    let vk4 = _mm256_set1_pd(k4 + TINY);
-    let vrc = _mm256_set1_pd(rc2l2);
+    let lanes = SegmentLanes {
+        a: a.map(|c| _mm256_set1_pd(c)),
+        r0: r0.map(|c| _mm256_set1_pd(c)),
+        k4: _mm256_set1_pd(k4 + TINY),
+        rc2l2: _mm256_set1_pd(rc2l2),
+        vatistas,
+    };
     let vs = _mm256_set1_pd(scale);
     let mut p = 0;
     while p + 4 <= n {
         // SAFETY: p + 4 <= n and every slice holds at least n elements.
-        let (x, y, z) = unsafe {
-            (
-                _mm256_loadu_pd(px.as_ptr().add(p)),
-                _mm256_loadu_pd(py.as_ptr().add(p)),
-                _mm256_loadu_pd(pz.as_ptr().add(p)),
-            )
-        };
-        let (r1x, r1y, r1z) = (
-            _mm256_sub_pd(x, ax),
-            _mm256_sub_pd(y, ay),
-            _mm256_sub_pd(z, az),
-        );
-        let (r2x, r2y, r2z) = (
-            _mm256_sub_pd(r1x, ox),
-            _mm256_sub_pd(r1y, oy),
-            _mm256_sub_pd(r1z, oz),
-        );
-        // r1 x r2 = r1 x (r1 - r0) = r0 x r1.
-        let cx = _mm256_fmsub_pd(oy, r1z, _mm256_mul_pd(oz, r1y));
-        let cy = _mm256_fmsub_pd(oz, r1x, _mm256_mul_pd(ox, r1z));
-        let cz = _mm256_fmsub_pd(ox, r1y, _mm256_mul_pd(oy, r1x));
-        let c2 = _mm256_fmadd_pd(cx, cx, _mm256_fmadd_pd(cy, cy, _mm256_mul_pd(cz, cz)));
-        let q1 = _mm256_fmadd_pd(r1x, r1x, _mm256_fmadd_pd(r1y, r1y, _mm256_mul_pd(r1z, r1z)));
-        let q2 = _mm256_fmadd_pd(r2x, r2x, _mm256_fmadd_pd(r2y, r2y, _mm256_mul_pd(r2z, r2z)));
-        let s1 = _mm256_sqrt_pd(_mm256_add_pd(q1, tiny));
-        let s2 = _mm256_sqrt_pd(_mm256_add_pd(q2, tiny));
-        let d1 = _mm256_fmadd_pd(ox, r1x, _mm256_fmadd_pd(oy, r1y, _mm256_mul_pd(oz, r1z)));
-        let d2 = _mm256_fmadd_pd(ox, r2x, _mm256_fmadd_pd(oy, r2y, _mm256_mul_pd(oz, r2z)));
-        // r0 . (r1/|r1| - r2/|r2|) K = [(r0.r1)|r2| - (r0.r2)|r1|] / (|r1||r2| den).
-        let num = _mm256_fmsub_pd(d1, s2, _mm256_mul_pd(d2, s1));
-        let (num, den) = if vat {
-            (num, _mm256_sqrt_pd(_mm256_fmadd_pd(c2, c2, vk4)))
-        } else {
-            let keep = _mm256_cmp_pd::<_CMP_GT_OQ>(c2, vrc);
-            (_mm256_and_pd(keep, num), _mm256_add_pd(c2, tiny))
-        };
-        let f = _mm256_div_pd(num, _mm256_mul_pd(_mm256_mul_pd(s1, s2), den));
-        let (fx, fy, fz) = (
-            _mm256_mul_pd(f, cx),
-            _mm256_mul_pd(f, cy),
-            _mm256_mul_pd(f, cz),
-        );
-        // SAFETY: as for the loads.
         unsafe {
-            let pu = u.as_mut_ptr().add(p);
-            let pv = v.as_mut_ptr().add(p);
-            let pw = w.as_mut_ptr().add(p);
-            _mm256_storeu_pd(pu, _mm256_fmadd_pd(vs, fx, _mm256_loadu_pd(pu)));
-            _mm256_storeu_pd(pv, _mm256_fmadd_pd(vs, fy, _mm256_loadu_pd(pv)));
-            _mm256_storeu_pd(pw, _mm256_fmadd_pd(vs, fz, _mm256_loadu_pd(pw)));
+            let x = _mm256_loadu_pd(px.as_ptr().add(p));
+            let y = _mm256_loadu_pd(py.as_ptr().add(p));
+            let z = _mm256_loadu_pd(pz.as_ptr().add(p));
+            let [fx, fy, fz] = lanes_avx2(&lanes, x, y, z);
+            for (out, f) in [(&mut *u, fx), (&mut *v, fy), (&mut *w, fz)] {
+                let q = out.as_mut_ptr().add(p);
+                _mm256_storeu_pd(q, _mm256_fmadd_pd(vs, f, _mm256_loadu_pd(q)));
+            }
         }
         p += 4;
     }
     if p < n {
-        let (tu, tv, tw) = (&mut u[p..n], &mut v[p..n], &mut w[p..n]);
-        seg_block_portable(
-            core,
-            a,
-            b,
-            scale,
-            &px[p..n],
-            &py[p..n],
-            &pz[p..n],
-            tu,
-            tv,
-            tw,
+        // Lanes p..n of the last group: masked-off lanes load 0 (a finite evaluation at
+        // the origin) and are not stored.
+        let left = (n - p) as i64;
+        let mask = _mm256_set_epi64x(
+            -i64::from(left > 3),
+            -i64::from(left > 2),
+            -i64::from(left > 1),
+            -i64::from(left > 0),
         );
+        // SAFETY: the mask reads and writes only lanes below n - p.
+        unsafe {
+            let x = _mm256_maskload_pd(px.as_ptr().add(p), mask);
+            let y = _mm256_maskload_pd(py.as_ptr().add(p), mask);
+            let z = _mm256_maskload_pd(pz.as_ptr().add(p), mask);
+            let [fx, fy, fz] = lanes_avx2(&lanes, x, y, z);
+            for (out, f) in [(&mut *u, fx), (&mut *v, fy), (&mut *w, fz)] {
+                let q = out.as_mut_ptr().add(p);
+                let sum = _mm256_fmadd_pd(vs, f, _mm256_maskload_pd(q, mask));
+                _mm256_maskstore_pd(q, mask, sum);
+            }
+        }
     }
 }
 
