@@ -181,7 +181,9 @@ fn a_run_failing_at_its_start_reports_its_cause() {
     ))
     .expect("case")
     // Valid (1/2 rho U^2 is finite), but the wake panels it sheds in one step are
-    // 1e150 m long: the influence matrix overflows.
+    // 1e150 m long and the first step's loads of order 1e300 N: the first coupled step
+    // fails (in the aerodynamics where the kernel overflows to NaN, else in the
+    // structure).
     .replace("speed = 50.0", "speed = 1e150");
     let case = dir.join("fast.toml");
     std::fs::write(&case, text).expect("write case");
@@ -195,7 +197,7 @@ fn a_run_failing_at_its_start_reports_its_cause() {
     ]);
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("error: aerodynamics failed at t = 0"), "{err}");
+    assert!(err.contains("failed at t = 0"), "{err}");
     assert!(!err.contains("error: cannot write"), "{err}");
     assert!(out.exists());
 }

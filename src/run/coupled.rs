@@ -29,7 +29,7 @@ use wingdyn_aero::{AeroError, StepLoads, UvlmSolver};
 use wingdyn_solver::{Stats, Stepper};
 
 use super::error::AeroFailure;
-use super::run_loop::Strategy;
+use super::run_loop::{Horizon, Strategy};
 use super::structural::{advance_structure, StructureProbe};
 use super::{AeroRecord, AeroSample, Record, RunError};
 use crate::coupling::{
@@ -535,7 +535,9 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
         self.stepper.t()
     }
 
-    fn advance(&mut self, t_next: f64, breaks: &[f64]) -> Result<(), RunError> {
+    /// Every aero step changes the load, so the structure stops at each (`horizon`
+    /// unused).
+    fn advance(&mut self, t_next: f64, breaks: &[f64], _horizon: Horizon) -> Result<(), RunError> {
         let t = self.stepper.t();
         let q_start = self.probe.q.clone();
         let y_start = self.stepper.y().to_vec();

@@ -4,7 +4,7 @@ use wingdyn_aero::{StepLoads, UvlmSolver};
 use wingdyn_solver::Stats;
 
 use super::error::AeroFailure;
-use super::run_loop::Strategy;
+use super::run_loop::{Horizon, Strategy};
 use super::{PrescribedRecord, RunError};
 use crate::case::PrescribedPlan;
 
@@ -58,7 +58,7 @@ impl Strategy for PrescribedStep<'_> {
         self.t
     }
 
-    fn advance(&mut self, t_next: f64, _breaks: &[f64]) -> Result<(), RunError> {
+    fn advance(&mut self, t_next: f64, _breaks: &[f64], _horizon: Horizon) -> Result<(), RunError> {
         self.n += 1;
         self.solve(t_next)
     }

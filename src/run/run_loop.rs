@@ -15,8 +15,10 @@ pub(crate) trait Strategy {
     /// Time of the current state (s).
     fn t(&self) -> f64;
     /// Advance the state to `t_next`, stopping on each of `breaks` (the times in
-    /// `(t, t_next]` where an input jumps) and restarting there.
-    fn advance(&mut self, t_next: f64, breaks: &[f64]) -> Result<(), RunError>;
+    /// `(t, t_next]` where an input jumps) and restarting there. A strategy whose
+    /// inputs do not change at `t_next` may integrate on towards `horizon` and take
+    /// the state at `t_next` from its integrator's continuous extension.
+    fn advance(&mut self, t_next: f64, breaks: &[f64], horizon: Horizon) -> Result<(), RunError>;
     /// Sample the quantities integrated over the run at the current state (once per
     /// step, whether or not the step is recorded).
     fn sample(&mut self);
@@ -28,6 +30,15 @@ pub(crate) trait Strategy {
     fn take_warnings(&mut self) -> Vec<String> {
         Vec::new()
     }
+}
+
+/// What follows an output time: the next input jump, or the run's end.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Horizon {
+    /// An input jumps at this time (s).
+    Break(f64),
+    /// The run ends at this time (s).
+    End(f64),
 }
 
 /// The step times of a run after its start, and which of them are recorded.
@@ -102,7 +113,12 @@ fn walk<S: Strategy>(
             while breaks.get(next_break).is_some_and(|&tb| tb <= t_next) {
                 next_break += 1;
             }
-            strategy.advance(t_next, &breaks[first..next_break])?;
+            let t_end = schedule.times[n - 1];
+            let horizon = match breaks.get(next_break) {
+                Some(&tb) if tb < t_end => Horizon::Break(tb),
+                _ => Horizon::End(t_end),
+            };
+            strategy.advance(t_next, &breaks[first..next_break], horizon)?;
         }
         for w in strategy.take_warnings() {
             sink.warn(&w);

@@ -3,7 +3,7 @@
 use wingdyn_solver::{Stats, Stepper};
 
 use super::energy::{structural_record, Dissipation, EnergyGuard, PrescribedWork};
-use super::run_loop::Strategy;
+use super::run_loop::{Horizon, Strategy};
 use super::{Record, RunError};
 use crate::formulation::Structural;
 
@@ -18,13 +18,48 @@ const BREAK_GAP: f64 = 1e-12;
 /// straddles the jump. Skipping the gap changes the state by about
 /// `1e-12 |q'|`, below any tolerance.
 fn break_at<P: Structural, S: Stepper<P>>(stepper: &mut S, tb: f64) -> Result<(), RunError> {
-    let before = tb - BREAK_GAP * tb.abs().max(1.0);
-    if before > stepper.t() {
+    let before = before_break(tb);
+    // A stepper already within the gap of `before` (a step that ended on it up to
+    // round-off) restarts from where it is: the difference is below the gap itself.
+    if before - stepper.t() > BREAK_GAP * tb.abs().max(1.0) {
         stepper.advance_to(before)?;
     }
     let y = stepper.y().to_vec();
     stepper.reset(tb, &y)?;
     Ok(())
+}
+
+/// Where the integration stops before a break at `tb` (see [`break_at`]).
+fn before_break(tb: f64) -> f64 {
+    tb - BREAK_GAP * tb.abs().max(1.0)
+}
+
+/// Stop on and restart at each of `breaks` after the stepper's time.
+fn cross_breaks<P: Structural, S: Stepper<P>>(
+    stepper: &mut S,
+    breaks: &[f64],
+) -> Result<(), RunError> {
+    for &tb in breaks {
+        if tb > stepper.t() {
+            break_at(stepper, tb)?;
+        }
+    }
+    Ok(())
+}
+
+/// Project the stepper's state onto the constraints if the formulation asks, and
+/// go on from there; returns the largest violation removed (0 if it did not act).
+fn project_state<P: Structural, S: Stepper<P>>(stepper: &mut S) -> Result<f64, RunError> {
+    let t = stepper.t();
+    let mut y = stepper.y().to_vec();
+    let Some(removed) = stepper.problem_mut().project(t, &mut y) else {
+        return Ok(0.0);
+    };
+    // The projection moves the state by its drift, far inside what the step-size
+    // control tolerates: the integrator goes on with its step size (a method that
+    // cannot keep it restarts) instead of starting from a first-step guess.
+    stepper.rewind(t, &y)?;
+    Ok(removed)
 }
 
 /// Advance `stepper` to `t_next` through `breaks` (each after the stepper's time is
@@ -36,24 +71,84 @@ pub(crate) fn advance_structure<P: Structural, S: Stepper<P>>(
     t_next: f64,
     breaks: &[f64],
 ) -> Result<f64, RunError> {
-    for &tb in breaks {
-        if tb > stepper.t() {
-            break_at(stepper, tb)?;
-        }
-    }
+    cross_breaks(stepper, breaks)?;
     // A break may have brought the stepper onto t_next already.
     if t_next > stepper.t() {
         stepper.advance_to(t_next)?;
     }
-    let mut y = stepper.y().to_vec();
-    let Some(removed) = stepper.problem_mut().project(t_next, &mut y) else {
-        return Ok(0.0);
+    project_state(stepper)
+}
+
+/// A state taken at an output time from the integrator's continuous extension.
+#[derive(Debug, Clone)]
+pub(crate) struct Sample {
+    /// Time (s).
+    pub t: f64,
+    /// The stepper's state vector at `t`.
+    pub y: Vec<f64>,
+}
+
+/// Whether the structure's outputs come from the integrator's interpolant: for a
+/// method that asks for it (`Stepper::interpolates_outputs`) on an ODE or index-1
+/// form. The interpolated positions of an index-2 or index-3 form are off the
+/// constraints by the interpolation error (GGL on a pendulum at rtol 1e-7: 9e-8,
+/// against under 1e-8 at the steps), so those land on each output.
+fn samples_from_interpolant<P: Structural, S: Stepper<P>>(stepper: &S) -> bool {
+    stepper.interpolates_outputs() && stepper.problem().form().index() <= 1
+}
+
+/// Advance `stepper` through `breaks` and on past `t_next` with its own steps, never
+/// past `horizon` (stopping short of a break as [`break_at`] does), and take the state at `t_next` from the last
+/// step's interpolant into `sample`: an output time is not a reason to shorten a step
+/// (an implicit method would also refresh its Jacobian there). A step may pass several
+/// outputs. The projection, where the formulation asks for it, acts on every step's
+/// end before the integration goes on from it (for a step that passed an output, at
+/// the start of the next call), so the interpolant of a step stays valid for every
+/// output inside it and the steps do not depend on the outputs. Returns the largest
+/// violation projected away.
+pub(crate) fn advance_sampled<P: Structural, S: Stepper<P>>(
+    stepper: &mut S,
+    t_next: f64,
+    breaks: &[f64],
+    horizon: Horizon,
+    sample: &mut Sample,
+) -> Result<f64, RunError> {
+    let limit = match horizon {
+        Horizon::Break(tb) => before_break(tb),
+        Horizon::End(t_end) => t_end,
     };
-    // The projection moves the state by its drift, far inside what the step-size
-    // control tolerates: the integrator goes on with its step size (a method that
-    // cannot keep it restarts) instead of starting from a first-step guess at every
-    // output.
-    stepper.rewind(t_next, &y)?;
+    if !samples_from_interpolant(stepper) || limit < t_next {
+        // The method lands on t_next, or the next break (or the end) is at t_next
+        // itself: stop there.
+        let removed = advance_structure(stepper, t_next, breaks)?;
+        sample.t = t_next;
+        sample.y.clear();
+        sample.y.extend_from_slice(stepper.y());
+        return Ok(removed);
+    }
+    let mut removed = 0.0f64;
+    if t_next > stepper.t() {
+        // The integration goes on from the last step's end: project it first.
+        removed = project_state(stepper)?;
+        cross_breaks(stepper, breaks)?;
+        while stepper.t() < t_next {
+            let t0 = stepper.t();
+            if stepper.step(limit)? <= t0 {
+                // No progress possible short of the limit: land on t_next.
+                stepper.advance_to(t_next)?;
+            }
+            if stepper.t() < t_next {
+                removed = removed.max(project_state(stepper)?);
+            }
+        }
+    }
+    sample.t = t_next;
+    sample.y.resize(stepper.y().len(), 0.0);
+    if stepper.t() > t_next {
+        stepper.interpolate(t_next, &mut sample.y)?;
+    } else {
+        sample.y.copy_from_slice(stepper.y());
+    }
     Ok(removed)
 }
 
@@ -95,9 +190,12 @@ impl StructureProbe {
     pub(crate) fn pose<P: Structural, S: Stepper<P>>(&mut self, stepper: &mut S) {
         let t = stepper.t();
         let y = stepper.y().to_vec();
-        stepper
-            .problem_mut()
-            .natural(t, &y, &mut self.q, &mut self.qd);
+        self.pose_of(stepper.problem_mut(), t, &y);
+    }
+
+    /// Natural coordinates of the state `y` at `t`.
+    pub(crate) fn pose_of<P: Structural>(&mut self, problem: &mut P, t: f64, y: &[f64]) {
+        problem.natural(t, y, &mut self.q, &mut self.qd);
     }
 
     /// Sample the dissipation and the prescribed work at the last pose.
@@ -124,9 +222,12 @@ impl StructureProbe {
     }
 }
 
-/// A structure alone: integrate to each output time.
+/// A structure alone: integrate past each output time and sample it from the
+/// continuous extension.
 pub(crate) struct StructureStep<P: Structural, S: Stepper<P>> {
     stepper: S,
+    /// The state at the last output time.
+    sample: Sample,
     probe: StructureProbe,
     energy: EnergyGuard,
     warnings: Vec<String>,
@@ -137,8 +238,13 @@ impl<P: Structural, S: Stepper<P>> StructureStep<P, S> {
     pub(crate) fn new(stepper: S) -> Self {
         let probe = StructureProbe::new(stepper.problem());
         let energy = EnergyGuard::new(stepper.problem().model());
+        let sample = Sample {
+            t: stepper.t(),
+            y: stepper.y().to_vec(),
+        };
         Self {
             stepper,
+            sample,
             probe,
             energy,
             warnings: Vec::new(),
@@ -151,24 +257,26 @@ impl<P: Structural, S: Stepper<P>> Strategy for StructureStep<P, S> {
     type Record = Record;
 
     fn t(&self) -> f64 {
-        self.stepper.t()
+        self.sample.t
     }
 
-    fn advance(&mut self, t_next: f64, breaks: &[f64]) -> Result<(), RunError> {
-        let removed = advance_structure(&mut self.stepper, t_next, breaks)?;
+    fn advance(&mut self, t_next: f64, breaks: &[f64], horizon: Horizon) -> Result<(), RunError> {
+        let removed =
+            advance_sampled(&mut self.stepper, t_next, breaks, horizon, &mut self.sample)?;
         self.probe.projected(removed);
         Ok(())
     }
 
     fn sample(&mut self) {
-        self.probe.pose(&mut self.stepper);
-        self.probe.sample(self.stepper.problem(), self.stepper.t());
+        let Sample { t, y } = &self.sample;
+        self.probe.pose_of(self.stepper.problem_mut(), *t, y);
+        self.probe.sample(self.stepper.problem(), *t);
     }
 
     fn record(&mut self, wall: f64) -> Record {
         let r = self
             .probe
-            .record(self.stepper.problem(), self.stepper.t(), wall);
+            .record(self.stepper.problem(), self.sample.t, wall);
         self.warnings.extend(self.energy.observe(&r));
         r
     }

@@ -411,6 +411,10 @@ impl<P: Problem> Stepper<P> for DiffsolStepper<P> {
         Ok(())
     }
 
+    fn interpolates_outputs(&self) -> bool {
+        true
+    }
+
     fn step(&mut self, t_limit: f64) -> Result<f64, SolverError> {
         check_stop(self.t, t_limit)?;
         if t_limit == self.t {

@@ -60,6 +60,17 @@ pub trait Stepper<P> {
     /// coupled step, which repeat a step from its start. Counters keep running.
     fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError>;
 
+    /// True when a caller that only samples the solution should step past a sample
+    /// time and interpolate it rather than shorten a step to land on it: implicit
+    /// adaptive methods, for which a shortened step also costs a Jacobian and the
+    /// order history, and whose interpolant is of the steps' own order. By default
+    /// false: fixed-step methods land on output times that are multiples of their
+    /// step, and an explicit Runge-Kutta method's dense output is an order below its
+    /// steps while landing costs it one shortened step.
+    fn interpolates_outputs(&self) -> bool {
+        false
+    }
+
     /// The time the run ends. A method may use it to stop early, with a typed
     /// error, a run it cannot finish within its step budget. By default unused.
     fn set_horizon(&mut self, _t_end: f64) {}
