@@ -75,7 +75,15 @@ fn least_damped(records: &[Record]) -> (f64, f64) {
     let id = identify(
         &channels,
         keep[1].t - keep[0].t,
-        &IdentifyOptions::default(),
+        // Singular values down to 1e-5 of the largest: the default 1e-6 reaches the
+        // run's integration noise (about 1e-6 of the swing), where a change of the
+        // last bits of the lattice's kernel flipped the pencil's order and split the
+        // flutter mode into a beating pair (0.35 1/s at 5.32 Hz and 2.62 1/s at
+        // 4.30 Hz) on histories equal to 2e-8 rad.
+        &IdentifyOptions {
+            rel_threshold: 1e-5,
+            ..IdentifyOptions::default()
+        },
     )
     .expect("identified");
     let size = |m: &IdentifiedMode| m.amplitudes.iter().fold(0.0_f64, |a, b| a.max(*b));
@@ -130,7 +138,7 @@ fn typical_section_flutters_at_theodorsens_speed() {
     );
     // The linear analysis at the same speeds finds the same roots: the issue asks
     // zeta = -g / |lambda| within 0.003 and the frequency within 0.5 %; measured
-    // 1.9e-7 and 3.3e-6 in zeta, 3e-5 in frequency (the linear model is the time
+    // 3.6e-7 and 1.0e-5 in zeta, 3e-5 in frequency (the linear model is the time
     // marching's own linearization, with its trapezoidal load hold), so the bounds
     // are 1e-4 for both.
     let model = linear_model(&case, 2);
