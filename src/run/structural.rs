@@ -79,7 +79,8 @@ pub(crate) fn advance_structure<P: Structural, S: Stepper<P>>(
     project_state(stepper)
 }
 
-/// A state taken at an output time from the integrator's continuous extension.
+/// The state at an output time (from the integrator's interpolant, or where it
+/// landed).
 #[derive(Debug, Clone)]
 pub(crate) struct Sample {
     /// Time (s).
@@ -98,9 +99,10 @@ fn samples_from_interpolant<P: Structural, S: Stepper<P>>(stepper: &S) -> bool {
 }
 
 /// Advance `stepper` through `breaks` and on past `t_next` with its own steps, never
-/// past `horizon` (stopping short of a break as [`break_at`] does), and take the state at `t_next` from the last
-/// step's interpolant into `sample`: an output time is not a reason to shorten a step
-/// (an implicit method would also refresh its Jacobian there). A step may pass several
+/// past `horizon` (stopping short of a break as [`break_at`] does), and take the
+/// state at `t_next` from the last step's interpolant into `sample`: an output time
+/// is not a reason to shorten a step (an implicit method would also refresh its
+/// Jacobian there). A step may pass several
 /// outputs. The projection, where the formulation asks for it, acts on every step's
 /// end before the integration goes on from it (for a step that passed an output, at
 /// the start of the next call), so the interpolant of a step stays valid for every
