@@ -486,7 +486,7 @@ fn system_bad_drives() {
 }
 
 /// Generalized-alpha needs a step in a structural case (a coupled one takes the aero
-/// step) and a spectral radius in [0, 1].
+/// step) or both tolerances of an adaptive step, and a spectral radius in [0, 1].
 #[test]
 fn generalized_alpha_options() {
     let t = paper_text().replace(
@@ -502,11 +502,20 @@ fn generalized_alpha_options() {
         &error_of(&t),
         &["solver.backend.rho_inf", "1.5", "0 <= rho_inf <= 1"],
     );
+    // The adaptive step takes both tolerances, with the rules of the other backends.
     let t = paper_text().replace(
         "backend = { kind = \"dopri5\", rtol = 1e-8, atol = 1e-10 }",
         "backend = { kind = \"generalized-alpha\", dt = 1e-3, rtol = 1e-6 }",
     );
-    assert_mentions(&error_of(&t), &["rtol"]);
+    assert_mentions(
+        &error_of(&t),
+        &["solver.backend.atol", "absent", "rtol is given"],
+    );
+    let t = paper_text().replace(
+        "backend = { kind = \"dopri5\", rtol = 1e-8, atol = 1e-10 }",
+        "backend = { kind = \"generalized-alpha\", rtol = 0.0, atol = 1e-9 }",
+    );
+    assert_mentions(&error_of(&t), &["solver.backend.rtol", ">= 2.2e-14"]);
 }
 
 /// Sizes and counts are bounded before anything is allocated: records, bodies,

@@ -685,6 +685,8 @@ fn generalized_alpha_at_the_aero_step_on_the_goland_wing() {
     c.solver.backend = BackendConfig::GeneralizedAlpha {
         dt: None,
         rho_inf: 0.5,
+        rtol: None,
+        atol: None,
     };
     c.coupling.scheme = Scheme::Loose;
     let plan = wingdyn::case::Plan::from_case(&c).expect("plan");

@@ -337,6 +337,8 @@ fn generalized_alpha_on_natural_coordinates_is_second_order() {
     base.solver.backend = BackendConfig::GeneralizedAlpha {
         dt: None,
         rho_inf: 0.5,
+        rtol: None,
+        atol: None,
     };
     let refs = reference_run(&base);
     let steps = [1e-3, 5e-4, 2.5e-4, 1.25e-4];
@@ -349,6 +351,8 @@ fn generalized_alpha_on_natural_coordinates_is_second_order() {
             c.solver.backend = BackendConfig::GeneralizedAlpha {
                 dt: Some(dt),
                 rho_inf: 0.5,
+                rtol: None,
+                atol: None,
             };
             let recs = run(&c).unwrap_or_else(|e| panic!("{} dt {dt}: {e}", f.name()));
             if f == FormulationKind::Index3 {
@@ -399,6 +403,8 @@ fn generalized_alpha_on_natural_coordinates_with_massless_ground_slots() {
         c.solver.backend = BackendConfig::GeneralizedAlpha {
             dt: Some(dt),
             rho_inf: 0.5,
+            rtol: None,
+            atol: None,
         };
         relative_error(
             &run(&c).unwrap_or_else(|e| panic!("{} dt {dt}: {e}", f.name())),
@@ -418,4 +424,51 @@ fn generalized_alpha_on_natural_coordinates_with_massless_ground_slots() {
         (0.5..=2.0).contains(&(fine / joint)),
         "{fine} against {joint}"
     );
+}
+
+/// Generalized-alpha with its step chosen from the local error of the coordinates
+/// (`rtol` and `atol` given) on the paper wing released from its tip load (1 s), on
+/// joint coordinates (the first-order form) and on the index-3 DAE of natural
+/// coordinates: the error against the tight reference falls with the tolerance as
+/// rtol^(2/3), the law of a second-order method whose local error per step is held to
+/// rtol (h ~ rtol^(1/3) over 1/h steps): from rtol 1e-5 to 1e-7 by 21.5, here
+/// between 10 and 50 (measured 19.7 on joint coordinates, 18.5 on index-3). The two
+/// formulations' errors stay within a factor 3 at each tolerance (the same estimate
+/// on two sets of equations of one motion; measured 2.3 and 2.4), and the index-3
+/// constraints hold to 1e-9.
+#[test]
+fn adaptive_generalized_alpha_follows_its_tolerance() {
+    let base = case("paper-wing.toml", 1.0, 0.01);
+    let refs = reference_run(&base);
+    let mut errors = vec![];
+    for f in [FormulationKind::JointCoordinates, FormulationKind::Index3] {
+        let mut errs = vec![];
+        for rtol in [1e-5, 1e-7] {
+            let mut c = base.clone();
+            c.solver.formulation = f;
+            c.solver.backend = BackendConfig::GeneralizedAlpha {
+                dt: None,
+                rho_inf: 0.5,
+                rtol: Some(rtol),
+                atol: Some(rtol * 1e-2),
+            };
+            let recs = run(&c).unwrap_or_else(|e| panic!("{} rtol {rtol}: {e}", f.name()));
+            if f == FormulationKind::Index3 {
+                let drift = recs.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
+                assert!(drift < 1e-9, "index-3 rtol {rtol}: |Phi| {drift:e}");
+            }
+            errs.push(relative_error(&recs, &refs));
+        }
+        let fall = errs[0] / errs[1];
+        println!("{}: errors {errs:?}, fall {fall:.1}", f.name());
+        assert!((10.0..=50.0).contains(&fall), "{}: {errs:?}", f.name());
+        errors.push(errs);
+    }
+    for (natural, joint) in errors[1].iter().zip(&errors[0]) {
+        let ratio = natural / joint;
+        assert!(
+            (1.0 / 3.0..=3.0).contains(&ratio),
+            "index-3 / joint: {ratio}"
+        );
+    }
 }

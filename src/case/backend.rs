@@ -48,16 +48,26 @@ pub enum BackendConfig {
         /// Absolute tolerance.
         atol: f64,
     },
-    /// The implicit generalized-alpha method with a fixed step (ODE formulations):
-    /// for stiff structures, at the aero step of a coupled case.
+    /// The implicit generalized-alpha method (joint coordinates, index-1, index-3):
+    /// for stiff structures; a fixed step (at the aero step of a coupled case when
+    /// not given), or with `rtol` and `atol` a step chosen from the local error of the
+    /// coordinates.
     GeneralizedAlpha {
-        /// Step (s); absent in a coupled case: the aero step.
+        /// Fixed step (s), or with `rtol` and `atol` the first step; absent: the aero
+        /// step of a coupled case, or with tolerances a first step from the initial
+        /// rates.
         #[serde(default)]
         dt: Option<f64>,
         /// Spectral radius at infinite frequency, in [0, 1] (1: no numerical
         /// damping; smaller damps the modes the step cannot resolve).
         #[serde(default = "default_rho_inf")]
         rho_inf: f64,
+        /// Relative tolerance of the adaptive step (given with `atol`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        rtol: Option<f64>,
+        /// Absolute tolerance of the adaptive step (given with `rtol`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        atol: Option<f64>,
     },
 }
 
@@ -117,6 +127,8 @@ impl BackendConfig {
             "generalized-alpha" => Self::GeneralizedAlpha {
                 dt: None,
                 rho_inf: default_rho_inf(),
+                rtol: None,
+                atol: None,
             },
             other => {
                 return Err(ModelError::invalid(
@@ -129,17 +141,28 @@ impl BackendConfig {
     }
 
     /// Every backend at tolerances `(rtol, atol)`, the fixed-step ones at step
-    /// `fixed_dt`.
+    /// `fixed_dt`; generalized-alpha twice, at the fixed step and adaptive at the
+    /// tolerances.
     pub fn all(tolerances: (f64, f64), fixed_dt: f64) -> Vec<Self> {
         BACKEND_NAMES
             .iter()
             .filter_map(|n| Self::from_name(n, tolerances, fixed_dt).ok())
-            .map(|b| match b {
-                Self::GeneralizedAlpha { rho_inf, .. } => Self::GeneralizedAlpha {
-                    dt: Some(fixed_dt),
-                    rho_inf,
-                },
-                b => b,
+            .flat_map(|b| match b {
+                Self::GeneralizedAlpha { rho_inf, .. } => vec![
+                    Self::GeneralizedAlpha {
+                        dt: Some(fixed_dt),
+                        rho_inf,
+                        rtol: None,
+                        atol: None,
+                    },
+                    Self::GeneralizedAlpha {
+                        dt: None,
+                        rho_inf,
+                        rtol: Some(tolerances.0),
+                        atol: Some(tolerances.1),
+                    },
+                ],
+                b => vec![b],
             })
             .collect()
     }
@@ -170,6 +193,11 @@ impl BackendConfig {
     /// `(rtol, atol)` of an adaptive method.
     pub fn tolerances(&self) -> Option<(f64, f64)> {
         match *self {
+            Self::GeneralizedAlpha {
+                rtol: Some(rtol),
+                atol: Some(atol),
+                ..
+            } => Some((rtol, atol)),
             Self::Rk4 { .. } | Self::GeneralizedAlpha { .. } => None,
             Self::Dopri5 { rtol, atol }
             | Self::Ida { rtol, atol, .. }
@@ -191,6 +219,23 @@ impl BackendConfig {
     /// Check the options with the rules the methods themselves apply (the tolerance
     /// floor of [`Tolerances::new`]), naming the case field.
     pub fn validate(&self) -> Result<(), ModelError> {
+        if let Self::GeneralizedAlpha { rtol, atol, .. } = *self {
+            if rtol.is_some() != atol.is_some() {
+                let (given, absent) = if rtol.is_some() {
+                    ("rtol", "atol")
+                } else {
+                    ("atol", "rtol")
+                };
+                return Err(ModelError::invalid(
+                    format!("solver.backend.{absent}"),
+                    "absent",
+                    format!(
+                        "both rtol and atol for an adaptive step ({given} is given), or \
+                         neither for a fixed step dt"
+                    ),
+                ));
+            }
+        }
         if let Some((rtol, atol)) = self.tolerances() {
             Tolerances::new(rtol, atol).map_err(|e| match e {
                 SolverError::InvalidInput {
@@ -249,14 +294,24 @@ impl BackendConfig {
             Self::DiffsolBdf { rtol, atol } => job.with(&DiffsolBdf::new(rtol, atol)),
             Self::DiffsolSdirk { rtol, atol } => job.with(&DiffsolSdirk::new(rtol, atol)),
             Self::GeneralizedAlpha {
+                dt,
+                rho_inf,
+                rtol: Some(rtol),
+                atol: Some(atol),
+            } => {
+                let method = GeneralizedAlpha::adaptive(rtol, atol, rho_inf);
+                job.with(&dt.map_or(method, |h| method.with_first_step(h)))
+            }
+            Self::GeneralizedAlpha {
                 dt: Some(dt),
                 rho_inf,
+                ..
             } => job.with(&GeneralizedAlpha::new(dt, rho_inf)),
             // The plan sets the step of a coupled case; a structural one must give it.
             Self::GeneralizedAlpha { dt: None, .. } => job.without(SolverError::invalid(
                 "dt",
                 "absent",
-                "a step, or a coupled case whose aero step it takes",
+                "a step, rtol and atol, or a coupled case whose aero step it takes",
             )),
             #[cfg(feature = "ida")]
             Self::Ida {

@@ -115,13 +115,18 @@ impl Case {
             ));
         }
         s.backend.validate()?;
-        if let BackendConfig::GeneralizedAlpha { dt: None, .. } = s.backend {
+        if let BackendConfig::GeneralizedAlpha {
+            dt: None,
+            rtol: None,
+            ..
+        } = s.backend
+        {
             if self.aero.is_none() {
                 return Err(ModelError::invalid(
                     "solver.backend.dt",
                     "absent",
-                    "a step (s) for generalized-alpha in a structural case (a coupled case \
-                     takes the aero step)",
+                    "a step (s) for generalized-alpha in a structural case, or rtol and atol \
+                     for an adaptive step (a coupled case takes the aero step)",
                 ));
             }
         }

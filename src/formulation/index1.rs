@@ -1,9 +1,6 @@
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::solvers::Solve;
-use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
-use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, Mat, MatMut, Par, Side};
-use wingdyn_solver::{fd_jacobian, Form, Problem, ProblemError};
+use faer::{Mat, MatMut, Side};
+use wingdyn_solver::{fd_jacobian, Form, Problem, ProblemError, SparseLu};
 
 use super::{add_matvec_t, matvec, Structural};
 use crate::model::{Model, ModelError};
@@ -48,46 +45,35 @@ enum Solver {
     Dense(Mat<f64>),
 }
 
-/// The augmented matrix `[M Phi_q^T; Phi_q 0]` in compressed columns, its symbolic
-/// LU, and the numeric LU and workspace reused by every evaluation.
+/// The augmented matrix `[M Phi_q^T; Phi_q 0]` as a [`SparseLu`], with the constant
+/// part and where each constraint derivative goes.
 struct Sparse {
-    pattern: SymbolicSparseColMat<usize>,
-    symbolic: SymbolicLu<usize>,
-    numeric: NumericLu<usize, f64>,
+    lu: SparseLu,
     /// The constant part (`M`) in the pattern's order.
     base: Vec<f64>,
-    values: Vec<f64>,
-    /// For the `k`-th entry of [`Model::for_phi_q`], its positions in `values` in the
-    /// lower (`Phi_q`) and upper (`Phi_q^T`) blocks.
+    /// For the `k`-th entry of [`Model::for_phi_q`], its positions in the values in
+    /// the lower (`Phi_q`) and upper (`Phi_q^T`) blocks.
     phi_pos: Vec<(usize, usize)>,
-    mem: MemBuffer,
 }
 
 impl Sparse {
     /// The pattern and symbolic factorization, or `None` if faer cannot allocate them.
     fn new(model: &Model, max_rhs: usize) -> Option<Self> {
         let (n, m) = (model.nq(), model.nc());
-        let dim = n + m;
         let mut idx = Vec::new();
         for &(si, sj, _) in model.mass_blocks() {
             for k in 0..3 {
-                idx.push(Pair::new(3 * si + k, 3 * sj + k));
+                idx.push((3 * si + k, 3 * sj + k));
             }
         }
         let n_mass = idx.len();
         model.for_phi_q(&model.q_ref, |r, j, _| {
-            idx.push(Pair::new(n + r, j));
-            idx.push(Pair::new(j, n + r));
+            idx.push((n + r, j));
+            idx.push((j, n + r));
         });
-        let (pattern, _) = SymbolicSparseColMat::try_new_from_indices(dim, dim, &idx).ok()?;
-        let symbolic = factorize_symbolic_lu(pattern.as_ref(), Default::default()).ok()?;
-        // Columns of the pattern have sorted, unique rows.
-        let pos = |p: &Pair<usize, usize>| -> Option<usize> {
-            let range = pattern.col_range(p.col);
-            let rows = &pattern.row_idx()[range.clone()];
-            rows.binary_search(&p.row).ok().map(|k| range.start + k)
-        };
-        let mut base = vec![0.0; pattern.row_idx().len()];
+        let lu = SparseLu::new(n + m, &idx, max_rhs)?;
+        let pos = |&(i, j): &(usize, usize)| lu.position(i, j);
+        let mut base = vec![0.0; lu.entries().count()];
         let mut at = 0;
         for &(_, _, v) in model.mass_blocks() {
             for _ in 0..3 {
@@ -99,28 +85,14 @@ impl Sparse {
             .chunks_exact(2)
             .map(|p| Some((pos(&p[0])?, pos(&p[1])?)))
             .collect::<Option<Vec<_>>>()?;
-        let par = Par::Seq;
-        let req = StackReq::any_of(&[
-            symbolic.factorize_numeric_lu_scratch::<f64>(par, Default::default()),
-            symbolic.solve_in_place_scratch::<f64>(1, par),
-            symbolic.solve_in_place_scratch::<f64>(max_rhs, par),
-        ]);
-        let mem = MemBuffer::try_new(req).ok()?;
-        Some(Self {
-            values: base.clone(),
-            base,
-            pattern,
-            symbolic,
-            numeric: NumericLu::new(),
-            phi_pos,
-            mem,
-        })
+        Some(Self { lu, base, phi_pos })
     }
 
     /// Refill the values at `q` (and `rate += Phi_q q'` if `qd` is given) and factor.
     fn factor(&mut self, model: &Model, q: &[f64], qd: Option<(&[f64], &mut [f64])>) -> bool {
-        self.values.copy_from_slice(&self.base);
-        let (values, pos) = (&mut self.values, &self.phi_pos);
+        let values = self.lu.values_mut();
+        values.copy_from_slice(&self.base);
+        let pos = &self.phi_pos;
         let mut k = 0;
         match qd {
             Some((qd, rate)) => model.for_phi_q(q, |r, j, v| {
@@ -137,26 +109,12 @@ impl Sparse {
                 k += 1;
             }),
         }
-        let a = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
-        self.symbolic
-            .factorize_numeric_lu(
-                &mut self.numeric,
-                a,
-                Par::Seq,
-                MemStack::new(&mut self.mem),
-                Default::default(),
-            )
-            .is_ok()
+        self.lu.factor()
     }
 
     /// Solve in place with the last factorization.
     fn solve(&mut self, rhs: MatMut<'_, f64>) {
-        LuRef::new_unchecked(&self.symbolic, &self.numeric).solve_in_place_with_conj(
-            Conj::No,
-            rhs,
-            Par::Seq,
-            MemStack::new(&mut self.mem),
-        );
+        self.lu.solve(rhs);
     }
 }
 
@@ -331,6 +289,10 @@ impl Problem for Index1 {
             projection: self.projection,
         }
         .form()
+    }
+    /// `y = [q, q']`.
+    fn second_order_coordinates(&self) -> Option<usize> {
+        Some(self.model.nq())
     }
     fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
         let n = self.model.nq();

@@ -199,6 +199,10 @@ impl Problem for JointCoordinates {
     fn form(&self) -> Form {
         super::FormulationKind::JointCoordinates.form()
     }
+    /// `y = [theta, theta']`.
+    fn second_order_coordinates(&self) -> Option<usize> {
+        Some(self.model.ndof())
+    }
     fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
         if !self.is_bodywise() {
             return self.rhs_reference(t, y, f);

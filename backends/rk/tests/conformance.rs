@@ -58,3 +58,28 @@ mod generalized_alpha {
         adaptive: false,
     });
 }
+
+/// Adaptive generalized-alpha controls the local error of the coordinates per step,
+/// C h^3 q''', so its global error grows as rtol^(2/3) (h ~ rtol^(1/3) over
+/// 1/h steps of a second-order method): `tol` maps to rtol = atol = tol^(3/2), for
+/// which the global error is proportional to tol. rho_inf = 0.95 as above. The
+/// suite's blow-up problem y' = y^2 is first order, which the adaptive step does
+/// not take (it needs second-order coordinates); tests/galpha_adaptive.rs runs its
+/// second-order form. Measured error / tol 8.39 and 8.45 (explicit, tol 1e-5 and
+/// 1e-8: the same ratio three decades apart confirms the rtol^(2/3) law), 5.17 and
+/// 6.11 (index 3); dense output 2.06 and 2.63: C = 20 and 6.
+mod generalized_alpha_adaptive {
+    use super::*;
+    use wingdyn_rk::GeneralizedAlpha;
+    wingdyn_solver::conformance_tests!(Subject::<GeneralizedAlpha> {
+        make: |tol| {
+            let local = tol.powf(1.5);
+            GeneralizedAlpha::adaptive(local, local, wingdyn_rk::INDEX3_RHO_MAX)
+        },
+        accepts: &[Form::Explicit, Form::Mass { index: 3 }],
+        error_constant: 20.0,
+        dense_constant: 6.0,
+        rerun_tolerance: 0.0,
+        adaptive: false,
+    });
+}

@@ -267,3 +267,60 @@ fn other_index_3_forms_are_refused() {
     let text = err.to_string();
     assert!(text.contains("diag(I, M, 0)"), "{text}");
 }
+
+/// Position error at t = 2 s and the steps taken by the adaptive step at `rtol`
+/// (atol = rtol / 100), first step `first` or guessed.
+fn adaptive_run(rtol: f64, first: Option<f64>) -> (f64, wingdyn_solver::Stats) {
+    let t_end = 2.0;
+    let exact = reference(&[t_end])[0];
+    let m = GeneralizedAlpha::adaptive(rtol, rtol * 1e-2, 0.8);
+    let m = first.map_or(m, |h| m.with_first_step(h));
+    let mut s = m.init(Pendulum::new(), 0.0, &Pendulum::y0()).expect("init");
+    s.advance_to(t_end).expect("advance");
+    let y = s.y();
+    let err = (y[0] - exact[0]).abs().max((y[1] - exact[1]).abs());
+    (err, s.stats())
+}
+
+/// With the step chosen from the local error (C h^3 q''' per step, at most rtol |q|
+/// plus atol), the step goes as rtol^(1/3) and a second-order method's global error
+/// as h^2, that is as rtol^(2/3). On the Cartesian pendulum (with its constraint)
+/// from rtol 1e-4 to 1e-7, the fitted slopes of the error and of the number of steps
+/// against rtol are within 0.1 of 2/3 and -1/3 (measured 0.669 and -0.332).
+#[test]
+fn adaptive_error_follows_the_tolerance() {
+    let rtols = [1e-4, 1e-5, 1e-6, 1e-7];
+    let (mut errs, mut steps) = (vec![], vec![]);
+    for &rtol in &rtols {
+        let (err, st) = adaptive_run(rtol, None);
+        println!(
+            "rtol {rtol:e}: error {err:.3e}, {} steps, {} rejected, {} Jacobians",
+            st.steps, st.rejected_steps, st.jacobian_evals
+        );
+        errs.push(err);
+        steps.push(st.steps as f64);
+    }
+    let (pe, ps) = (fitted_order(&rtols, &errs), fitted_order(&rtols, &steps));
+    println!("slopes: error {pe:.3}, steps {ps:.3}");
+    assert!((pe - 2.0 / 3.0).abs() < 0.1, "error slope {pe}: {errs:?}");
+    assert!((ps + 1.0 / 3.0).abs() < 0.1, "steps slope {ps}: {steps:?}");
+}
+
+/// A first step far too large (0.5 s, a quarter of the swing) is rejected and cut
+/// until its error passes, and the run ends as accurate as from the guessed start:
+/// within 2 x its error at rtol 1e-6 (measured 1.313e-4 against 1.298e-4).
+#[test]
+fn a_first_step_too_large_is_rejected_and_recovered() {
+    let (guessed, gs) = adaptive_run(1e-6, None);
+    let (large, ls) = adaptive_run(1e-6, Some(0.5));
+    println!(
+        "guessed first step: error {guessed:.3e} ({} steps, {} rejected); 0.5 s: error \
+         {large:.3e} ({} steps, {} rejected)",
+        gs.steps, gs.rejected_steps, ls.steps, ls.rejected_steps
+    );
+    assert!(
+        ls.rejected_steps > gs.rejected_steps,
+        "{ls:?} against {gs:?}"
+    );
+    assert!(large <= 2.0 * guessed, "{large} against {guessed}");
+}

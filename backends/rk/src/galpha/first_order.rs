@@ -29,8 +29,9 @@ use wingdyn_solver::{
     SolverError, Stats, Stepper,
 };
 
+use super::control::{StepControl, Verdict};
 use super::{matrix_serves, GeneralizedAlpha, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL, SLOW_RATE};
-use crate::{hermite, next_fixed_step};
+use crate::hermite;
 
 /// The method's coefficients.
 #[derive(Debug, Clone, Copy)]
@@ -50,12 +51,24 @@ impl Coefficients {
             gamma: 0.5 + alpha_m - alpha_f,
         }
     }
+
+    /// The constant `C` of the local error `C h^3 q'''` of the coordinates of a
+    /// second-order system: the method's rate lags the true one by `delta h`,
+    /// `delta = a_f - a_m`, and by a term in `h^2` that enters `q_n+1` with `h`; the
+    /// expansion of the step on `y' = lambda y` to `h^4` gives `C = 1/12 + delta
+    /// (1/2 - a_f)`, from 1/12 at rho_inf = 1 (the trapezoidal rule) to 1/3 at
+    /// rho_inf = 0 ([`super::control`]).
+    fn error_constant(&self) -> f64 {
+        1.0 / 12.0 + (self.alpha_f - self.alpha_m) * (0.5 - self.alpha_f)
+    }
 }
 
 /// A running first-order generalized-alpha integration.
 pub struct FirstOrderStepper<P> {
     problem: P,
-    dt: f64,
+    control: StepControl,
+    /// The coordinates `q` of `y = [q, v, ...]` whose error an adaptive step tests.
+    coordinates: usize,
     c: Coefficients,
     max_steps: usize,
     t: f64,
@@ -94,10 +107,32 @@ impl<P: Problem> FirstOrderStepper<P> {
             .rhs(t0, y0, &mut v)
             .map_err(|source| SolverError::Problem { t: t0, source })?;
         check_finite(t0, &v)?;
+        let c = Coefficients::new(method.rho_inf);
+        let mut control = StepControl::new(method.step, c.error_constant());
+        let coordinates = match problem.second_order_coordinates() {
+            Some(nq) if 2 * nq <= n => nq,
+            _ if control.is_adaptive() => {
+                return Err(SolverError::UnsupportedForm {
+                    method: "generalized-alpha",
+                    form: "an ODE that does not declare second-order coordinates".into(),
+                    hint: "the adaptive step estimates the error of the coordinates q of \
+                           y = [q, q', ...] (Problem::second_order_coordinates); give this \
+                           problem a fixed step"
+                        .into(),
+                })
+            }
+            _ => 0,
+        };
+        control.guess_first(
+            &y0[..coordinates],
+            &y0[coordinates..2 * coordinates],
+            &v[coordinates..2 * coordinates],
+        );
         Ok(Self {
             problem,
-            dt: method.dt,
-            c: Coefficients::new(method.rho_inf),
+            control,
+            coordinates,
+            c,
             max_steps: method.max_steps,
             t: t0,
             y: y0.to_vec(),
@@ -158,6 +193,7 @@ impl<P: Problem> FirstOrderStepper<P> {
             alpha_f,
             gamma,
         } = self.c;
+        let (rtol, atol) = self.control.newton_weights((NEWTON_RTOL, NEWTON_ATOL));
         let mut dv = vec![0.0; n];
         let mut last_norm = f64::INFINITY;
         for it in 0..NEWTON_MAX {
@@ -179,7 +215,7 @@ impl<P: Problem> FirstOrderStepper<P> {
             let mut sum = 0.0;
             for i in 0..n {
                 dv[i] += r[(i, 0)];
-                let w = NEWTON_ATOL + NEWTON_RTOL * self.y[i].abs();
+                let w = atol + rtol * self.y[i].abs();
                 sum += (gamma * h * r[(i, 0)] / w).powi(2);
             }
             let norm = (sum / n.max(1) as f64).sqrt();
@@ -198,6 +234,48 @@ impl<P: Problem> FirstOrderStepper<P> {
     }
 }
 
+impl<P: Problem> FirstOrderStepper<P> {
+    /// Newton's `dv` for a step `h`, with a fresh Jacobian if the kept one fails;
+    /// `None` when that fails too and the controller cut the step.
+    fn solve_step_refreshing(&mut self, h: f64) -> Result<Option<Vec<f64>>, SolverError> {
+        if self.stale {
+            self.refresh_jacobian()?;
+        }
+        if let Some(dv) = self.solve_step(h)? {
+            return Ok(Some(dv));
+        }
+        self.stats.rejected_steps += 1;
+        self.stats.nonlinear_failures += 1;
+        self.refresh_jacobian()?;
+        if let Some(dv) = self.solve_step(h)? {
+            return Ok(Some(dv));
+        }
+        self.control.newton_failed(self.t, h, || {
+            format!(
+                "generalized-alpha: Newton did not converge in {NEWTON_MAX} iterations \
+                 with a fresh Jacobian (step {h:e} s)"
+            )
+        })?;
+        Ok(None)
+    }
+
+    /// The error norm of a step `h` with the converged `dv` (0 for a fixed step):
+    /// the coordinates' estimate from the change of the rates of their rates.
+    fn error_norm(&mut self, h: f64, dv: &[f64]) -> f64 {
+        if !self.control.is_adaptive() {
+            return 0.0;
+        }
+        let nq = self.coordinates;
+        let gamma = self.c.gamma;
+        let q1: Vec<f64> = (0..nq)
+            .map(|i| self.y[i] + h * (self.v[i] + gamma * dv[i]))
+            .collect();
+        let a0 = &self.v[nq..2 * nq];
+        let a1: Vec<f64> = a0.iter().zip(&dv[nq..2 * nq]).map(|(a, d)| a + d).collect();
+        self.control.error(h, &self.y[..nq], &q1, a0, &a1)
+    }
+}
+
 impl<P: Problem> Stepper<P> for FirstOrderStepper<P> {
     fn t(&self) -> f64 {
         self.t
@@ -210,48 +288,40 @@ impl<P: Problem> Stepper<P> for FirstOrderStepper<P> {
     }
 
     fn step(&mut self, t_limit: f64) -> Result<f64, SolverError> {
-        check_stop(self.t, t_limit)?;
-        if self.stats.steps >= self.max_steps {
-            return Err(SolverError::TooManySteps {
-                t: self.t,
-                max_steps: self.max_steps,
-            });
-        }
-        let Some((h, last)) = next_fixed_step(self.t, t_limit, self.dt) else {
-            return Ok(self.t);
-        };
-        if self.stale {
-            self.refresh_jacobian()?;
-        }
-        let dv = match self.solve_step(h)? {
-            Some(dv) => dv,
-            None => {
-                // A Jacobian from this state, then once more.
-                self.stats.rejected_steps += 1;
-                self.refresh_jacobian()?;
-                self.solve_step(h)?
-                    .ok_or_else(|| SolverError::NonlinearConvergence {
-                        t: self.t,
-                        detail: format!(
-                            "generalized-alpha: Newton did not converge in {NEWTON_MAX} \
-                         iterations with a fresh Jacobian (step {h:e} s)"
-                        ),
-                    })?
+        let t = self.t;
+        check_stop(t, t_limit)?;
+        loop {
+            if self.stats.steps >= self.max_steps {
+                return Err(SolverError::TooManySteps {
+                    t,
+                    max_steps: self.max_steps,
+                });
             }
-        };
-        let gamma = self.c.gamma;
-        std::mem::swap(&mut self.y_prev, &mut self.y);
-        std::mem::swap(&mut self.v_prev, &mut self.v);
-        for (i, d) in dv.iter().enumerate() {
-            self.y[i] = self.y_prev[i] + h * (self.v_prev[i] + gamma * d);
-            self.v[i] = self.v_prev[i] + d;
+            let Some((h, last)) = self.control.next(t, t_limit) else {
+                return Ok(t);
+            };
+            let Some(dv) = self.solve_step_refreshing(h)? else {
+                continue;
+            };
+            let err = self.error_norm(h, &dv);
+            if let Verdict::Reject = self.control.judge(t, h, err)? {
+                self.stats.rejected_steps += 1;
+                continue;
+            }
+            let gamma = self.c.gamma;
+            std::mem::swap(&mut self.y_prev, &mut self.y);
+            std::mem::swap(&mut self.v_prev, &mut self.v);
+            for (i, d) in dv.iter().enumerate() {
+                self.y[i] = self.y_prev[i] + h * (self.v_prev[i] + gamma * d);
+                self.v[i] = self.v_prev[i] + d;
+            }
+            let t_new = if last { t_limit } else { t + h };
+            check_finite(t_new, &self.y)?;
+            self.t_prev = t;
+            self.t = t_new;
+            self.stats.steps += 1;
+            return Ok(t_new);
         }
-        let t_new = if last { t_limit } else { self.t + h };
-        check_finite(t_new, &self.y)?;
-        self.t_prev = self.t;
-        self.t = t_new;
-        self.stats.steps += 1;
-        Ok(t_new)
     }
 
     fn advance_to(&mut self, t_stop: f64) -> Result<(), SolverError> {
@@ -287,6 +357,7 @@ impl<P: Problem> Stepper<P> for FirstOrderStepper<P> {
     fn restart(&mut self) -> Result<(), SolverError> {
         self.stats.rhs_evals += 1;
         self.stats.restarts += 1;
+        self.control.restart();
         let t = self.t;
         self.problem
             .rhs(t, &self.y, &mut self.v)
@@ -301,11 +372,17 @@ impl<P: Problem> Stepper<P> for FirstOrderStepper<P> {
         self.restart()
     }
 
+    /// A new run from `(t, y)`: the rate and the controller's step start again.
     fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
         check_time("t", t)?;
         self.t = t;
         self.t_prev = t;
-        self.set_state(y)
+        self.set_state(y)?;
+        let nq = self.coordinates;
+        self.control.forget();
+        self.control
+            .guess_first(&self.y[..nq], &self.y[nq..2 * nq], &self.v[nq..2 * nq]);
+        Ok(())
     }
 
     /// The method's rate `v` carries on: the next step evaluates `f` with the new
@@ -324,6 +401,7 @@ impl<P: Problem> Stepper<P> for FirstOrderStepper<P> {
                 self.t_prev = t;
                 self.y.copy_from_slice(ym);
                 self.v.copy_from_slice(vm);
+                self.control.restart();
                 Ok(())
             }
             _ => self.reset(t, y),

@@ -39,9 +39,10 @@ use wingdyn_solver::{
     Problem, SolverError, Stats, Stepper,
 };
 
+use super::control::{StepControl, Verdict};
 use super::newton_lu::NewtonLu;
 use super::{matrix_serves, GeneralizedAlpha, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL, SLOW_RATE};
-use crate::{hermite, next_fixed_step};
+use crate::hermite;
 
 /// The largest `rho_inf` on an index-3 DAE. The errors of the accelerations and
 /// multipliers are multiplied by `-rho_inf` per step (the algebraic part of the
@@ -49,6 +50,10 @@ use crate::{hermite, next_fixed_step};
 /// 200 x its physical value and Newton fails after 1600 steps (3800 at 0.99), where
 /// 0.95 runs 40 000 steps with bounded energy (tests/galpha_index3.rs).
 pub const INDEX3_RHO_MAX: f64 = 0.95;
+
+/// The size of round-off in the positions, relative to the largest: 100 machine
+/// epsilons.
+const ROUNDOFF: f64 = 100.0 * f64::EPSILON;
 
 /// The time step (s) of the second differences of the constraints at a start, cut
 /// where the coordinates move more than 1e-3 of their size in it.
@@ -74,6 +79,14 @@ impl Coefficients {
             gamma,
             beta: 0.25 * (gamma + 0.5).powi(2),
         }
+    }
+
+    /// The constant `C` of the local error `C h^3 q'''` of the positions: the
+    /// method's accelerations lag the true ones by `delta h`, `delta = a_m - a_f`, so
+    /// `q_n+1` gains `h^3 q''' (beta + delta / 2)` where the Taylor series has
+    /// `h^3 q''' / 6` ([`super::control`]).
+    fn error_constant(&self) -> f64 {
+        self.beta + 0.5 * (self.alpha_m - self.alpha_f) - 1.0 / 6.0
     }
 
     /// `(beta', gamma')` for the step `h`.
@@ -160,7 +173,7 @@ struct Point {
 /// A running generalized-alpha integration of an index-3 DAE.
 pub struct Index3Stepper<P> {
     problem: P,
-    dt: f64,
+    control: StepControl,
     c: Coefficients,
     max_steps: usize,
     blocks: Blocks,
@@ -179,6 +192,8 @@ pub struct Index3Stepper<P> {
     stale: bool,
     stage: Vec<f64>,
     f: Vec<f64>,
+    /// The method's `a_n` as the step being taken uses it ([`Self::prepare_acc`]).
+    acc_start: Vec<f64>,
     /// Where the inputs last changed, for [`Stepper::rewind`].
     mark: Option<Point>,
     stats: Stats,
@@ -217,10 +232,11 @@ impl<P: Problem> Index3Stepper<P> {
             yp: vec![0.0; dim],
             acc: vec![0.0; n],
         };
+        let c = Coefficients::new(method.rho_inf);
         let mut stepper = Self {
             problem,
-            dt: method.dt,
-            c: Coefficients::new(method.rho_inf),
+            control: StepControl::new(method.step, c.error_constant()),
+            c,
             max_steps: method.max_steps,
             blocks,
             prev: point.clone(),
@@ -237,11 +253,16 @@ impl<P: Problem> Index3Stepper<P> {
             stale: true,
             stage: vec![0.0; dim],
             f: vec![0.0; dim],
+            acc_start: vec![0.0; n],
             mark: None,
             stats: Stats::default(),
         };
         stepper.start_rates()?;
         stepper.stats.restarts = 0;
+        let now = &stepper.now;
+        stepper
+            .control
+            .guess_first(&now.y[..n], &now.y[n..2 * n], &now.acc);
         Ok(stepper)
     }
 
@@ -260,6 +281,7 @@ impl<P: Problem> Index3Stepper<P> {
     fn start_rates(&mut self) -> Result<(), SolverError> {
         let Blocks { n, m } = self.blocks;
         let t = self.now.t;
+        self.control.restart();
         self.refresh_jacobian()?;
         let mut probe = self.now.y.clone();
         probe[2 * n..].fill(0.0);
@@ -354,18 +376,48 @@ impl<P: Problem> Index3Stepper<P> {
         {
             return;
         }
-        self.refactor = false;
         let Blocks { n, m } = self.blocks;
         let (bp, gp) = self.c.scales(h);
-        let j = &self.jac;
-        let matrix = Mat::from_fn(n + m, n + m, |r, c| match (r < n, c < n) {
-            (true, true) => self.mass[(r, c)] - (j[(n + r, c)] + gp * j[(n + r, n + c)]) / bp,
+        let (j, mass) = (&self.jac, &self.mass);
+        let entry = |r: usize, c: usize| match (r < n, c < n) {
+            (true, true) => mass[(r, c)] - (j[(n + r, c)] + gp * j[(n + r, n + c)]) / bp,
             (true, false) => -j[(n + r, n + c)],
             (false, true) => j[(n + r, c)] + gp * j[(n + r, n + c)],
             (false, false) => bp * j[(n + r, n + c)],
-        });
+        };
+        if !self.refactor {
+            // The Jacobian is the one the matrix was built from: only the step changed.
+            if let Some((built, lu)) = self.lu.as_mut() {
+                if lu.refill(entry) {
+                    *built = h;
+                    return;
+                }
+            }
+        }
+        self.refactor = false;
+        let matrix = Mat::from_fn(n + m, n + m, entry);
         let previous = self.lu.take().map(|(_, lu)| lu);
         self.lu = Some((h, NewtonLu::factor(&matrix, previous)));
+    }
+
+    /// The method's `a_n` for a step `h`, into `acc_start`. `a_n` runs ahead of the
+    /// true accelerations by `delta h` (`a_n - vd_n ~ delta h q'''`, module
+    /// [`super::control`]), so for a step other than the last one it is rescaled to
+    /// `vd_n + (h / h_last) (a_n - vd_n)`: unscaled, each change of step leaves an
+    /// error in `a` that decays only by `-rho_inf` per step and shows in the error
+    /// estimate as an alternating term (on the Cartesian pendulum at rtol 1e-4, 29
+    /// rejected steps of 98 without the rescaling).
+    fn prepare_acc(&mut self, h: f64) {
+        let n = self.blocks.n;
+        let (now, h_last) = (&self.now, self.now.t - self.prev.t);
+        self.acc_start.copy_from_slice(&now.acc);
+        if h_last > 0.0 && h != h_last {
+            let r = h / h_last;
+            for (i, a) in self.acc_start.iter_mut().enumerate() {
+                let vd = now.yp[n + i];
+                *a = vd + r * (*a - vd);
+            }
+        }
     }
 
     /// The method's `a_n+1` from the accelerations `vd` at the step's end.
@@ -375,7 +427,7 @@ impl<P: Problem> Index3Stepper<P> {
         } = self.c;
         for i in 0..out.len() {
             out[i] = (alpha_f * self.now.yp[self.blocks.n + i] + (1.0 - alpha_f) * vd[i]
-                - alpha_m * self.now.acc[i])
+                - alpha_m * self.acc_start[i])
                 / (1.0 - alpha_m);
         }
     }
@@ -384,7 +436,7 @@ impl<P: Problem> Index3Stepper<P> {
     fn end_state(&mut self, h: f64, acc: &[f64]) {
         let Blocks { n, .. } = self.blocks;
         let Coefficients { gamma, beta, .. } = self.c;
-        let (q, v, a) = (&self.now.y[..n], &self.now.y[n..2 * n], &self.now.acc);
+        let (q, v, a) = (&self.now.y[..n], &self.now.y[n..2 * n], &self.acc_start);
         for i in 0..n {
             self.stage[i] = q[i] + h * v[i] + h * h * ((0.5 - beta) * a[i] + beta * acc[i]);
             self.stage[n + i] = v[i] + h * ((1.0 - gamma) * a[i] + gamma * acc[i]);
@@ -395,9 +447,16 @@ impl<P: Problem> Index3Stepper<P> {
     /// `Ok(None)` when it does not converge with the current Jacobian.
     fn solve_step(&mut self, h: f64) -> Result<Option<Vec<f64>>, SolverError> {
         self.newton_matrix(h);
+        self.prepare_acc(h);
         let Blocks { n, m } = self.blocks;
         let (bp, gp) = self.c.scales(h);
-        let mut x = self.predicted();
+        let (rtol, atol) = self.control.newton_weights((NEWTON_RTOL, NEWTON_ATOL));
+        // An update of the velocities is gamma' times that of the positions, which
+        // round-off keeps above ROUNDOFF |q|: a velocity weight below gamma' times that
+        // could never be met (at rtol 1e-10 on the paper wing Newton stalled there).
+        let q_size = self.now.y[..n].iter().fold(0.0f64, |a, q| a.max(q.abs()));
+        let v_floor = gp * ROUNDOFF * q_size;
+        let mut x = self.predicted(h);
         let mut acc = vec![0.0; n];
         let mut mv = vec![0.0; n];
         let mut last_norm = f64::INFINITY;
@@ -433,8 +492,8 @@ impl<P: Problem> Index3Stepper<P> {
             let mut sum = 0.0;
             for i in 0..n {
                 let dvd = r[(i, 0)];
-                let wq = NEWTON_ATOL + NEWTON_RTOL * self.stage[i].abs();
-                let wv = NEWTON_ATOL + NEWTON_RTOL * self.stage[n + i].abs();
+                let wq = atol + rtol * self.stage[i].abs();
+                let wv = (atol + rtol * self.stage[n + i].abs()).max(v_floor);
                 sum += (dvd / (bp * wq)).powi(2) + (gp * dvd / (bp * wv)).powi(2);
             }
             for (xi, d) in x.iter_mut().zip(r.col(0).iter()) {
@@ -463,12 +522,12 @@ impl<P: Problem> Index3Stepper<P> {
         Ok(None)
     }
 
-    /// Newton's start for `(vd, lambda)`: extrapolated linearly from the last two
-    /// step ends (the last step's values after a restart).
-    fn predicted(&self) -> Vec<f64> {
+    /// Newton's start for `(vd, lambda)` at the end of a step `h`: extrapolated
+    /// linearly from the last two step ends (the last step's values after a restart).
+    fn predicted(&self, h: f64) -> Vec<f64> {
         let n = self.blocks.n;
         let (p, c) = (&self.prev, &self.now);
-        let (hp, h) = (c.t - p.t, self.dt);
+        let hp = c.t - p.t;
         let s = if hp > 0.0 { h / hp } else { 0.0 };
         let at = |cur: f64, old: f64| cur + s * (cur - old);
         c.yp[n..2 * n]
@@ -477,6 +536,44 @@ impl<P: Problem> Index3Stepper<P> {
             .chain(c.y[2 * n..].iter().zip(&p.y[2 * n..]))
             .map(|(&cur, &old)| at(cur, old))
             .collect()
+    }
+
+    /// Newton's solution of a step `h` from `t`, with a fresh Jacobian if the kept
+    /// one fails; `None` when that fails too and the controller cut the step.
+    fn solve_step_refreshing(&mut self, t: f64, h: f64) -> Result<Option<Vec<f64>>, SolverError> {
+        if self.stale {
+            self.refresh_jacobian()?;
+        }
+        if let Some(x) = self.solve_step(h)? {
+            return Ok(Some(x));
+        }
+        self.stats.rejected_steps += 1;
+        self.stats.nonlinear_failures += 1;
+        self.refresh_jacobian()?;
+        if let Some(x) = self.solve_step(h)? {
+            return Ok(Some(x));
+        }
+        self.control.newton_failed(t, h, || {
+            format!(
+                "generalized-alpha (index 3): Newton did not converge in {NEWTON_MAX} \
+                 iterations with a fresh Jacobian (step {h:e} s)"
+            )
+        })?;
+        Ok(None)
+    }
+
+    /// The error norm of the converged `(vd, lambda)` of a step `h` (0 for a fixed
+    /// step).
+    fn error_norm(&mut self, h: f64, x: &[f64]) -> f64 {
+        if !self.control.is_adaptive() {
+            return 0.0;
+        }
+        let n = self.blocks.n;
+        let mut acc = vec![0.0; n];
+        self.next_acc(&x[..n], &mut acc);
+        self.end_state(h, &acc);
+        self.control
+            .error(h, &self.now.y[..n], &self.stage[..n], &self.acc_start, &acc)
     }
 
     /// Take the converged `(vd, lambda)` of a step of size `h` ending at `t_new`.
@@ -514,37 +611,29 @@ impl<P: Problem> Stepper<P> for Index3Stepper<P> {
     fn step(&mut self, t_limit: f64) -> Result<f64, SolverError> {
         let t = self.now.t;
         check_stop(t, t_limit)?;
-        if self.stats.steps >= self.max_steps {
-            return Err(SolverError::TooManySteps {
-                t,
-                max_steps: self.max_steps,
-            });
-        }
-        let Some((h, last)) = next_fixed_step(t, t_limit, self.dt) else {
-            return Ok(t);
-        };
-        if self.stale {
-            self.refresh_jacobian()?;
-        }
-        let x = match self.solve_step(h)? {
-            Some(x) => x,
-            None => {
-                self.stats.rejected_steps += 1;
-                self.refresh_jacobian()?;
-                self.solve_step(h)?
-                    .ok_or_else(|| SolverError::NonlinearConvergence {
-                        t,
-                        detail: format!(
-                            "generalized-alpha (index 3): Newton did not converge in \
-                             {NEWTON_MAX} iterations with a fresh Jacobian (step {h:e} s)"
-                        ),
-                    })?
+        loop {
+            if self.stats.steps >= self.max_steps {
+                return Err(SolverError::TooManySteps {
+                    t,
+                    max_steps: self.max_steps,
+                });
             }
-        };
-        let t_new = if last { t_limit } else { t + h };
-        self.accept(h, t_new, &x)?;
-        self.stats.steps += 1;
-        Ok(t_new)
+            let Some((h, last)) = self.control.next(t, t_limit) else {
+                return Ok(t);
+            };
+            let Some(x) = self.solve_step_refreshing(t, h)? else {
+                continue;
+            };
+            let err = self.error_norm(h, &x);
+            if let Verdict::Reject = self.control.judge(t, h, err)? {
+                self.stats.rejected_steps += 1;
+                continue;
+            }
+            let t_new = if last { t_limit } else { t + h };
+            self.accept(h, t_new, &x)?;
+            self.stats.steps += 1;
+            return Ok(t_new);
+        }
     }
 
     fn advance_to(&mut self, t_stop: f64) -> Result<(), SolverError> {
@@ -596,10 +685,17 @@ impl<P: Problem> Stepper<P> for Index3Stepper<P> {
         self.restart()
     }
 
+    /// A new run from `(t, y)`: the history and the controller's step start again.
     fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
         check_time("t", t)?;
         self.now.t = t;
-        self.set_state(y)
+        self.set_state(y)?;
+        let n = self.blocks.n;
+        self.control.forget();
+        let now = &self.now;
+        self.control
+            .guess_first(&now.y[..n], &now.y[n..2 * n], &now.acc);
+        Ok(())
     }
 
     /// The history carries on (the next step evaluates the new inputs at its end);
@@ -615,6 +711,7 @@ impl<P: Problem> Stepper<P> for Index3Stepper<P> {
             Some(mark) if mark.t == t && mark.y.as_slice() == y => {
                 self.now = mark.clone();
                 self.prev = mark.clone();
+                self.control.restart();
                 Ok(())
             }
             _ => self.reset(t, y),

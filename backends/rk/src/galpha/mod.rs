@@ -1,6 +1,7 @@
-//! The generalized-alpha method: implicit, fixed step, second order, with the
-//! damping of the frequencies the step cannot resolve set by the spectral radius at
-//! infinite frequency `rho_inf` (1: none; 0: annihilated in one step). Two forms of
+//! The generalized-alpha method: implicit, second order, with the damping of the
+//! frequencies the step cannot resolve set by the spectral radius at infinite
+//! frequency `rho_inf` (1: none; 0: annihilated in one step); a fixed step, or one
+//! chosen from a local error estimate of the coordinates ([`control`]). Two forms of
 //! one method, chosen by the problem's form:
 //!
 //! * explicit ODEs `y' = f(t, y)` (joint coordinates, index-1): the first-order
@@ -9,12 +10,14 @@
 //!   `M v' = f(q, v, lambda, t)`, `0 = Phi(q, t)` (the natural-coordinate index-3
 //!   formulation): Chung & Hulbert's method on the accelerations with the
 //!   constraints at the step's end (Arnold & Bruls, [`index3`]).
+mod control;
 mod first_order;
 mod index3;
 mod newton_lu;
 
-use wingdyn_solver::{Form, Method, Problem, SolverError, Stats, Stepper};
+use wingdyn_solver::{Form, Method, Problem, SolverError, Stats, Stepper, Tolerances};
 
+pub use control::StepSize;
 pub use first_order::FirstOrderStepper;
 pub use index3::{Index3Stepper, INDEX3_RHO_MAX};
 
@@ -42,12 +45,13 @@ fn matrix_serves(built: f64, h: f64) -> bool {
     (built - h).abs() <= STEP_SLACK * h
 }
 
-/// The generalized-alpha method with a fixed step `dt` and high-frequency spectral
-/// radius `rho_inf`; a step is shortened only to land exactly on a stop time.
+/// The generalized-alpha method with high-frequency spectral radius `rho_inf` and a
+/// fixed or adaptive step; a fixed step is shortened only to land exactly on a stop
+/// time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GeneralizedAlpha {
-    /// Step size (s, > 0).
-    pub dt: f64,
+    /// How the step is chosen.
+    pub step: StepSize,
     /// Spectral radius at infinite frequency, in [0, 1].
     pub rho_inf: f64,
     /// Largest number of steps before [`SolverError::TooManySteps`].
@@ -55,18 +59,48 @@ pub struct GeneralizedAlpha {
 }
 
 impl GeneralizedAlpha {
-    /// The method with step `dt` and `rho_inf`, a budget of ten million steps.
+    /// The method with a fixed step `dt` and `rho_inf`, a budget of ten million steps.
     pub fn new(dt: f64, rho_inf: f64) -> Self {
         Self {
-            dt,
+            step: StepSize::Fixed(dt),
             rho_inf,
             max_steps: 10_000_000,
         }
     }
 
+    /// The method with its step chosen from the local error estimate of the
+    /// coordinates at tolerances `rtol` and `atol` (checked at `init`), the first
+    /// step from the initial rates.
+    pub fn adaptive(rtol: f64, atol: f64, rho_inf: f64) -> Self {
+        Self {
+            step: StepSize::Adaptive {
+                tolerances: Tolerances { rtol, atol },
+                first: None,
+            },
+            ..Self::new(f64::NAN, rho_inf)
+        }
+    }
+
+    /// This method with its first adaptive step `h` (s); a fixed step stays as it is.
+    pub fn with_first_step(mut self, h: f64) -> Self {
+        if let StepSize::Adaptive { first, .. } = &mut self.step {
+            *first = Some(h);
+        }
+        self
+    }
+
     fn check_options(&self) -> Result<(), SolverError> {
-        if !(self.dt.is_finite() && self.dt > 0.0) {
-            return Err(SolverError::invalid("dt", self.dt, "a finite step > 0 s"));
+        match self.step {
+            StepSize::Fixed(dt)
+            | StepSize::Adaptive {
+                first: Some(dt), ..
+            } if !(dt.is_finite() && dt > 0.0) => {
+                return Err(SolverError::invalid("dt", dt, "a finite step > 0 s"));
+            }
+            StepSize::Adaptive { tolerances, .. } => {
+                Tolerances::new(tolerances.rtol, tolerances.atol)?;
+            }
+            StepSize::Fixed(_) => {}
         }
         if !(0.0..=1.0).contains(&self.rho_inf) {
             return Err(SolverError::invalid(
@@ -82,9 +116,9 @@ impl GeneralizedAlpha {
 /// A running [`GeneralizedAlpha`] integration, in the form the problem asked for.
 pub enum GeneralizedAlphaStepper<P> {
     /// On an explicit ODE.
-    FirstOrder(FirstOrderStepper<P>),
+    FirstOrder(Box<FirstOrderStepper<P>>),
     /// On an index-3 DAE in second-order form.
-    Index3(Index3Stepper<P>),
+    Index3(Box<Index3Stepper<P>>),
 }
 
 impl Method for GeneralizedAlpha {
@@ -117,12 +151,12 @@ impl Method for GeneralizedAlpha {
         self.check_form(problem.form())?;
         self.check_options()?;
         Ok(match problem.form() {
-            Form::Mass { index: 3 } => {
-                GeneralizedAlphaStepper::Index3(Index3Stepper::new(problem, self, t0, y0)?)
-            }
-            _ => {
-                GeneralizedAlphaStepper::FirstOrder(FirstOrderStepper::new(problem, self, t0, y0)?)
-            }
+            Form::Mass { index: 3 } => GeneralizedAlphaStepper::Index3(Box::new(
+                Index3Stepper::new(problem, self, t0, y0)?,
+            )),
+            _ => GeneralizedAlphaStepper::FirstOrder(Box::new(FirstOrderStepper::new(
+                problem, self, t0, y0,
+            )?)),
         })
     }
 }

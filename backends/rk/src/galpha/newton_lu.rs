@@ -1,15 +1,14 @@
-//! The factorized Newton matrix of a generalized-alpha step: sparse LU (faer, COLAMD
-//! ordering, partial pivoting) where the matrix is sparse, dense LU otherwise. The
-//! pattern is read from the assembled matrix's nonzeros; its symbolic factorization
-//! is kept and reused by every refactorization whose nonzeros it covers, so a
-//! Jacobian refresh costs one numeric factorization. On the index-3 Newton matrix of
-//! a wing chain (about 100 unknowns, 10 % nonzeros) a sparse solve costs a fraction
-//! of the dense one's 2 N^2 flops, and the solves are most of a step.
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+//! The factorized Newton matrix of a generalized-alpha step: sparse LU
+//! ([`SparseLu`]) where the matrix is sparse, dense LU otherwise. The pattern is read
+//! from the assembled matrix's nonzeros; its symbolic factorization is kept and
+//! reused by every refactorization whose nonzeros it covers, so a Jacobian refresh
+//! costs one numeric factorization, and a change of step alone refills only the
+//! pattern's entries ([`NewtonLu::refill`]). On the index-3 Newton matrix of a wing
+//! chain (about 100 unknowns, 10 % nonzeros) a sparse solve costs a fraction of the
+//! dense one's 2 N^2 flops, and the solves are most of a step.
 use faer::linalg::solvers::{PartialPivLu, Solve};
-use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
-use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, Mat, MatMut, Par};
+use faer::{Mat, MatMut};
+use wingdyn_solver::SparseLu;
 
 /// Below this order, or above this share of nonzeros, the dense LU is the cheaper.
 const SPARSE_FROM_ORDER: usize = 24;
@@ -21,13 +20,18 @@ pub(super) enum NewtonLu {
     Sparse(Box<SparseLu>),
 }
 
-/// A sparse LU with its pattern and symbolic factorization.
-pub(super) struct SparseLu {
-    pattern: SymbolicSparseColMat<usize>,
-    symbolic: SymbolicLu<usize>,
-    numeric: NumericLu<usize, f64>,
-    values: Vec<f64>,
-    mem: MemBuffer,
+/// The nonzeros of `a`, column by column.
+fn nonzeros(a: &Mat<f64>) -> Vec<(usize, usize)> {
+    let n = a.nrows();
+    (0..n)
+        .flat_map(|j| (0..n).map(move |i| (i, j)))
+        .filter(|&(i, j)| a[(i, j)] != 0.0)
+        .collect()
+}
+
+/// Whether every nonzero of `a` lies in the pattern of `lu`.
+fn covers(lu: &SparseLu, a: &Mat<f64>, nonzeros: &[(usize, usize)]) -> bool {
+    lu.dim() == a.nrows() && nonzeros.iter().all(|&(i, j)| lu.position(i, j).is_some())
 }
 
 impl NewtonLu {
@@ -35,107 +39,42 @@ impl NewtonLu {
     /// pattern covers `a`'s nonzeros.
     pub(super) fn factor(a: &Mat<f64>, previous: Option<NewtonLu>) -> NewtonLu {
         let n = a.nrows();
-        let nonzeros = (0..n)
-            .flat_map(|j| (0..n).map(move |i| (i, j)))
-            .filter(|&(i, j)| a[(i, j)] != 0.0)
-            .count();
-        if n < SPARSE_FROM_ORDER || nonzeros as f64 > SPARSE_BELOW_DENSITY * (n * n) as f64 {
+        let nz = nonzeros(a);
+        if n < SPARSE_FROM_ORDER || nz.len() as f64 > SPARSE_BELOW_DENSITY * (n * n) as f64 {
             return NewtonLu::Dense(a.partial_piv_lu());
         }
-        let reused = match previous {
-            Some(NewtonLu::Sparse(s)) if s.covers(a) => Some(s),
-            _ => SparseLu::new(a).map(Box::new),
+        let sparse = match previous {
+            Some(NewtonLu::Sparse(lu)) if covers(&lu, a, &nz) => Some(lu),
+            _ => SparseLu::new(n, &nz, 1).map(Box::new),
         };
-        match reused {
-            Some(mut s) => {
-                if s.refactor(a) {
-                    NewtonLu::Sparse(s)
-                } else {
-                    NewtonLu::Dense(a.partial_piv_lu())
-                }
+        if let Some(lu) = sparse {
+            let mut s = NewtonLu::Sparse(lu);
+            if s.refill(|i, j| a[(i, j)]) {
+                return s;
             }
-            None => NewtonLu::Dense(a.partial_piv_lu()),
         }
+        // No memory for the sparse factorization, or singular under its pivoting:
+        // the dense LU's pivots decide.
+        NewtonLu::Dense(a.partial_piv_lu())
+    }
+
+    /// Refactor a sparse matrix with the values `entry(row, column)` on its pattern
+    /// (entries outside it must be zero); `false` for a dense one, or a singular
+    /// matrix.
+    pub(super) fn refill(&mut self, entry: impl Fn(usize, usize) -> f64) -> bool {
+        let NewtonLu::Sparse(lu) = self else {
+            return false;
+        };
+        let values: Vec<f64> = lu.entries().map(|(i, j)| entry(i, j)).collect();
+        lu.values_mut().copy_from_slice(&values);
+        lu.factor()
     }
 
     /// Solve in place.
     pub(super) fn solve(&mut self, rhs: MatMut<'_, f64>) {
         match self {
             NewtonLu::Dense(lu) => lu.solve_in_place(rhs),
-            NewtonLu::Sparse(s) => s.solve(rhs),
+            NewtonLu::Sparse(lu) => lu.solve(rhs),
         }
-    }
-}
-
-impl SparseLu {
-    /// The pattern of `a`'s nonzeros and its symbolic factorization, or `None` if
-    /// faer cannot allocate them.
-    fn new(a: &Mat<f64>) -> Option<Self> {
-        let n = a.nrows();
-        let idx: Vec<Pair<usize, usize>> = (0..n)
-            .flat_map(|j| (0..n).map(move |i| (i, j)))
-            .filter(|&(i, j)| a[(i, j)] != 0.0)
-            .map(|(i, j)| Pair::new(i, j))
-            .collect();
-        let (pattern, _) = SymbolicSparseColMat::try_new_from_indices(n, n, &idx).ok()?;
-        let symbolic = factorize_symbolic_lu(pattern.as_ref(), Default::default()).ok()?;
-        let par = Par::Seq;
-        let req = StackReq::any_of(&[
-            symbolic.factorize_numeric_lu_scratch::<f64>(par, Default::default()),
-            symbolic.solve_in_place_scratch::<f64>(1, par),
-        ]);
-        let mem = MemBuffer::try_new(req).ok()?;
-        Some(Self {
-            values: vec![0.0; pattern.row_idx().len()],
-            pattern,
-            symbolic,
-            numeric: NumericLu::new(),
-            mem,
-        })
-    }
-
-    /// Whether every nonzero of `a` lies in the pattern.
-    fn covers(&self, a: &Mat<f64>) -> bool {
-        let n = a.nrows();
-        if n != self.pattern.nrows() {
-            return false;
-        }
-        let count: usize = (0..n)
-            .map(|j| {
-                let rows = &self.pattern.row_idx()[self.pattern.col_range(j)];
-                (0..n).filter(|&i| a[(i, j)] != 0.0).count()
-                    - rows.iter().filter(|&&i| a[(i, j)] != 0.0).count()
-            })
-            .sum();
-        count == 0
-    }
-
-    /// Refill the values from `a` and factor numerically; `false` if singular.
-    fn refactor(&mut self, a: &Mat<f64>) -> bool {
-        for j in 0..a.ncols() {
-            let range = self.pattern.col_range(j);
-            for (k, &i) in self.pattern.row_idx()[range.clone()].iter().enumerate() {
-                self.values[range.start + k] = a[(i, j)];
-            }
-        }
-        let matrix = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
-        self.symbolic
-            .factorize_numeric_lu(
-                &mut self.numeric,
-                matrix,
-                Par::Seq,
-                MemStack::new(&mut self.mem),
-                Default::default(),
-            )
-            .is_ok()
-    }
-
-    fn solve(&mut self, rhs: MatMut<'_, f64>) {
-        LuRef::new_unchecked(&self.symbolic, &self.numeric).solve_in_place_with_conj(
-            Conj::No,
-            rhs,
-            Par::Seq,
-            MemStack::new(&mut self.mem),
-        );
     }
 }

@@ -127,6 +127,10 @@ impl Problem for Linear {
     fn form(&self) -> Form {
         self.form
     }
+    /// `y = [p, q, u, v, ...]` in every form.
+    fn second_order_coordinates(&self) -> Option<usize> {
+        Some(2)
+    }
     fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
         self.calls += 1;
         if self.fail_after.is_some_and(|t1| t > t1) {
