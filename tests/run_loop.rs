@@ -178,11 +178,14 @@ fn stop_reasons_are_typed() {
 }
 
 /// A conservative structure integrated too loosely creates energy, and the run says
-/// so once (the energy guard of src/run/energy.rs, 5 % of the energy in play): the
-/// cantilever of cases/cantilever.toml cut to 6 bodies, released from its tip load,
-/// with Dopri5 at rtol 1e-2 grows its energy balance past 5 % by t = 1.2 s (and by
-/// 1e11 times by t = 9.9 s, where the step size underflows); at the bundled rtol 1e-8 no
-/// warning is given.
+/// so (the energy guard of src/run/energy.rs): once, as a warning, when the balance
+/// has grown by 5 % of the energy in play, and by failing, with the records so far
+/// kept, when it has grown by half of it, rather than end as completed with a wrong
+/// answer. The cantilever of cases/cantilever.toml cut to 6 bodies, released from its
+/// tip load, with Dopri5 at rtol 1e-2 passes 5 % by t = 1.2 s and 50 % by t = 1.79 s;
+/// at the bundled rtol 1e-8 it completes without a warning. Index-3 with IDA at rtol
+/// 1e-4 on the same chain (its velocities outside IDA's error test) passes 50 % by
+/// t = 2.39 s, and the error names the formulations that control the velocities.
 #[test]
 fn energy_created_by_the_integration_is_flagged() {
     let text = std::fs::read_to_string(concat!(
@@ -191,18 +194,49 @@ fn energy_created_by_the_integration_is_flagged() {
     ))
     .expect("bundled case")
     .replace("bodies = 24", "bodies = 6");
-    let run = |tolerances: &str| {
-        let text = text.replace("rtol = 1e-8, atol = 1e-10", tolerances);
+    let ended = |solver: &str| {
+        let text = text.replace(
+            "formulation = { kind = \"joint-coordinates\" }\nbackend = { kind = \"dopri5\", rtol = 1e-8, atol = 1e-10 }\nt_end = 2.0",
+            solver,
+        );
         let case = wingdyn::case::Case::from_toml(&text).expect("valid case");
         let plan = wingdyn::case::Plan::from_case(&case).expect("plan");
         let mut records: Vec<wingdyn::run::Record> = Vec::new();
         let ended = wingdyn::run::run(&plan, &mut records);
+        (ended, records.len())
+    };
+    let run = |solver: &str| {
+        let (ended, _) = ended(solver);
         assert!(ended.stop.completed(), "{}", ended.stop);
         ended.summary.warnings
     };
-    let loose = run("rtol = 1e-2, atol = 1e-4");
-    assert_eq!(loose.len(), 1, "{loose:?}");
-    assert!(loose[0].contains("energy balance grew"), "{}", loose[0]);
-    let tight = run("rtol = 1e-8, atol = 1e-10");
+    let fails = |solver: &str, names: &[&str]| {
+        let (ended, records) = ended(solver);
+        let text = ended.stop.to_string();
+        assert!(!ended.stop.completed(), "{solver}: completed");
+        for name in ["created energy", "in play"].iter().chain(names) {
+            assert!(text.contains(name), "{solver}: {text}");
+        }
+        assert_eq!(
+            ended.summary.warnings.len(),
+            1,
+            "{:?}",
+            ended.summary.warnings
+        );
+        assert!(ended.summary.warnings[0].contains("energy balance grew"));
+        assert!(records > 100, "{solver}: {records} records kept");
+    };
+    fails(
+        "formulation = { kind = \"joint-coordinates\" }\nbackend = { kind = \"dopri5\", rtol = 1e-2, atol = 1e-4 }\nt_end = 2.0",
+        &["tighten"],
+    );
+    #[cfg(feature = "ida")]
+    fails(
+        "formulation = { kind = \"index-3\" }\nbackend = { kind = \"ida\", rtol = 1e-4, atol = 1e-6 }\nt_end = 10.0",
+        &["ggl", "generalized-alpha"],
+    );
+    let tight = run(
+        "formulation = { kind = \"joint-coordinates\" }\nbackend = { kind = \"dopri5\", rtol = 1e-8, atol = 1e-10 }\nt_end = 2.0",
+    );
     assert!(tight.is_empty(), "{tight:?}");
 }

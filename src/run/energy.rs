@@ -1,6 +1,8 @@
 //! The quantities of a record integrated over the run: damper dissipation and the
 //! work of the prescribed motions; and the structural part of a record.
-use super::Record;
+use wingdyn_solver::Form;
+
+use super::{Record, RunError};
 use crate::formulation::{Index1, Structural};
 use crate::model::Model;
 
@@ -128,6 +130,13 @@ pub(crate) fn structural_record(
 /// not warn.
 pub const ENERGY_GROWTH_WARNING: f64 = 0.05;
 
+/// The share of the energy in play by which the balance may grow before the run
+/// fails ([`RunError::EnergyCreated`]): an integration that has created
+/// half the energy of the motion gives a wrong answer, which must not end as a
+/// completed run (index-3 with IDA at rtol 1e-4 on a six-body chain doubled its
+/// energy over 10 s, its velocities outside the error test).
+pub const ENERGY_GROWTH_FAILURE: f64 = 0.5;
+
 /// Watches the energy balance of a structure-only run and warns once when it grows
 /// (see [`ENERGY_GROWTH_WARNING`]). Runs with time-dependent loads or held external
 /// forces, whose work the balance does not carry, are not watched.
@@ -137,21 +146,46 @@ pub(crate) struct EnergyGuard {
     start: Option<f64>,
     in_play: f64,
     warned: bool,
+    /// What to do about it, for the equations of `form`.
+    remedy: &'static str,
+    /// `(t, growth, in play)` where the growth passed [`ENERGY_GROWTH_FAILURE`].
+    failed: Option<(f64, f64, f64)>,
 }
 
 impl EnergyGuard {
-    pub(crate) fn new(model: &Model) -> Self {
+    /// The guard of `model` integrated in `form`.
+    pub(crate) fn new(model: &Model, form: Form) -> Self {
         Self {
             watched: model.loads.is_empty() && model.external.iter().all(|v| *v == 0.0),
             start: None,
             in_play: 0.0,
             warned: false,
+            remedy: if form.index() >= 3 {
+                "the index-3 form leaves the velocities out of IDA's error test: use ggl, \
+                 index-1 or generalized-alpha, or tighten solver.backend's rtol"
+            } else {
+                "tighten solver.backend's rtol or use an implicit backend \
+                 (generalized-alpha, ida, diffsol-bdf)"
+            },
+            failed: None,
         }
+    }
+
+    /// The run's failure once the balance has grown past [`ENERGY_GROWTH_FAILURE`].
+    pub(crate) fn failure(&self) -> Option<RunError> {
+        self.failed
+            .map(|(t, growth, in_play)| RunError::EnergyCreated {
+                t,
+                growth: four_digits(growth),
+                in_play: four_digits(in_play),
+                percent: 100.0 * growth / in_play,
+                remedy: self.remedy,
+            })
     }
 
     /// Observe the balance of `record`; the warning the first time it has grown.
     pub(crate) fn observe(&mut self, r: &Record) -> Option<String> {
-        if !self.watched || self.warned {
+        if !self.watched || self.failed.is_some() {
             return None;
         }
         let balance = r.energy.total() + r.dissipated - r.prescribed_work;
@@ -159,16 +193,22 @@ impl EnergyGuard {
         self.in_play = self.in_play.max(r.energy.kinetic);
         let scale = self.in_play + r.dissipated.abs() + r.prescribed_work.abs();
         let growth = balance - e0;
+        if scale > 0.0 && growth > ENERGY_GROWTH_FAILURE * scale {
+            self.failed = Some((r.t, growth, scale));
+        }
+        if self.warned {
+            return None;
+        }
         if scale > 0.0 && growth > ENERGY_GROWTH_WARNING * scale {
             self.warned = true;
             return Some(format!(
                 "the energy balance grew by {} J at t = {} s, {:.0} % of the {} J in play \
-                 (/structure/energy/total): the integration creates energy; tighten \
-                 solver.backend's rtol or use an implicit backend (generalized-alpha, ida, diffsol-bdf)",
+                 (/structure/energy/total): the integration creates energy; {}",
                 four_digits(growth),
                 crate::model::readable(r.t),
                 100.0 * growth / scale,
-                four_digits(scale)
+                four_digits(scale),
+                self.remedy
             ));
         }
         None

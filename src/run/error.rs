@@ -46,6 +46,25 @@ pub enum RunError {
         /// What.
         what: &'static str,
     },
+    /// The integration created more energy than a sound one could (half the energy
+    /// in play, `ENERGY_GROWTH_FAILURE` in src/run/energy.rs): the run stops rather
+    /// than end with a wrong answer.
+    #[error(
+        "the integration created energy: the balance grew by {growth} J by t = {t} s, \
+         {percent:.0} % of the {in_play} J in play (/structure/energy/total); {remedy}"
+    )]
+    EnergyCreated {
+        /// Time of the record where the growth passed the limit.
+        t: f64,
+        /// The growth (J), to four digits.
+        growth: String,
+        /// The energy in play (J), to four digits.
+        in_play: String,
+        /// The growth in percent of the energy in play.
+        percent: f64,
+        /// What to do about it.
+        remedy: &'static str,
+    },
     /// The output sink failed.
     #[error("output failed at t = {t}: {message}")]
     Output {

@@ -239,7 +239,7 @@ pub(crate) struct StructureStep<P: Structural, S: Stepper<P>> {
 impl<P: Structural, S: Stepper<P>> StructureStep<P, S> {
     pub(crate) fn new(stepper: S) -> Self {
         let probe = StructureProbe::new(stepper.problem());
-        let energy = EnergyGuard::new(stepper.problem().model());
+        let energy = EnergyGuard::new(stepper.problem().model(), stepper.problem().form());
         let sample = Sample {
             t: stepper.t(),
             y: stepper.y().to_vec(),
@@ -263,6 +263,9 @@ impl<P: Structural, S: Stepper<P>> Strategy for StructureStep<P, S> {
     }
 
     fn advance(&mut self, t_next: f64, breaks: &[f64], horizon: Horizon) -> Result<(), RunError> {
+        if let Some(created) = self.energy.failure() {
+            return Err(created);
+        }
         let removed =
             advance_sampled(&mut self.stepper, t_next, breaks, horizon, &mut self.sample)?;
         self.probe.projected(removed);
