@@ -29,8 +29,11 @@ use wingdyn_solver::{
     SolverError, Stats, Stepper,
 };
 
-use super::control::{StepControl, Verdict};
-use super::{matrix_serves, GeneralizedAlpha, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL, SLOW_RATE};
+use super::control::StepControl;
+use super::{
+    matrix_serves, take_step, GeneralizedAlpha, StepParts, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL,
+    SLOW_RATE,
+};
 use crate::hermite;
 
 /// The method's coefficients.
@@ -235,33 +238,9 @@ impl<P: Problem> FirstOrderStepper<P> {
 }
 
 impl<P: Problem> FirstOrderStepper<P> {
-    /// Newton's `dv` for a step `h`, with a fresh Jacobian if the kept one fails;
-    /// `None` when that fails too and the controller cut the step.
-    fn solve_step_refreshing(&mut self, h: f64) -> Result<Option<Vec<f64>>, SolverError> {
-        if self.stale {
-            self.refresh_jacobian()?;
-        }
-        if let Some(dv) = self.solve_step(h)? {
-            return Ok(Some(dv));
-        }
-        self.stats.rejected_steps += 1;
-        self.stats.nonlinear_failures += 1;
-        self.refresh_jacobian()?;
-        if let Some(dv) = self.solve_step(h)? {
-            return Ok(Some(dv));
-        }
-        self.control.newton_failed(self.t, h, || {
-            format!(
-                "generalized-alpha: Newton did not converge in {NEWTON_MAX} iterations \
-                 with a fresh Jacobian (step {h:e} s)"
-            )
-        })?;
-        Ok(None)
-    }
-
     /// The error norm of a step `h` with the converged `dv` (0 for a fixed step):
     /// the coordinates' estimate from the change of the rates of their rates.
-    fn error_norm(&mut self, h: f64, dv: &[f64]) -> f64 {
+    fn coordinate_error(&mut self, h: f64, dv: &[f64]) -> f64 {
         if !self.control.is_adaptive() {
             return 0.0;
         }
@@ -276,6 +255,47 @@ impl<P: Problem> FirstOrderStepper<P> {
     }
 }
 
+impl<P: Problem> StepParts for FirstOrderStepper<P> {
+    const WHAT: &'static str = "generalized-alpha";
+    fn time(&self) -> f64 {
+        self.t
+    }
+    fn stats_mut(&mut self) -> &mut Stats {
+        &mut self.stats
+    }
+    fn control_mut(&mut self) -> &mut StepControl {
+        &mut self.control
+    }
+    fn max_steps(&self) -> usize {
+        self.max_steps
+    }
+    fn jacobian_stale(&self) -> bool {
+        self.stale
+    }
+    fn refresh_jacobian(&mut self) -> Result<(), SolverError> {
+        FirstOrderStepper::refresh_jacobian(self)
+    }
+    fn solve_step(&mut self, h: f64) -> Result<Option<Vec<f64>>, SolverError> {
+        FirstOrderStepper::solve_step(self, h)
+    }
+    fn error_norm(&mut self, h: f64, dv: &[f64]) -> f64 {
+        self.coordinate_error(h, dv)
+    }
+    fn accept(&mut self, h: f64, t_new: f64, dv: &[f64]) -> Result<(), SolverError> {
+        let gamma = self.c.gamma;
+        std::mem::swap(&mut self.y_prev, &mut self.y);
+        std::mem::swap(&mut self.v_prev, &mut self.v);
+        for (i, d) in dv.iter().enumerate() {
+            self.y[i] = self.y_prev[i] + h * (self.v_prev[i] + gamma * d);
+            self.v[i] = self.v_prev[i] + d;
+        }
+        check_finite(t_new, &self.y)?;
+        self.t_prev = self.t;
+        self.t = t_new;
+        Ok(())
+    }
+}
+
 impl<P: Problem> Stepper<P> for FirstOrderStepper<P> {
     fn t(&self) -> f64 {
         self.t
@@ -287,41 +307,14 @@ impl<P: Problem> Stepper<P> for FirstOrderStepper<P> {
         &self.v
     }
 
+    /// An adaptive step is not cut for an output: its cubic Hermite interpolant is of
+    /// the steps' order. A fixed step lands on outputs that are multiples of it.
+    fn interpolates_outputs(&self) -> bool {
+        self.control.is_adaptive()
+    }
+
     fn step(&mut self, t_limit: f64) -> Result<f64, SolverError> {
-        let t = self.t;
-        check_stop(t, t_limit)?;
-        loop {
-            if self.stats.steps >= self.max_steps {
-                return Err(SolverError::TooManySteps {
-                    t,
-                    max_steps: self.max_steps,
-                });
-            }
-            let Some((h, last)) = self.control.next(t, t_limit) else {
-                return Ok(t);
-            };
-            let Some(dv) = self.solve_step_refreshing(h)? else {
-                continue;
-            };
-            let err = self.error_norm(h, &dv);
-            if let Verdict::Reject = self.control.judge(t, h, err)? {
-                self.stats.rejected_steps += 1;
-                continue;
-            }
-            let gamma = self.c.gamma;
-            std::mem::swap(&mut self.y_prev, &mut self.y);
-            std::mem::swap(&mut self.v_prev, &mut self.v);
-            for (i, d) in dv.iter().enumerate() {
-                self.y[i] = self.y_prev[i] + h * (self.v_prev[i] + gamma * d);
-                self.v[i] = self.v_prev[i] + d;
-            }
-            let t_new = if last { t_limit } else { t + h };
-            check_finite(t_new, &self.y)?;
-            self.t_prev = t;
-            self.t = t_new;
-            self.stats.steps += 1;
-            return Ok(t_new);
-        }
+        take_step(self, t_limit)
     }
 
     fn advance_to(&mut self, t_stop: f64) -> Result<(), SolverError> {

@@ -39,9 +39,12 @@ use wingdyn_solver::{
     Problem, SolverError, Stats, Stepper,
 };
 
-use super::control::{StepControl, Verdict};
+use super::control::StepControl;
 use super::newton_lu::NewtonLu;
-use super::{matrix_serves, GeneralizedAlpha, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL, SLOW_RATE};
+use super::{
+    matrix_serves, take_step, GeneralizedAlpha, StepParts, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL,
+    SLOW_RATE,
+};
 use crate::hermite;
 
 /// The largest `rho_inf` on an index-3 DAE. The errors of the accelerations and
@@ -538,33 +541,9 @@ impl<P: Problem> Index3Stepper<P> {
             .collect()
     }
 
-    /// Newton's solution of a step `h` from `t`, with a fresh Jacobian if the kept
-    /// one fails; `None` when that fails too and the controller cut the step.
-    fn solve_step_refreshing(&mut self, t: f64, h: f64) -> Result<Option<Vec<f64>>, SolverError> {
-        if self.stale {
-            self.refresh_jacobian()?;
-        }
-        if let Some(x) = self.solve_step(h)? {
-            return Ok(Some(x));
-        }
-        self.stats.rejected_steps += 1;
-        self.stats.nonlinear_failures += 1;
-        self.refresh_jacobian()?;
-        if let Some(x) = self.solve_step(h)? {
-            return Ok(Some(x));
-        }
-        self.control.newton_failed(t, h, || {
-            format!(
-                "generalized-alpha (index 3): Newton did not converge in {NEWTON_MAX} \
-                 iterations with a fresh Jacobian (step {h:e} s)"
-            )
-        })?;
-        Ok(None)
-    }
-
     /// The error norm of the converged `(vd, lambda)` of a step `h` (0 for a fixed
     /// step).
-    fn error_norm(&mut self, h: f64, x: &[f64]) -> f64 {
+    fn coordinate_error(&mut self, h: f64, x: &[f64]) -> f64 {
         if !self.control.is_adaptive() {
             return 0.0;
         }
@@ -577,7 +556,7 @@ impl<P: Problem> Index3Stepper<P> {
     }
 
     /// Take the converged `(vd, lambda)` of a step of size `h` ending at `t_new`.
-    fn accept(&mut self, h: f64, t_new: f64, x: &[f64]) -> Result<(), SolverError> {
+    fn take(&mut self, h: f64, t_new: f64, x: &[f64]) -> Result<(), SolverError> {
         let Blocks { n, .. } = self.blocks;
         let mut acc = vec![0.0; n];
         self.next_acc(&x[..n], &mut acc);
@@ -597,6 +576,37 @@ impl<P: Problem> Index3Stepper<P> {
     }
 }
 
+impl<P: Problem> StepParts for Index3Stepper<P> {
+    const WHAT: &'static str = "generalized-alpha (index 3)";
+    fn time(&self) -> f64 {
+        self.now.t
+    }
+    fn stats_mut(&mut self) -> &mut Stats {
+        &mut self.stats
+    }
+    fn control_mut(&mut self) -> &mut StepControl {
+        &mut self.control
+    }
+    fn max_steps(&self) -> usize {
+        self.max_steps
+    }
+    fn jacobian_stale(&self) -> bool {
+        self.stale
+    }
+    fn refresh_jacobian(&mut self) -> Result<(), SolverError> {
+        Index3Stepper::refresh_jacobian(self)
+    }
+    fn solve_step(&mut self, h: f64) -> Result<Option<Vec<f64>>, SolverError> {
+        Index3Stepper::solve_step(self, h)
+    }
+    fn error_norm(&mut self, h: f64, x: &[f64]) -> f64 {
+        self.coordinate_error(h, x)
+    }
+    fn accept(&mut self, h: f64, t_new: f64, x: &[f64]) -> Result<(), SolverError> {
+        self.take(h, t_new, x)
+    }
+}
+
 impl<P: Problem> Stepper<P> for Index3Stepper<P> {
     fn t(&self) -> f64 {
         self.now.t
@@ -608,32 +618,14 @@ impl<P: Problem> Stepper<P> for Index3Stepper<P> {
         &self.now.yp
     }
 
+    /// An adaptive step is not cut for an output: its cubic Hermite interpolant is of
+    /// the steps' order. A fixed step lands on outputs that are multiples of it.
+    fn interpolates_outputs(&self) -> bool {
+        self.control.is_adaptive()
+    }
+
     fn step(&mut self, t_limit: f64) -> Result<f64, SolverError> {
-        let t = self.now.t;
-        check_stop(t, t_limit)?;
-        loop {
-            if self.stats.steps >= self.max_steps {
-                return Err(SolverError::TooManySteps {
-                    t,
-                    max_steps: self.max_steps,
-                });
-            }
-            let Some((h, last)) = self.control.next(t, t_limit) else {
-                return Ok(t);
-            };
-            let Some(x) = self.solve_step_refreshing(t, h)? else {
-                continue;
-            };
-            let err = self.error_norm(h, &x);
-            if let Verdict::Reject = self.control.judge(t, h, err)? {
-                self.stats.rejected_steps += 1;
-                continue;
-            }
-            let t_new = if last { t_limit } else { t + h };
-            self.accept(h, t_new, &x)?;
-            self.stats.steps += 1;
-            return Ok(t_new);
-        }
+        take_step(self, t_limit)
     }
 
     fn advance_to(&mut self, t_stop: f64) -> Result<(), SolverError> {

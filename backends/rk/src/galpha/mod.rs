@@ -15,7 +15,7 @@ mod first_order;
 mod index3;
 mod newton_lu;
 
-use wingdyn_solver::{Form, Method, Problem, SolverError, Stats, Stepper, Tolerances};
+use wingdyn_solver::{check_stop, Form, Method, Problem, SolverError, Stats, Stepper, Tolerances};
 
 pub use control::StepSize;
 pub use first_order::FirstOrderStepper;
@@ -39,6 +39,89 @@ const SLOW_RATE: f64 = 0.2;
 /// convergence, not its answer; refactoring for each of them cost 80 % of a
 /// natural-coordinate run on the paper wing.
 const STEP_SLACK: f64 = 0.05;
+
+/// What a step of either form is made of, for the step loop they share
+/// ([`take_step`]).
+trait StepParts {
+    /// The method and form, for messages.
+    const WHAT: &'static str;
+    /// The time reached.
+    fn time(&self) -> f64;
+    fn stats_mut(&mut self) -> &mut Stats;
+    fn control_mut(&mut self) -> &mut control::StepControl;
+    fn max_steps(&self) -> usize;
+    /// Whether the Jacobian must be evaluated again before the next step.
+    fn jacobian_stale(&self) -> bool;
+    fn refresh_jacobian(&mut self) -> Result<(), SolverError>;
+    /// Newton's solution of a step `h` with the current Jacobian; `None` when it
+    /// does not converge.
+    fn solve_step(&mut self, h: f64) -> Result<Option<Vec<f64>>, SolverError>;
+    /// The error norm of a step `h` with Newton's solution `x` (0 for a fixed step).
+    fn error_norm(&mut self, h: f64, x: &[f64]) -> f64;
+    /// Take the step `h` to `t_new` with Newton's solution `x`.
+    fn accept(&mut self, h: f64, t_new: f64, x: &[f64]) -> Result<(), SolverError>;
+}
+
+/// One step towards `t_limit` (never past it), retried shorter while Newton fails
+/// with a fresh Jacobian or the error test fails; the time reached.
+fn take_step<S: StepParts>(s: &mut S, t_limit: f64) -> Result<f64, SolverError> {
+    let t = s.time();
+    check_stop(t, t_limit)?;
+    loop {
+        if s.stats_mut().steps >= s.max_steps() {
+            return Err(SolverError::TooManySteps {
+                t,
+                max_steps: s.max_steps(),
+            });
+        }
+        let Some((h, last)) = s.control_mut().next(t, t_limit) else {
+            return Ok(t);
+        };
+        let Some(x) = solve_refreshing(s, t, h)? else {
+            continue;
+        };
+        let err = s.error_norm(h, &x);
+        if let control::Verdict::Reject = s.control_mut().judge(t, h, err)? {
+            s.stats_mut().rejected_steps += 1;
+            continue;
+        }
+        let t_new = if last { t_limit } else { t + h };
+        s.accept(h, t_new, &x)?;
+        s.stats_mut().steps += 1;
+        return Ok(t_new);
+    }
+}
+
+/// Newton's solution of a step `h` from `t`, with a fresh Jacobian if the kept one
+/// fails; `None` when that fails too and the controller cut the step (a fixed step
+/// fails with [`SolverError::NonlinearConvergence`]).
+fn solve_refreshing<S: StepParts>(
+    s: &mut S,
+    t: f64,
+    h: f64,
+) -> Result<Option<Vec<f64>>, SolverError> {
+    if s.jacobian_stale() {
+        s.refresh_jacobian()?;
+    }
+    if let Some(x) = s.solve_step(h)? {
+        return Ok(Some(x));
+    }
+    let stats = s.stats_mut();
+    stats.rejected_steps += 1;
+    stats.nonlinear_failures += 1;
+    s.refresh_jacobian()?;
+    if let Some(x) = s.solve_step(h)? {
+        return Ok(Some(x));
+    }
+    s.control_mut().newton_failed(t, h, || {
+        format!(
+            "{}: Newton did not converge in {NEWTON_MAX} iterations with a fresh \
+             Jacobian (step {h:e} s)",
+            S::WHAT
+        )
+    })?;
+    Ok(None)
+}
 
 /// Whether the Newton matrix of step `built` serves the step `h`.
 fn matrix_serves(built: f64, h: f64) -> bool {
@@ -186,6 +269,9 @@ impl<P: Problem> Stepper<P> for GeneralizedAlphaStepper<P> {
     }
     fn step(&mut self, t_limit: f64) -> Result<f64, SolverError> {
         delegate!(self, s => s.step(t_limit))
+    }
+    fn interpolates_outputs(&self) -> bool {
+        delegate!(self, s => s.interpolates_outputs())
     }
     fn interpolate(&self, t: f64, y: &mut [f64]) -> Result<(), SolverError> {
         delegate!(self, s => s.interpolate(t, y))
