@@ -17,8 +17,8 @@
 //!
 //! A step whose estimate, in the weighted RMS norm of `rtol` and `atol` on `q`, is
 //! above 1 is taken again with a smaller step. An accepted step changes the next one
-//! when the estimate asks for 0.95 x or less or allows 1.2 x or more: a step size
-//! kept over steps keeps the factorized Newton matrix, which depends on `h`.
+//! when the estimate asks for 0.95 x or less or allows 1.5 x or more (at most 2 x): a
+//! step size kept over steps keeps the factorized Newton matrix, which depends on `h`.
 use wingdyn_solver::{weighted_rms_norm, SolverError, Tolerances};
 
 use crate::next_fixed_step;
@@ -81,8 +81,8 @@ pub(super) struct StepControl {
 }
 
 impl StepControl {
-    /// Control for `size`, with the method's error constant; the first adaptive step
-    /// is `first_guess` when the method does not give one.
+    /// Control for `size`, with the method's error constant; a first adaptive step
+    /// not given is chosen by [`StepControl::guess_first`].
     pub(super) fn new(size: StepSize, constant: f64) -> Self {
         match size {
             StepSize::Fixed(dt) => Self {
@@ -126,7 +126,7 @@ impl StepControl {
     /// accelerations `a` at the start, where the method was not given one: a small
     /// fraction of the time scales `|q| / |v|` and `sqrt(|q| / |a|)` in the error
     /// test's weights; 1 microsecond for a system at rest with no forces (the
-    /// controller grows it by 5 x per step).
+    /// controller doubles it per step).
     pub(super) fn guess_first(&mut self, q: &[f64], v: &[f64], a: &[f64]) {
         let Some(tol) = self.tolerances else { return };
         if self.h.is_finite() {
