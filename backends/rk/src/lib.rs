@@ -7,8 +7,9 @@
 //!   fourth-order continuous extension for dense output (Hairer, Norsett & Wanner,
 //!   Solving Ordinary Differential Equations I, sections II.4-II.6);
 //! * [`GeneralizedAlpha`]: the implicit generalized-alpha method with a fixed step
-//!   and controlled high-frequency damping (for stiff structures on the aero step),
-//!   on explicit ODEs and on the index-3 DAE of natural coordinates.
+//!   (for stiff structures on the aero step) or one chosen from the local error of
+//!   the coordinates, and controlled high-frequency damping, on explicit ODEs and on
+//!   the index-3 DAE of natural coordinates.
 //!
 //! The Runge-Kutta methods accept only explicit ODEs
 //! ([`wingdyn_solver::Form::Explicit`]); a DAE is refused with an error that names

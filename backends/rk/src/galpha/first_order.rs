@@ -2,8 +2,8 @@
 //! Whiting & Hulbert, "A generalized-alpha method for integrating the filtered
 //! Navier-Stokes equations with a stabilized finite element method", Comput.
 //! Methods Appl. Mech. Engrg. 190, 2000): implicit, second order, unconditionally
-//! stable on linear problems, with a fixed step and a controllable damping of the
-//! frequencies the step cannot resolve. For a structure whose highest modes are far
+//! stable on linear problems, with a fixed or adaptive step ([`super::control`]) and a
+//! controllable damping of the frequencies the step cannot resolve. For a structure whose highest modes are far
 //! above the frequencies of interest (a wing chain's torsion modes at kilohertz), it
 //! takes the step the physics asks for, where an explicit method takes the step the
 //! highest mode asks for.
@@ -237,24 +237,6 @@ impl<P: Problem> FirstOrderStepper<P> {
     }
 }
 
-impl<P: Problem> FirstOrderStepper<P> {
-    /// The error norm of a step `h` with the converged `dv` (0 for a fixed step):
-    /// the coordinates' estimate from the change of the rates of their rates.
-    fn coordinate_error(&mut self, h: f64, dv: &[f64]) -> f64 {
-        if !self.control.is_adaptive() {
-            return 0.0;
-        }
-        let nq = self.coordinates;
-        let gamma = self.c.gamma;
-        let q1: Vec<f64> = (0..nq)
-            .map(|i| self.y[i] + h * (self.v[i] + gamma * dv[i]))
-            .collect();
-        let a0 = &self.v[nq..2 * nq];
-        let a1: Vec<f64> = a0.iter().zip(&dv[nq..2 * nq]).map(|(a, d)| a + d).collect();
-        self.control.error(h, &self.y[..nq], &q1, a0, &a1)
-    }
-}
-
 impl<P: Problem> StepParts for FirstOrderStepper<P> {
     const WHAT: &'static str = "generalized-alpha";
     fn time(&self) -> f64 {
@@ -278,8 +260,19 @@ impl<P: Problem> StepParts for FirstOrderStepper<P> {
     fn solve_step(&mut self, h: f64) -> Result<Option<Vec<f64>>, SolverError> {
         FirstOrderStepper::solve_step(self, h)
     }
+    /// The coordinates' estimate from the change of the rates of their rates.
     fn error_norm(&mut self, h: f64, dv: &[f64]) -> f64 {
-        self.coordinate_error(h, dv)
+        if !self.control.is_adaptive() {
+            return 0.0;
+        }
+        let nq = self.coordinates;
+        let gamma = self.c.gamma;
+        let q1: Vec<f64> = (0..nq)
+            .map(|i| self.y[i] + h * (self.v[i] + gamma * dv[i]))
+            .collect();
+        let a0 = &self.v[nq..2 * nq];
+        let a1: Vec<f64> = a0.iter().zip(&dv[nq..2 * nq]).map(|(a, d)| a + d).collect();
+        self.control.error(h, &self.y[..nq], &q1, a0, &a1)
     }
     fn accept(&mut self, h: f64, t_new: f64, dv: &[f64]) -> Result<(), SolverError> {
         let gamma = self.c.gamma;

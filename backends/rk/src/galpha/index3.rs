@@ -540,40 +540,6 @@ impl<P: Problem> Index3Stepper<P> {
             .map(|(&cur, &old)| at(cur, old))
             .collect()
     }
-
-    /// The error norm of the converged `(vd, lambda)` of a step `h` (0 for a fixed
-    /// step).
-    fn coordinate_error(&mut self, h: f64, x: &[f64]) -> f64 {
-        if !self.control.is_adaptive() {
-            return 0.0;
-        }
-        let n = self.blocks.n;
-        let mut acc = vec![0.0; n];
-        self.next_acc(&x[..n], &mut acc);
-        self.end_state(h, &acc);
-        self.control
-            .error(h, &self.now.y[..n], &self.stage[..n], &self.acc_start, &acc)
-    }
-
-    /// Take the converged `(vd, lambda)` of a step of size `h` ending at `t_new`.
-    fn take(&mut self, h: f64, t_new: f64, x: &[f64]) -> Result<(), SolverError> {
-        let Blocks { n, .. } = self.blocks;
-        let mut acc = vec![0.0; n];
-        self.next_acc(&x[..n], &mut acc);
-        self.end_state(h, &acc);
-        std::mem::swap(&mut self.prev, &mut self.now);
-        let (prev, now) = (&self.prev, &mut self.now);
-        now.t = t_new;
-        now.y[..2 * n].copy_from_slice(&self.stage[..2 * n]);
-        now.y[2 * n..].copy_from_slice(&x[n..]);
-        now.yp[..n].copy_from_slice(&self.stage[n..2 * n]);
-        now.yp[n..2 * n].copy_from_slice(&x[..n]);
-        for (k, lam) in x[n..].iter().enumerate() {
-            now.yp[2 * n + k] = (lam - prev.y[2 * n + k]) / h;
-        }
-        now.acc.copy_from_slice(&acc);
-        check_finite(t_new, &now.y)
-    }
 }
 
 impl<P: Problem> StepParts for Index3Stepper<P> {
@@ -599,11 +565,36 @@ impl<P: Problem> StepParts for Index3Stepper<P> {
     fn solve_step(&mut self, h: f64) -> Result<Option<Vec<f64>>, SolverError> {
         Index3Stepper::solve_step(self, h)
     }
+    /// The estimate from the method's accelerations at the step's ends.
     fn error_norm(&mut self, h: f64, x: &[f64]) -> f64 {
-        self.coordinate_error(h, x)
+        if !self.control.is_adaptive() {
+            return 0.0;
+        }
+        let n = self.blocks.n;
+        let mut acc = vec![0.0; n];
+        self.next_acc(&x[..n], &mut acc);
+        self.end_state(h, &acc);
+        self.control
+            .error(h, &self.now.y[..n], &self.stage[..n], &self.acc_start, &acc)
     }
+    /// Take the converged `(vd, lambda)`.
     fn accept(&mut self, h: f64, t_new: f64, x: &[f64]) -> Result<(), SolverError> {
-        self.take(h, t_new, x)
+        let Blocks { n, .. } = self.blocks;
+        let mut acc = vec![0.0; n];
+        self.next_acc(&x[..n], &mut acc);
+        self.end_state(h, &acc);
+        std::mem::swap(&mut self.prev, &mut self.now);
+        let (prev, now) = (&self.prev, &mut self.now);
+        now.t = t_new;
+        now.y[..2 * n].copy_from_slice(&self.stage[..2 * n]);
+        now.y[2 * n..].copy_from_slice(&x[n..]);
+        now.yp[..n].copy_from_slice(&self.stage[n..2 * n]);
+        now.yp[n..2 * n].copy_from_slice(&x[..n]);
+        for (k, lam) in x[n..].iter().enumerate() {
+            now.yp[2 * n + k] = (lam - prev.y[2 * n + k]) / h;
+        }
+        now.acc.copy_from_slice(&acc);
+        check_finite(t_new, &now.y)
     }
 }
 
