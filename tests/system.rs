@@ -575,10 +575,13 @@ fn double_pendulum_energy_and_formulations_agree() {
             b.name()
         );
         assert!(err < bound, "{} / {}: {err:e}", f.name(), b.name());
-        let phi_bound = if f == FormulationKind::Index3 {
-            1e-6
-        } else {
-            1e-8
+        // Index-1 leaves the drift alone below its projection threshold,
+        // 10 (atol + rtol max(1, max |q_ref|)) = 2e-8 here (measured with IDA
+        // 1.3e-8); index-3 with IDA does not control its velocities.
+        let phi_bound = match f {
+            FormulationKind::Index3 => 1e-6,
+            FormulationKind::Index1 { .. } => 3e-8,
+            _ => 1e-8,
         };
         assert!(
             phi < phi_bound,

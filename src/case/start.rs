@@ -216,7 +216,13 @@ fn drive_start(model: &Model, q: &mut [f64], qd: &mut [f64]) -> Result<(), Model
     let mut y: Vec<f64> = q.iter().chain(qd.iter()).copied().collect();
     let mut phi_q = faer::Mat::zeros(model.nc(), n);
     let (mut phi, mut phit) = (vec![0.0; model.nc()], vec![0.0; model.nc()]);
-    crate::formulation::project_onto(model, 0.0, &mut y, 0.0, (&mut phi_q, &mut phi, &mut phit));
+    crate::formulation::project_onto(
+        model,
+        0.0,
+        &mut y,
+        crate::formulation::ProjectionThresholds::always(),
+        (&mut phi_q, &mut phi, &mut phit),
+    );
     model.phi(&y[..n], 0.0, &mut phi);
     let worst = phi.iter().fold(0.0f64, |a, b| a.max(b.abs()));
     if !phi.iter().all(|v| v.abs() < DRIVE_START_TOL) {

@@ -24,9 +24,9 @@ pub struct Index1 {
     pub beta: f64,
     /// Project after every output step.
     pub projection: bool,
-    /// The violation above which the projection acts
+    /// The violations above which the projection acts
     /// ([`Index1::with_projection_tolerances`]).
-    projection_threshold: f64,
+    projection_threshold: Thresholds,
     solver: Solver,
     /// `Phi_q` for the projection (dense normal equations, once per output step).
     phi_q: Mat<f64>,
@@ -159,7 +159,7 @@ impl Index1 {
             phit: vec![0.0; m],
             rate: vec![0.0; m],
             jac_rhs: Mat::zeros(0, 0),
-            projection_threshold: PROJECTION_FLOOR,
+            projection_threshold: Thresholds::floor(),
             model,
             alpha,
             beta,
@@ -167,10 +167,11 @@ impl Index1 {
         }
     }
 
-    /// The projection's threshold for a backend of tolerances `(rtol, atol)` (`None`
-    /// for a fixed-step one): a multiple of the position error the tolerance accepts.
+    /// The projection's thresholds for a backend of tolerances `(rtol, atol)` (`None`
+    /// for a fixed-step one): a multiple of the position and rate errors the
+    /// tolerance accepts.
     pub fn with_projection_tolerances(mut self, tolerances: Option<(f64, f64)>) -> Self {
-        self.projection_threshold = projection_threshold(&self.model, tolerances);
+        self.projection_threshold = Thresholds::new(&self.model, tolerances);
         self
     }
 
@@ -397,29 +398,78 @@ impl Structural for Index1 {
 /// fixed-step backend): projecting away round-off would only disturb the integrator.
 const PROJECTION_FLOOR: f64 = 1e-10;
 
-/// With an adaptive backend, a violation within this many times the position error
-/// the tolerance accepts on the structure's size (`atol + rtol max |q|`) is left
-/// alone: the integrator's own error is of that order, and projecting it away at each
-/// output costs a restart of the step history for nothing the tolerance promises.
+/// With an adaptive backend, a violation within this many times the error the
+/// tolerance accepts (`atol + rtol x` the size of the positions, or of the
+/// velocities) is left alone: the integrator's own error is of that order, and
+/// projecting it away at each output costs a restart of the step history for nothing
+/// the tolerance promises.
 const PROJECTION_TOLERANCE_FACTOR: f64 = 10.0;
 
-/// The violation above which [`project`] acts, for tolerances `(rtol, atol)` (`None`:
-/// a fixed-step backend) on `model`.
-fn projection_threshold(model: &Model, tolerances: Option<(f64, f64)>) -> f64 {
-    let size = model.q_ref.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-    tolerances.map_or(PROJECTION_FLOOR, |(rtol, atol)| {
-        (PROJECTION_TOLERANCE_FACTOR * (atol + rtol * size)).max(PROJECTION_FLOOR)
-    })
+/// The violations above which [`project`] acts: of `Phi` against the structure's size
+/// (at least 1, the unit vectors), of `Phi_q q' + Phi_t` against the speeds of the
+/// state at hand. A rate threshold from the positions' size would be too tight on a
+/// fast mechanism (Andrews' squeezer, 7 m/s: a projection at nearly every output, each
+/// a restart of IDA's order and step) and too loose on a slow one.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Thresholds {
+    /// `(rtol, atol)` of an adaptive backend; `None` for a fixed step.
+    tolerances: Option<(f64, f64)>,
+    /// `max(1, max |q_ref|)`.
+    size: f64,
+    /// The violation below which the state is always left alone.
+    floor: f64,
+}
+
+impl Thresholds {
+    /// The round-off floor alone (a fixed-step backend).
+    pub(crate) fn floor() -> Self {
+        Self {
+            tolerances: None,
+            size: 1.0,
+            floor: PROJECTION_FLOOR,
+        }
+    }
+
+    /// No threshold: project whatever the violation (a start that must be exact).
+    pub(crate) fn always() -> Self {
+        Self {
+            floor: 0.0,
+            ..Self::floor()
+        }
+    }
+
+    fn new(model: &Model, tolerances: Option<(f64, f64)>) -> Self {
+        let size = model.q_ref.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        Self {
+            tolerances,
+            size,
+            floor: PROJECTION_FLOOR,
+        }
+    }
+
+    fn accepted(&self, size: f64) -> f64 {
+        self.tolerances.map_or(self.floor, |(rtol, atol)| {
+            (PROJECTION_TOLERANCE_FACTOR * (atol + rtol * size)).max(self.floor)
+        })
+    }
+
+    fn position(&self) -> f64 {
+        self.accepted(self.size)
+    }
+
+    fn rate(&self, qd: &[f64]) -> f64 {
+        self.accepted(qd.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+    }
 }
 
 /// Minimum-norm projection of `y = [q, q', ...]` onto `Phi = 0` (Gauss-Newton, up to
-/// five iterations) and `Phi_q q' + Phi_t = 0`, when either violation exceeds
-/// `threshold`; returns the largest violation before, `None` if it did not act.
+/// five iterations) and `Phi_q q' + Phi_t = 0`, when either violation exceeds its
+/// threshold; returns the largest violation before, `None` if it did not act.
 pub(crate) fn project(
     model: &Model,
     t: f64,
     y: &mut [f64],
-    threshold: f64,
+    threshold: Thresholds,
     (phi_q, phi, phit): (&mut Mat<f64>, &mut [f64], &mut [f64]),
 ) -> Option<f64> {
     let n = model.nq();
@@ -429,16 +479,15 @@ pub(crate) fn project(
         model.phi_t(t, phit);
         let mut rate = vec![0.0; phit.len()];
         matvec(phi_q, &y[n..2 * n], &mut rate);
-        let worst = phi
+        let position = phi.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+        let rate = rate
             .iter()
-            .zip(&rate)
             .zip(phit.iter())
-            .map(|((p, r), pt)| p.abs().max((r + pt).abs()))
-            .fold(0.0f64, f64::max);
-        if worst < threshold {
+            .fold(0.0f64, |m, (r, pt)| m.max((r + pt).abs()));
+        if position < threshold.position() && rate < threshold.rate(&y[n..2 * n]) {
             return None;
         }
-        worst
+        position.max(rate)
     };
     let solve_normal = |phi_q: &Mat<f64>, r: &[f64]| -> Option<Vec<f64>> {
         let a = phi_q * phi_q.transpose();
@@ -575,7 +624,7 @@ mod tests {
                         &model,
                         t,
                         &mut y,
-                        PROJECTION_FLOOR,
+                        Thresholds::floor(),
                         (&mut pq, &mut p, &mut pt),
                     );
                 }

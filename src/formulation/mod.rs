@@ -16,8 +16,8 @@ pub mod modes;
 pub mod statics;
 
 pub use dae::{Ggl, Index3};
-pub(crate) use index1::project as project_onto;
 pub use index1::Index1;
+pub(crate) use index1::{project as project_onto, Thresholds as ProjectionThresholds};
 pub use joint::JointCoordinates;
 
 use faer::Mat;

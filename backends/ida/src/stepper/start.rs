@@ -154,6 +154,11 @@ impl<P: Problem> IdaStepper<P> {
         self.first_step_pending = self.index >= 2;
         if self.index <= 1 {
             self.calc_ic()?;
+            // IDA keeps its initial-step option across re-initialisations: set it
+            // for this start (0: IDA's own estimate).
+            let h0 = self.h_resume.take().or(self.opts.h0).unwrap_or(0.0);
+            // SAFETY: valid memory.
+            self.check(unsafe { sun::IDASetInitStep(m, h0) })?;
         }
         Ok(())
     }
@@ -175,7 +180,7 @@ impl<P: Problem> IdaStepper<P> {
     /// would stop at t = 0 with h at its minimum (issue #4).
     pub(super) fn first_step(&mut self, t_stop: f64) -> Result<(), SolverError> {
         let tdist = (t_stop - self.t).abs();
-        let h = match self.opts.h0 {
+        let h = match self.h_resume.take().or(self.opts.h0) {
             Some(h) => h,
             None => {
                 let y = self.y.as_slice();
