@@ -1,6 +1,6 @@
-//! Output times are samples, not stops, for the implicit adaptive backends on ODE and
-//! index-1 forms (docs/structure.md, "Outputs"): the step sequence does not depend on
-//! how often a run writes.
+//! Output times are samples, not stops, for the implicit adaptive backends on every
+//! form (docs/structure.md, "Outputs"): the step sequence does not depend on how
+//! often a run writes.
 #![cfg(feature = "ida")]
 
 use wingdyn::case::{BackendConfig, Case, Plan};
@@ -81,4 +81,37 @@ fn ida_steps_do_not_depend_on_the_output_interval() {
         );
         assert_eq!(shared_difference(&coarse, &fine), 0.0, "{name}");
     }
+}
+
+/// The same for the GGL (index-2) form, whose interpolated samples are moved back
+/// onto `Phi = 0` and `Phi_q v + Phi_t = 0` (the least-norm correction of index-1's
+/// projection; the integrator goes on from its own steps): the same steps and
+/// Jacobians with 101 and 1001 outputs, the shared outputs equal to the last bit,
+/// and every interpolated record (all but the first and the last, where the
+/// integrator is) on the constraints to round-off (measured 1.3e-14 and 4.2e-16),
+/// with the violation it removed in `constraint_projected` (up to 1.1e-7). Uncorrected, GGL's interpolated positions were off by the
+/// interpolation error (9e-8 on a pendulum at rtol 1e-7), so it stopped at every
+/// output.
+#[test]
+fn ggl_samples_are_interpolated_and_put_on_the_constraints() {
+    let (coarse, sc) = run(&paper_wing(FormulationKind::Ggl, 0.01));
+    let (fine, sf) = run(&paper_wing(FormulationKind::Ggl, 0.001));
+    assert_eq!((coarse.len(), fine.len()), (101, 1001));
+    assert_eq!(sc.steps, sf.steps, "steps");
+    assert_eq!(sc.jacobian_evals, sf.jacobian_evals, "Jacobians");
+    assert_eq!(shared_difference(&coarse, &fine), 0.0);
+    let inner = &fine[1..fine.len() - 1];
+    let phi = inner.iter().map(|r| r.phi_norm).fold(0.0, f64::max);
+    let phid = inner.iter().map(|r| r.phid_norm).fold(0.0, f64::max);
+    let removed = inner.iter().map(|r| r.projected).fold(0.0, f64::max);
+    println!(
+        "ggl: {} steps, {} Jacobians, max |Phi| {phi:.1e}, max |Phi'| {phid:.1e}, \
+         largest correction {removed:.1e}",
+        sf.steps, sf.jacobian_evals
+    );
+    assert!(phi < 1e-12 && phid < 1e-10, "{phi:e}, {phid:e}");
+    assert!(
+        removed > phi,
+        "the samples needed no correction: {removed:e}"
+    );
 }

@@ -175,8 +175,8 @@ fn index3_generalized_alpha_reaches_six_digits() {
     assert!(scd > 6.0, "{scd}");
 }
 
-/// IDA on the GGL (index-2) form at rtol = atol = 1e-10 (measured 7.45 digits; the
-/// bound leaves a factor 2.8), and on index-1 with projection at 1e-8 (measured 5.91
+/// IDA on the GGL (index-2) form at rtol = atol = 1e-10 (measured 7.54 digits; the
+/// bound leaves a factor 3.5), and on index-1 with projection at 1e-8 (measured 5.91
 /// digits, bound a factor 2.6).
 #[cfg(feature = "ida")]
 #[test]

@@ -3,7 +3,7 @@
 use faer::Mat;
 use wingdyn_solver::{Form, Problem, ProblemError};
 
-use super::{add_matvec_t, matvec, Index1, Structural};
+use super::{add_matvec_t, matvec, project_onto, Index1, ProjectionThresholds, Structural};
 use crate::model::{Model, ModelError};
 
 fn block_mass(model: &Model, extra: usize) -> Mat<f64> {
@@ -19,6 +19,23 @@ fn block_mass(model: &Model, extra: usize) -> Mat<f64> {
         }
     }
     m
+}
+
+/// Move the positions and velocities of a sampled DAE state `y = [q, v, ...]` onto
+/// `Phi = 0` and `Phi_q v + Phi_t = 0` (least-norm, whatever the violation); the
+/// multipliers stay as sampled; returns the largest violation it removed. `phi_q` is
+/// scratch of `nc x nq`.
+fn correct_sample(model: &Model, t: f64, y: &mut [f64], phi_q: &mut Mat<f64>) -> f64 {
+    let m = model.nc();
+    let (mut phi, mut phit) = (vec![0.0; m], vec![0.0; m]);
+    project_onto(
+        model,
+        t,
+        y,
+        ProjectionThresholds::always(),
+        (phi_q, &mut phi, &mut phit),
+    )
+    .unwrap_or(0.0)
 }
 
 /// Consistent multipliers `lambda` at `(q, q', t)` from the index-1 system.
@@ -232,5 +249,11 @@ impl Structural for Ggl {
             .chain(&vec![0.0; m])
             .copied()
             .collect()
+    }
+    fn corrects_samples(&self) -> bool {
+        true
+    }
+    fn correct_sample(&mut self, t: f64, y: &mut [f64]) -> f64 {
+        correct_sample(&self.model, t, y, &mut self.phi_q)
     }
 }

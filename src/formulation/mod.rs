@@ -131,6 +131,19 @@ pub trait Structural: Problem {
     fn project(&mut self, _t: f64, _y: &mut [f64]) -> Option<f64> {
         None
     }
+    /// Whether [`Structural::correct_sample`] puts a state interpolated between
+    /// steps back onto the constraints. An index-2 or index-3 state that is not
+    /// corrected lands on each output instead: its interpolated positions are off
+    /// the constraints by the interpolation error.
+    fn corrects_samples(&self) -> bool {
+        false
+    }
+    /// Put a state interpolated between steps (an output sample, never fed back
+    /// to the integrator) onto the constraints; returns the largest violation it
+    /// removed. See [`Structural::corrects_samples`].
+    fn correct_sample(&mut self, _t: f64, _y: &mut [f64]) -> f64 {
+        0.0
+    }
     /// The generalized force of natural-coordinate forces `q_force` in the
     /// equations of the state at `y` (joint coordinates: `R^T Q`), the space of a
     /// [`LinearLoad`]; `None` where the formulation takes no linear load.

@@ -91,11 +91,17 @@ pub(crate) struct Sample {
 
 /// Whether the structure's outputs come from the integrator's interpolant: for a
 /// method that asks for it (`Stepper::interpolates_outputs`) on an ODE or index-1
-/// form. The interpolated positions of an index-2 or index-3 form are off the
-/// constraints by the interpolation error (GGL on a pendulum at rtol 1e-7: 9e-8,
-/// against under 1e-8 at the steps), so those land on each output.
+/// form, or on a DAE form that puts its samples back onto the constraints
+/// (`Structural::corrects_samples`: GGL). Uncorrected, the interpolated positions
+/// of those forms are off the constraints by the interpolation error (GGL on a
+/// pendulum at rtol 1e-7: 9e-8, against under 1e-8 at the steps). Index-3 lands:
+/// its velocities are outside IDA's error test, and without the stops its steps grow
+/// and its answers worsen (the six-body chain at rtol 1e-4 then ran to 10 s with a
+/// tip error of 13 % of the amplitude, where landing stops it at 2.39 s for the
+/// energy it creates).
 fn samples_from_interpolant<P: Structural, S: Stepper<P>>(stepper: &S) -> bool {
-    stepper.interpolates_outputs() && stepper.problem().form().index() <= 1
+    let problem = stepper.problem();
+    stepper.interpolates_outputs() && (problem.form().index() <= 1 || problem.corrects_samples())
 }
 
 /// Advance `stepper` through `breaks` and on past `t_next` with its own steps, never
@@ -148,6 +154,10 @@ pub(crate) fn advance_sampled<P: Structural, S: Stepper<P>>(
     sample.y.resize(stepper.y().len(), 0.0);
     if stepper.t() > t_next {
         stepper.interpolate(t_next, &mut sample.y)?;
+        if stepper.problem().form().index() >= 2 {
+            let corrected = stepper.problem_mut().correct_sample(t_next, &mut sample.y);
+            removed = removed.max(corrected);
+        }
     } else {
         sample.y.copy_from_slice(stepper.y());
     }
