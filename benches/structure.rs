@@ -2,7 +2,9 @@
 //! only), with Dopri5 at rtol 1e-8: joint coordinates over the full 10 s, index-1 over
 //! 1 s (its 104 x 104 augmented solve per evaluation, a sparse LU refactored each
 //! time, makes it several times dearer per simulated second).
-//! The real-time factor is simulated time / wall time.
+//! The real-time factor is simulated time / wall time. Andrews' squeezer
+//! (`cases/andrews-squeezer.toml`, 0.03 s) with the natural-coordinate pairs at the
+//! tolerance each needs for about six correct digits (tests/squeezer.rs).
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::hint::black_box;
 use wingdyn::case::{BackendConfig, Case};
@@ -142,5 +144,59 @@ fn floor(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, structure, floor);
+/// Andrews' squeezer at about six significant correct digits for each pair (the
+/// tolerances of the digits table in docs/structure.md): index-1 / Dopri5 at 1e-6
+/// (6.05 digits), index-3 generalized-alpha at 1e-12 (6.19), GGL / IDA at 1e-8 (6.11).
+fn squeezer(c: &mut Criterion) {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let mut g = c.benchmark_group("andrews_squeezer_six_digits");
+    g.sample_size(10);
+    let base = Case::from_toml(include_str!("../cases/andrews-squeezer.toml")).expect("case");
+    let mut pairs = vec![
+        (
+            "index1_dopri5_rtol1e-6",
+            FormulationKind::Index1 {
+                alpha: 0.0,
+                beta: 0.0,
+                projection: true,
+            },
+            BackendConfig::Dopri5 {
+                rtol: 1e-6,
+                atol: 1e-6,
+            },
+        ),
+        (
+            "index3_generalized_alpha_rtol1e-12",
+            FormulationKind::Index3,
+            BackendConfig::GeneralizedAlpha {
+                dt: None,
+                rho_inf: 0.5,
+                rtol: Some(1e-12),
+                atol: Some(1e-12),
+            },
+        ),
+    ];
+    if cfg!(feature = "ida") {
+        pairs.push((
+            "ggl_ida_rtol1e-8",
+            FormulationKind::Ggl,
+            BackendConfig::Ida {
+                rtol: 1e-8,
+                atol: 1e-8,
+                max_order: 5,
+            },
+        ));
+    }
+    for (name, formulation, backend) in pairs {
+        let mut case = base.clone();
+        case.solver.formulation = formulation;
+        case.solver.backend = backend;
+        g.bench_function(name, |b| {
+            b.iter(|| run_case(&case, &mut Discard).expect("run"))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, structure, floor, squeezer);
 criterion_main!(benches);
