@@ -21,23 +21,6 @@ fn block_mass(model: &Model, extra: usize) -> Mat<f64> {
     m
 }
 
-/// Move the positions and velocities of a sampled DAE state `y = [q, v, ...]` onto
-/// `Phi = 0` and `Phi_q v + Phi_t = 0` (least-norm, whatever the violation); the
-/// multipliers stay as sampled; returns the largest violation it removed. `phi_q` is
-/// scratch of `nc x nq`.
-fn correct_sample(model: &Model, t: f64, y: &mut [f64], phi_q: &mut Mat<f64>) -> f64 {
-    let m = model.nc();
-    let (mut phi, mut phit) = (vec![0.0; m], vec![0.0; m]);
-    project_onto(
-        model,
-        t,
-        y,
-        ProjectionThresholds::always(),
-        (phi_q, &mut phi, &mut phit),
-    )
-    .unwrap_or(0.0)
-}
-
 /// Consistent multipliers `lambda` at `(q, q', t)` from the index-1 system.
 fn consistent_lambda(model: &Model, t: f64, q: &[f64], qd: &[f64]) -> Result<Vec<f64>, ModelError> {
     let mut index1 = Index1::new(model.clone(), 0.0, 0.0, false);
@@ -253,7 +236,18 @@ impl Structural for Ggl {
     fn corrects_samples(&self) -> bool {
         true
     }
+    /// The least-norm move of the sample's `q` and `v` onto `Phi = 0` and
+    /// `Phi_q v + Phi_t = 0`, whatever the violation; the multipliers stay as
+    /// sampled.
     fn correct_sample(&mut self, t: f64, y: &mut [f64]) -> f64 {
-        correct_sample(&self.model, t, y, &mut self.phi_q)
+        let mut phi = vec![0.0; self.model.nc()];
+        project_onto(
+            &self.model,
+            t,
+            y,
+            ProjectionThresholds::always(),
+            (&mut self.phi_q, &mut phi, &mut self.phit),
+        )
+        .unwrap_or(0.0)
     }
 }

@@ -154,10 +154,8 @@ pub(crate) fn advance_sampled<P: Structural, S: Stepper<P>>(
     sample.y.resize(stepper.y().len(), 0.0);
     if stepper.t() > t_next {
         stepper.interpolate(t_next, &mut sample.y)?;
-        if stepper.problem().form().index() >= 2 {
-            let corrected = stepper.problem_mut().correct_sample(t_next, &mut sample.y);
-            removed = removed.max(corrected);
-        }
+        let corrected = stepper.problem_mut().correct_sample(t_next, &mut sample.y);
+        removed = removed.max(corrected);
     } else {
         sample.y.copy_from_slice(stepper.y());
     }
