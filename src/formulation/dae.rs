@@ -3,7 +3,7 @@
 use faer::Mat;
 use wingdyn_solver::{Form, Problem, ProblemError};
 
-use super::{add_matvec_t, matvec, project_onto, Index1, ProjectionThresholds, Structural};
+use super::{project_onto, Index1, ProjectionThresholds, Structural};
 use crate::model::{Model, ModelError};
 
 fn block_mass(model: &Model, extra: usize) -> Mat<f64> {
@@ -21,6 +21,22 @@ fn block_mass(model: &Model, extra: usize) -> Mat<f64> {
     m
 }
 
+/// `F = M y' - f(t, y)` for `y = [q, v, ...]` with `M = diag(I, M_q, 0)`, where
+/// `res` holds `f` on entry: `M_q v'` by the mass's block structure, since the
+/// trait's default multiplies by the dense block mass, whose order is two to four
+/// times the coordinates'.
+fn mass_residual(model: &Model, yp: &[f64], mass_rate: &mut [f64], res: &mut [f64]) {
+    let n = model.nq();
+    model.mass_mul(&yp[n..2 * n], mass_rate);
+    for i in 0..n {
+        res[i] = yp[i] - res[i];
+        res[n + i] = mass_rate[i] - res[n + i];
+    }
+    for r in &mut res[2 * n..] {
+        *r = -*r;
+    }
+}
+
 /// Consistent multipliers `lambda` at `(q, q', t)` from the index-1 system.
 fn consistent_lambda(model: &Model, t: f64, q: &[f64], qd: &[f64]) -> Result<Vec<f64>, ModelError> {
     let mut index1 = Index1::new(model.clone(), 0.0, 0.0, false);
@@ -33,6 +49,7 @@ pub struct Index3 {
     model: Model,
     mass: Mat<f64>,
     phi_q: Mat<f64>,
+    mass_rate: Vec<f64>,
 }
 
 impl Index3 {
@@ -42,6 +59,7 @@ impl Index3 {
         Self {
             mass: block_mass(&model, m),
             phi_q: Mat::zeros(m, n),
+            mass_rate: vec![0.0; n],
             model,
         }
     }
@@ -71,6 +89,17 @@ impl Problem for Index3 {
         self.model
             .for_phi_q(q, |r, j, value| force[j] -= value * lam[r]);
         self.model.phi(q, t, &mut f[2 * n..]);
+        Ok(())
+    }
+    fn residual(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        res: &mut [f64],
+    ) -> Result<(), ProblemError> {
+        self.rhs(t, y, res)?;
+        mass_residual(&self.model, yp, &mut self.mass_rate, res);
         Ok(())
     }
     /// Analytic `df/dy`: `[[0, I, 0], [Q_q - (Phi_q^T lambda)_q, Q_v, -Phi_q^T],
@@ -123,6 +152,7 @@ pub struct Ggl {
     mass: Mat<f64>,
     phi_q: Mat<f64>,
     phit: Vec<f64>,
+    mass_rate: Vec<f64>,
 }
 
 impl Ggl {
@@ -133,6 +163,7 @@ impl Ggl {
             mass: block_mass(&model, 2 * m),
             phi_q: Mat::zeros(m, n),
             phit: vec![0.0; m],
+            mass_rate: vec![0.0; n],
             model,
         }
     }
@@ -154,26 +185,29 @@ impl Problem for Ggl {
         let v = &y[n..2 * n];
         let lam = &y[2 * n..2 * n + m];
         let mu = &y[2 * n + m..];
-        self.model.phi_q(q, &mut self.phi_q);
         f[..n].copy_from_slice(v);
-        let mut r = vec![0.0; n];
-        add_matvec_t(&self.phi_q, mu, &mut r);
-        for i in 0..n {
-            f[i] -= r[i];
-        }
         self.model.forces(q, v, t, &mut f[n..2 * n]);
-        r.fill(0.0);
-        add_matvec_t(&self.phi_q, lam, &mut r);
-        for i in 0..n {
-            f[n + i] -= r[i];
-        }
         self.model.phi(q, t, &mut f[2 * n..2 * n + m]);
-        self.model.phi_t(t, &mut self.phit);
-        let mut rate = vec![0.0; m];
-        matvec(&self.phi_q, v, &mut rate);
-        for i in 0..m {
-            f[2 * n + m + i] = rate[i] + self.phit[i];
-        }
+        self.model.phi_t(t, &mut f[2 * n + m..]);
+        // q' = v - Phi_q^T mu, M v' = Q - Phi_q^T lambda and the rate Phi_q v + Phi_t
+        // from the sparse entries of Phi_q, as in [`Index3`].
+        let rate0 = 2 * n + m;
+        self.model.for_phi_q(q, |r, j, value| {
+            f[j] -= value * mu[r];
+            f[n + j] -= value * lam[r];
+            f[rate0 + r] += value * v[j];
+        });
+        Ok(())
+    }
+    fn residual(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        yp: &[f64],
+        res: &mut [f64],
+    ) -> Result<(), ProblemError> {
+        self.rhs(t, y, res)?;
+        mass_residual(&self.model, yp, &mut self.mass_rate, res);
         Ok(())
     }
     /// Analytic `df/dy`: `[[-(Phi_q^T mu)_q, I, 0, -Phi_q^T],
