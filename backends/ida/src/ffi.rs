@@ -1,6 +1,6 @@
 //! Owned wrappers around the SUNDIALS objects IDA needs: the context (with an error
 //! handler that collects messages instead of printing them), serial vectors, the dense
-//! matrix, the dense linear solver and the IDA memory. Each is freed on drop.
+//! matrix and the IDA memory (the linear solver is in `linear_solver`). Each is freed on drop.
 //!
 //! Everything here holds raw pointers, so none of it is `Send` or `Sync`.
 use std::cell::RefCell;
@@ -205,34 +205,6 @@ impl Drop for DenseMatrix {
     fn drop(&mut self) {
         // SAFETY: created by SUNDenseMatrix, freed once.
         unsafe { sun::SUNMatDestroy(self.raw()) }
-    }
-}
-
-/// The dense direct linear solver.
-pub(crate) struct LinearSolver {
-    ls: NonNull<sun::_generic_SUNLinearSolver>,
-}
-
-impl LinearSolver {
-    pub(crate) fn dense(y: &Vector, a: &DenseMatrix, ctx: &Context) -> Option<Self> {
-        // SAFETY: FFI constructor with valid template objects.
-        let ls = unsafe { sun::SUNLinSol_Dense(y.raw(), a.raw(), ctx.raw()) };
-        Some(Self {
-            ls: NonNull::new(ls)?,
-        })
-    }
-
-    pub(crate) fn raw(&self) -> sun::SUNLinearSolver {
-        self.ls.as_ptr()
-    }
-}
-
-impl Drop for LinearSolver {
-    fn drop(&mut self) {
-        // SAFETY: created by SUNLinSol_Dense, freed once.
-        unsafe {
-            sun::SUNLinSolFree(self.raw());
-        }
     }
 }
 

@@ -3,8 +3,14 @@
 //! IDA (Hindmarsh et al., "SUNDIALS: Suite of nonlinear and differential/algebraic
 //! equation solvers", ACM TOMS 31, 2005) integrates fully implicit DAEs
 //! `F(t, y, y') = 0` with variable-order (1 to 5), variable-step BDF formulas and a
-//! Newton iteration on the dense iteration matrix `dF/dy + c dF/dy'`. The vendored
+//! Newton iteration on the iteration matrix `dF/dy + c dF/dy'`. The vendored
 //! SUNDIALS 7.1.1 of `sundials-sys` is built from source and linked statically.
+//!
+//! IDA fills the iteration matrix densely through the Jacobian callback; its linear
+//! solver is faer's LU ([`wingdyn_solver::NewtonLu`] as a SUNDIALS direct solver):
+//! sparse on the matrix's own nonzeros for orders from 24 with under 30 % nonzeros
+//! (the natural-coordinate DAEs), the symbolic analysis kept from one Jacobian to
+//! the next, and dense otherwise.
 //!
 //! [`Ida`] accepts every [`Form`]: explicit ODEs are integrated as `F = y' - f`,
 //! mass-matrix forms as `F = M y' - f`, implicit forms through
@@ -74,7 +80,7 @@
 //! `steps`, `rejected_steps` (error-test plus convergence failures), `rhs_evals`
 //! (residual evaluations by IDA, plus those of the index-2/3 initialisation),
 //! `jacobian_evals`, `nonlinear_iterations`, `nonlinear_failures` come from IDA's
-//! counters, summed across re-initialisations. With the dense direct solver every
+//! counters, summed across re-initialisations. With the direct solver every
 //! Newton iteration is one back substitution, so `linear_solves` equals
 //! `nonlinear_iterations` (the number of LU factorisations is
 //! [`IdaStepper::linear_setups`]).
@@ -104,6 +110,7 @@
 
 mod callbacks;
 mod ffi;
+mod linear_solver;
 mod stepper;
 
 pub use callbacks::CallbackTiming;

@@ -10,7 +10,8 @@ use wingdyn_solver::{
 };
 
 use crate::callbacks::{error_weights_cb, jacobian_cb, residual_cb, CallbackTiming, UserData};
-use crate::ffi::{self, Context, IdaMem, LinearSolver, Vector};
+use crate::ffi::{self, Context, IdaMem, Vector};
+use crate::linear_solver::LinearSolver;
 use crate::Ida;
 
 mod errors;
@@ -122,7 +123,7 @@ impl<P: Problem> IdaStepper<P> {
             .collect();
         let id = Vector::from_slice(&id_values, &ctx).ok_or_else(|| alloc("id vector"))?;
         let mat = ffi::DenseMatrix::new(n, &ctx).ok_or_else(|| alloc("dense matrix"))?;
-        let ls = LinearSolver::dense(&y, &mat, &ctx).ok_or_else(|| alloc("linear solver"))?;
+        let ls = LinearSolver::faer_lu(n, &ctx).ok_or_else(|| alloc("linear solver"))?;
         let mem = IdaMem::new(&ctx).ok_or_else(|| alloc("IDA memory"))?;
         let user = Box::new(UserData {
             problem,

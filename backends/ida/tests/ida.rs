@@ -442,3 +442,30 @@ fn first_step_weights_scaled_by_the_first_step() {
         assert!(drift < 10.0 * 1e-8 * l * l, "{form:?}: drift {drift:e}");
     }
 }
+
+/// A stiff problem large and sparse enough for the sparse LU of IDA's iteration
+/// matrix (`wingdyn_solver::NewtonLu`: order 60 >= 24, 5 % nonzeros < 30 %): the heat
+/// equation from the sum of its first and fifth sine modes, whose exact solution
+/// decays each by `exp(lambda_k t)` (stiffness ratio `lambda_60 / lambda_1` about
+/// 1500). At rtol 1e-8 the global error of IDA's BDF is asked to 1e-7 of the
+/// initial amplitude (measured 2.4e-9; BDF's global error runs 10-100 x rtol); a
+/// wrong solve would leave the Newton iteration unconverged or the decay rates off
+/// by far more.
+#[test]
+fn heat_equation_through_the_sparse_lu() {
+    let heat = Heat { n: 60 };
+    let (m1, m5) = (heat.mode(1), heat.mode(5));
+    let (l1, l5) = (heat.eigenvalue(1), heat.eigenvalue(5));
+    let y0: Vec<f64> = m1.iter().zip(&m5).map(|(a, b)| a + b).collect();
+    let t_out = [0.01, 0.05, 0.2];
+    let sol = solve(&Ida::new(1e-8, 1e-10), heat, 0.0, &y0, &t_out, false).expect("heat");
+    let mut worst = 0.0f64;
+    for (&t, y) in t_out.iter().zip(&sol.y) {
+        for i in 0..y.len() {
+            let exact = m1[i] * (l1 * t).exp() + m5[i] * (l5 * t).exp();
+            worst = worst.max((y[i] - exact).abs());
+        }
+    }
+    assert!(worst < 1e-7, "largest error {worst:e}");
+    assert!(sol.stats.jacobian_evals > 0);
+}

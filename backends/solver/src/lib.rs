@@ -41,6 +41,7 @@ mod checks;
 pub mod conformance;
 mod error;
 mod fd;
+mod newton_lu;
 mod problem;
 mod solve;
 mod sparse_lu;
@@ -54,6 +55,7 @@ pub use checks::{
 };
 pub use error::{ProblemError, SolverError};
 pub use fd::{fd_jacobian, fd_residual_jacobian};
+pub use newton_lu::NewtonLu;
 pub use problem::{Form, Problem};
 pub use solve::{solve, Solution};
 pub use sparse_lu::SparseLu;

@@ -351,3 +351,64 @@ impl Problem for Failing {
         Ok(())
     }
 }
+
+/// The heat equation `u_t = u_xx` on (0, 1) with `u = 0` at both ends, by central
+/// differences on `n` interior points: `y' = L y`, `L` tridiagonal, so IDA's
+/// iteration matrix `c I - L` has 3 / n nonzeros per entry.
+pub struct Heat {
+    pub n: usize,
+}
+
+impl Heat {
+    /// `(n + 1)^2`, the inverse square of the grid spacing.
+    fn scale(&self) -> f64 {
+        ((self.n + 1) * (self.n + 1)) as f64
+    }
+    /// Grid values of the k-th sine mode, an eigenvector of `L`.
+    pub fn mode(&self, k: usize) -> Vec<f64> {
+        let h = 1.0 / (self.n + 1) as f64;
+        (1..=self.n)
+            .map(|i| (k as f64 * std::f64::consts::PI * i as f64 * h).sin())
+            .collect()
+    }
+    /// The mode's eigenvalue `-4 (n + 1)^2 sin^2(k pi / (2 (n + 1)))`.
+    pub fn eigenvalue(&self, k: usize) -> f64 {
+        let s = (k as f64 * std::f64::consts::PI / (2.0 * (self.n + 1) as f64)).sin();
+        -4.0 * self.scale() * s * s
+    }
+}
+
+impl Problem for Heat {
+    fn dim(&self) -> usize {
+        self.n
+    }
+    fn form(&self) -> Form {
+        Form::Explicit
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
+        let s = self.scale();
+        for i in 0..self.n {
+            let left = if i > 0 { y[i - 1] } else { 0.0 };
+            let right = if i + 1 < self.n { y[i + 1] } else { 0.0 };
+            f[i] = s * (left - 2.0 * y[i] + right);
+        }
+        Ok(())
+    }
+    fn rhs_jacobian(
+        &mut self,
+        _t: f64,
+        _y: &[f64],
+        j: &mut DenseMatrix,
+    ) -> Result<(), ProblemError> {
+        let s = self.scale();
+        j.fill(0.0);
+        for i in 0..self.n {
+            j[(i, i)] = -2.0 * s;
+            if i > 0 {
+                j[(i, i - 1)] = s;
+                j[(i - 1, i)] = s;
+            }
+        }
+        Ok(())
+    }
+}

@@ -36,11 +36,10 @@ use faer::linalg::solvers::Solve;
 use faer::Mat;
 use wingdyn_solver::{
     check_finite, check_in_step, check_initial, check_stop, check_time, replace_state, Form,
-    Problem, SolverError, Stats, Stepper,
+    NewtonLu, Problem, SolverError, Stats, Stepper,
 };
 
 use super::control::StepControl;
-use super::newton_lu::NewtonLu;
 use super::{
     matrix_serves, take_step, GeneralizedAlpha, StepParts, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL,
     SLOW_RATE,
@@ -400,7 +399,7 @@ impl<P: Problem> Index3Stepper<P> {
         self.refactor = false;
         let matrix = Mat::from_fn(n + m, n + m, entry);
         let previous = self.lu.take().map(|(_, lu)| lu);
-        self.lu = Some((h, NewtonLu::factor(&matrix, previous)));
+        self.lu = Some((h, NewtonLu::factor(matrix.as_ref(), previous)));
     }
 
     /// The method's `a_n` for a step `h`, into `acc_start`. `a_n` runs ahead of the

@@ -13,7 +13,6 @@
 mod control;
 mod first_order;
 mod index3;
-mod newton_lu;
 
 use wingdyn_solver::{check_stop, Form, Method, Problem, SolverError, Stats, Stepper, Tolerances};
 
