@@ -158,7 +158,7 @@ fn index1_dopri5_reaches_eight_digits() {
 
 /// Generalized-alpha on the index-3 DAE with its adaptive step: a second-order
 /// method whose error follows rtol^(2/3) (backends/rk tests), so six digits take
-/// rtol 1e-12 (measured 6.19; the target is 6).
+/// rtol 1e-12 (measured 6.13; the target is 6).
 #[test]
 fn index3_generalized_alpha_reaches_six_digits() {
     let backend = BackendConfig::GeneralizedAlpha {
@@ -175,9 +175,12 @@ fn index3_generalized_alpha_reaches_six_digits() {
     assert!(scd > 6.0, "{scd}");
 }
 
-/// IDA on the GGL (index-2) form at rtol = atol = 1e-10 (measured 7.54 digits; the
-/// bound leaves a factor 3.5), and on index-1 with projection at 1e-8 (measured 5.91
-/// digits, bound a factor 2.6).
+/// IDA on the GGL (index-2) form at rtol = atol = 1e-10 (measured 8.08 digits; the
+/// bound leaves a factor 3.8) and at 1e-12 (measured 9.79, bound a factor 6), and on
+/// index-1 with projection at 1e-8 (measured 6.11 digits, bound a factor 4). At
+/// 1e-12 GGL needs its own error weights (h^2 on the multipliers mu,
+/// `Ggl::error_weight_powers`): with IDA's index-2 default (h on both multiplier
+/// sets) the corrector fails at t = 2.9e-9 s on the noise of mu's Newton corrections.
 #[cfg(feature = "ida")]
 #[test]
 fn ida_reaches_seven_digits() {
@@ -187,7 +190,9 @@ fn ida_reaches_seven_digits() {
         max_order: 5,
     };
     let (scd, _) = digits("ggl / ida 1e-10", FormulationKind::Ggl, backend(1e-10));
-    assert!(scd > 7.0, "{scd}");
+    assert!(scd > 7.5, "{scd}");
+    let (scd, _) = digits("ggl / ida 1e-12", FormulationKind::Ggl, backend(1e-12));
+    assert!(scd > 9.0, "{scd}");
     let (scd, summary) = digits("index-1 / ida 1e-8", index1(), backend(1e-8));
     assert!(scd > 5.5, "{scd}");
     // The projection's rate threshold follows the speeds, and a projection restarts
@@ -198,16 +203,16 @@ fn ida_reaches_seven_digits() {
 }
 
 /// The index-3 form with IDA leaves the velocities out of the error test
-/// (backends/ida): at rtol 1e-12 it keeps about five digits (measured 5.38), the
+/// (backends/ida): at rtol 1e-12 it keeps about six digits (measured 6.59), the
 /// reason docs/backends.md prefers GGL or index-1 where accuracy matters.
 #[cfg(feature = "ida")]
 #[test]
-fn index3_ida_keeps_five_digits() {
+fn index3_ida_keeps_six_digits() {
     let backend = BackendConfig::Ida {
         rtol: 1e-12,
         atol: 1e-12,
         max_order: 5,
     };
     let (scd, _) = digits("index-3 / ida 1e-12", FormulationKind::Index3, backend);
-    assert!(scd > 5.0, "{scd}");
+    assert!(scd > 6.0, "{scd}");
 }

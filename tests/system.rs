@@ -460,8 +460,14 @@ fn step_load_between_outputs_restarts_the_integration() {
     }
 }
 
-/// GGL with IDA: 20 x rtol, the bound of tests/cross.rs (measured 4.7e-9).
-const GGL_BOUND: f64 = 2e-8;
+/// GGL with IDA: 50 x rtol (measured 2.6e-8). The chain at these amplitudes
+/// amplifies any perturbation, and the error follows the round-off of IDA's
+/// Newton iterations: 8.6e-9 with `h` on the multipliers `mu` in the error
+/// weights and a dense LU, 9.0e-9 with `h` and the sparse LU, 1.2e-8 with GGL's
+/// `h^2` (`Ggl::error_weight_powers`) and the dense LU, 2.6e-8 with `h^2` and the
+/// sparse LU. The `h^2` weights are what let GGL run at rtol 1e-12
+/// (tests/squeezer.rs).
+const GGL_BOUND: f64 = 5e-8;
 /// Index-3 with IDA: its velocities are not controlled (their error weights are
 /// scaled by h and they are left out of IDA's error test; tests/cross.rs), so about
 /// 2 x the measured 1.5e-5 (1.9e-6 while the velocities were in the error test,

@@ -210,6 +210,19 @@ impl Problem for Ggl {
         mass_residual(&self.model, yp, &mut self.mass_rate, res);
         Ok(())
     }
+    /// `h` on `lambda`, as for any index-2 multiplier, and `h^2` on `mu`: its Newton
+    /// correction is `(Phi_q Phi_q^T)^-1` times the position residual over `h`, so
+    /// it carries the round-off of `Phi(q)` times `1 / h`; weighted by
+    /// `h / (rtol |mu| + atol)` that is `eps / atol` at every step, and at tight
+    /// tolerances (atol 1e-12 on Andrews' squeezer) IDA's convergence-rate test
+    /// then fails on noise alone. With `h^2` the noise falls with the step.
+    fn error_weight_powers(&self) -> Option<Vec<u8>> {
+        let (n, m) = (self.model.nq(), self.model.nc());
+        let mut p = vec![0; 2 * n];
+        p.extend(std::iter::repeat_n(1, m));
+        p.extend(std::iter::repeat_n(2, m));
+        Some(p)
+    }
     /// Analytic `df/dy`: `[[-(Phi_q^T mu)_q, I, 0, -Phi_q^T],
     /// [Q_q - (Phi_q^T lambda)_q, Q_v, -Phi_q^T, 0], [Phi_q, 0, 0, 0],
     /// [(Phi_q v)_q, Phi_q, 0, 0]]` (exact constraint terms, as for [`Index3`]).

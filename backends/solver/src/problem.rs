@@ -154,6 +154,16 @@ pub trait Problem {
         None
     }
 
+    /// For an index-2/3 form, the power `p` of the step size that scales each
+    /// component's error weight in the implicit backends (IDA weighs component `i`
+    /// by `h^p_i / (rtol |y_i| + atol)`), for components whose Newton corrections
+    /// carry round-off that grows like `h^-p_i`. `None` (the default) leaves the
+    /// powers to the backend, which reads them from the form's index and the
+    /// structure of the Jacobian.
+    fn error_weight_powers(&self) -> Option<Vec<u8>> {
+        None
+    }
+
     /// Which components are differential (`true`) and which algebraic (`false`).
     /// The default marks as algebraic the components whose column of the mass
     /// matrix is zero.
@@ -211,5 +221,8 @@ impl<P: Problem + ?Sized> Problem for Box<P> {
     }
     fn second_order_coordinates(&self) -> Option<usize> {
         (**self).second_order_coordinates()
+    }
+    fn error_weight_powers(&self) -> Option<Vec<u8>> {
+        (**self).error_weight_powers()
     }
 }

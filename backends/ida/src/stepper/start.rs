@@ -98,12 +98,24 @@ impl<P: Problem> IdaStepper<P> {
         Ok(())
     }
 
-    /// Powers of h for the error weights of an index-2/3 form: the algebraic
-    /// components are of the form's index k and get h^(k-1); for index 3, the
-    /// differential components whose equations involve an algebraic component (the
-    /// velocities of a mechanical system) are index-2 variables and get h.
+    /// Powers of h for the error weights of an index-2/3 form: the problem's own
+    /// ([`Problem::error_weight_powers`]) where it states them; otherwise the
+    /// algebraic components are of the form's index k and get h^(k-1), and for
+    /// index 3 the differential components whose equations involve an algebraic
+    /// component (the velocities of a mechanical system) are index-2 variables and
+    /// get h.
     pub(super) fn index_powers(&mut self, differential: &[bool]) -> Result<Vec<u8>, SolverError> {
         let n = self.n;
+        if let Some(p) = self.user.problem.error_weight_powers() {
+            if p.len() != n {
+                return Err(SolverError::invalid(
+                    "error_weight_powers",
+                    format!("length {}", p.len()),
+                    format!("length {n}, one power per unknown"),
+                ));
+            }
+            return Ok(p);
+        }
         let t = self.t;
         let k = self.index;
         let y = self.y.as_slice().to_vec();
