@@ -45,7 +45,8 @@ What it does, in order:
    each with Exudyn's default compiled module and with exudynCPPfast; wingdyn with
    joint coordinates + generalized-alpha 1 ms (its default rho_inf 0.5, and 0.9 as
    Exudyn's), index-3 natural coordinates + generalized-alpha 1 ms (0.5 and 0.9), joint coordinates
-   + Dopri5 rtol 1e-6, all with --quiet. Exudyn's solver time is also taken in the
+   + Dopri5 rtol 1e-6, 1e-3 and 1e-2 (the last two for the comparison at matched
+   accuracy), all with --quiet. Exudyn's solver time is also taken in the
    process (time.process_time and perf_counter around SolveDynamic only); its whole
    process includes starting Python, importing Exudyn and numpy and building the
    model. wingdyn's in-process wall time is its /diagnostics/wall_time at the end.
@@ -155,6 +156,22 @@ WINGDYN_RUNS = [
         "rtol 1e-6",
         {"formulation": {"kind": "joint-coordinates"},
          "backend": {"kind": "dopri5", "rtol": 1e-6, "atol": 1e-8}},
+    ),
+    # Loose tolerances, for the comparison at matched accuracy: the loosest run whose
+    # tip error is within Exudyn's at its default 1 ms step.
+    (
+        "joint coordinates",
+        "Dopri5",
+        "rtol 1e-3",
+        {"formulation": {"kind": "joint-coordinates"},
+         "backend": {"kind": "dopri5", "rtol": 1e-3, "atol": 1e-5}},
+    ),
+    (
+        "joint coordinates",
+        "Dopri5",
+        "rtol 1e-2",
+        {"formulation": {"kind": "joint-coordinates"},
+         "backend": {"kind": "dopri5", "rtol": 1e-2, "atol": 1e-4}},
     ),
 ]
 REFERENCE_SOLVER = {
