@@ -177,7 +177,8 @@ fn index3_generalized_alpha_reaches_six_digits() {
 
 /// IDA on the GGL (index-2) form at rtol = atol = 1e-10 (measured 8.08 digits; the
 /// bound leaves a factor 3.8) and at 1e-12 (measured 9.79, bound a factor 6), and on
-/// index-1 with projection at 1e-8 (measured 6.11 digits, bound a factor 4). At
+/// index-1 with projection at 1e-8 and 1e-10 (measured 6.59 and 7.63 digits, bounds
+/// a factor 3.9 and 4.3). At
 /// 1e-12 GGL needs its own error weights (h^2 on the multipliers mu,
 /// `Ggl::error_weight_powers`): with IDA's index-2 default (h on both multiplier
 /// sets) the corrector fails at t = 2.9e-9 s on the noise of mu's Newton corrections.
@@ -194,12 +195,19 @@ fn ida_reaches_seven_digits() {
     let (scd, _) = digits("ggl / ida 1e-12", FormulationKind::Ggl, backend(1e-12));
     assert!(scd > 9.0, "{scd}");
     let (scd, summary) = digits("index-1 / ida 1e-8", index1(), backend(1e-8));
-    assert!(scd > 5.5, "{scd}");
+    assert!(scd > 6.0, "{scd}");
     // The projection's rate threshold follows the speeds, and a projection restarts
     // IDA from its last step, not from a first-step guess: with the threshold of the
     // positions' size and IDA's first-step rule the run took 145 526 steps
-    // (measured now: 1 384).
-    assert!(summary.stats.steps < 5_000, "{}", summary.stats.steps);
+    // (measured now: 986).
+    assert!(summary.stats.steps < 3_000, "{}", summary.stats.steps);
+    // The thresholds scale with each row's gradient (docs/structure.md): without
+    // that, IDA's Newton error alone tripped the rate threshold after every step at
+    // rtol 1e-10 (18 091 steps, 3 591 restarts, 5.57 digits; measured now 2 416
+    // steps, 3 restarts, 7.63 digits).
+    let (scd, summary) = digits("index-1 / ida 1e-10", index1(), backend(1e-10));
+    assert!(scd > 7.0, "{scd}");
+    assert!(summary.stats.restarts < 100, "{}", summary.stats.restarts);
 }
 
 /// The index-3 form with IDA leaves the velocities out of the error test

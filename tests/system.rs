@@ -582,8 +582,10 @@ fn double_pendulum_energy_and_formulations_agree() {
         );
         assert!(err < bound, "{} / {}: {err:e}", f.name(), b.name());
         // Index-1 leaves the drift alone below its projection threshold,
-        // 10 (atol + rtol max(1, max |q_ref|)) = 2e-8 here (measured with IDA
-        // 1.3e-8); index-3 with IDA does not control its velocities.
+        // 10 g (atol + rtol max(1, max |q_ref|)) = 2e-8 g for a row whose gradient
+        // sums to g (measured with IDA 1.9e-8; the bound holds the drift to the
+        // order of the tolerance, 1.5 x that); index-3 with IDA does not control its
+        // velocities.
         let phi_bound = match f {
             FormulationKind::Index3 => 1e-6,
             FormulationKind::Index1 { .. } => 3e-8,

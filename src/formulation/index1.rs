@@ -398,16 +398,21 @@ impl Structural for Index1 {
 /// fixed-step backend): projecting away round-off would only disturb the integrator.
 const PROJECTION_FLOOR: f64 = 1e-10;
 
-/// With an adaptive backend, a violation within this many times the error the
-/// tolerance accepts (`atol + rtol x` the size of the positions, or of the
-/// velocities) is left alone: the integrator's own error is of that order, and
-/// projecting it away at each output costs a restart of the step history for nothing
-/// the tolerance promises.
+/// With an adaptive backend, a violation within this many times what the tolerance
+/// accepts (`atol + rtol x` the size of the positions, or of the velocities, through
+/// the row's gradient) is left alone: the integrator's own error is of that order,
+/// and projecting it away costs a restart of the step history for nothing the
+/// tolerance promises.
 const PROJECTION_TOLERANCE_FACTOR: f64 = 10.0;
 
-/// The violations above which [`project`] acts: of `Phi` against the structure's size
-/// (at least 1, the unit vectors), of `Phi_q q' + Phi_t` against the speeds of the
-/// state at hand. A rate threshold from the positions' size would be too tight on a
+/// The violations above which [`project`] acts, row by row: of `Phi` against the
+/// structure's size (at least 1, the unit vectors), of `Phi_q q' + Phi_t` against the
+/// speeds of the state at hand, each times the absolute row sum of the row's
+/// gradient, since coordinates each within the tolerance move a row by up to that
+/// sum times their error (a bilinear row's gradient sums to several times the lengths
+/// it joins; without it, IDA's Newton error alone tripped the rate threshold after
+/// every step on Andrews' squeezer at rtol 1e-10, and each projection restarted IDA
+/// at order 1). A rate threshold from the positions' size would be too tight on a
 /// fast mechanism (Andrews' squeezer, 7 m/s: a projection at nearly every output, each
 /// a restart of IDA's order and step) and too loose on a slow one.
 #[derive(Debug, Clone, Copy)]
@@ -447,18 +452,23 @@ impl Thresholds {
         }
     }
 
-    fn accepted(&self, size: f64) -> f64 {
+    /// The violation of a constraint row whose gradient has the absolute row sum
+    /// `gradient` that coordinates of magnitude `size` produce when each is off by
+    /// what the tolerance accepts, times the factor.
+    fn accepted(&self, gradient: f64, size: f64) -> f64 {
         self.tolerances.map_or(self.floor, |(rtol, atol)| {
-            (PROJECTION_TOLERANCE_FACTOR * (atol + rtol * size)).max(self.floor)
+            (PROJECTION_TOLERANCE_FACTOR * gradient * (atol + rtol * size)).max(self.floor)
         })
     }
 
-    fn position(&self) -> f64 {
-        self.accepted(self.size)
+    /// For a row of `Phi`, its gradient's absolute row sum `gradient`.
+    fn position(&self, gradient: f64) -> f64 {
+        self.accepted(gradient, self.size)
     }
 
-    fn rate(&self, qd: &[f64]) -> f64 {
-        self.accepted(qd.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+    /// For a row of `Phi_q q' + Phi_t`, at speeds up to `speed`.
+    fn rate(&self, gradient: f64, speed: f64) -> f64 {
+        self.accepted(gradient, speed)
     }
 }
 
@@ -479,15 +489,20 @@ pub(crate) fn project(
         model.phi_t(t, phit);
         let mut rate = vec![0.0; phit.len()];
         matvec(phi_q, &y[n..2 * n], &mut rate);
-        let position = phi.iter().fold(0.0f64, |m, p| m.max(p.abs()));
-        let rate = rate
-            .iter()
-            .zip(phit.iter())
-            .fold(0.0f64, |m, (r, pt)| m.max((r + pt).abs()));
-        if position < threshold.position() && rate < threshold.rate(&y[n..2 * n]) {
+        for (r, pt) in rate.iter_mut().zip(phit.iter()) {
+            *r += pt;
+        }
+        let speed = y[n..2 * n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let exceeds = (0..phi.len()).any(|i| {
+            let gradient = (0..n).map(|j| phi_q[(i, j)].abs()).sum::<f64>();
+            phi[i].abs() >= threshold.position(gradient)
+                || rate[i].abs() >= threshold.rate(gradient, speed)
+        });
+        if !exceeds {
             return None;
         }
-        position.max(rate)
+        let largest = |v: &[f64]| v.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+        largest(phi).max(largest(&rate))
     };
     let solve_normal = |phi_q: &Mat<f64>, r: &[f64]| -> Option<Vec<f64>> {
         let a = phi_q * phi_q.transpose();
