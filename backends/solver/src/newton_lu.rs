@@ -10,7 +10,7 @@
 //! lose the solution's digits (on Andrews' squeezer at rtol 1e-12 the solutions
 //! differed from the dense LU's by up to 5e10 times their largest component and
 //! IDA failed at t = 0.021 s; with the rows scaled they agree to 1e-12 in 91 % of
-//! the solves and IDA completes: `index3_ida_keeps_five_digits` in
+//! the solves and IDA completes: `index3_ida_keeps_six_digits` in
 //! tests/squeezer.rs is the case that fails without the scaling).
 //! On the Newton matrices of a natural-coordinate wing chain
 //! (100 to 400 unknowns, a few per cent nonzeros) a sparse solve costs a fraction of
@@ -108,11 +108,10 @@ impl NewtonLu {
 
     /// Solve in place (one or more right-hand sides for the dense LU, one for the
     /// sparse).
-    pub fn solve(&mut self, rhs: MatMut<'_, f64>) {
+    pub fn solve(&mut self, mut rhs: MatMut<'_, f64>) {
         match self {
             NewtonLu::Dense(lu) => lu.solve_in_place(rhs),
             NewtonLu::Sparse { lu, row_scale } => {
-                let mut rhs = rhs;
                 for j in 0..rhs.ncols() {
                     for (i, &s) in row_scale.iter().enumerate() {
                         rhs[(i, j)] *= s;
