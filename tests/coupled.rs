@@ -717,34 +717,34 @@ fn generalized_alpha_at_the_aero_step_on_the_goland_wing() {
 }
 
 /// The Goland-type wing at 140 m/s, linearized coupling: one load solve per aero
-/// step (iterations 1), the loads' Jacobian in the equations of motion, and the
-/// twist stays bounded where loose coupling's grows, at strong coupling's amplitude.
-/// Reference: strong coupling of the same case. Measured (second half): 0.189 deg
-/// with Dopri5 and 0.184 deg with generalized-alpha at the aero step, against 0.183
-/// deg strongly coupled and 0.68 deg loosely; the guard is quiet (interface residual
-/// at most 1.9e-2). Bounds: within 10 % of strong coupling's twist.
+/// step (iterations 1) and the twist stays bounded where loose coupling's grows, at
+/// strong coupling's amplitude on the same structural backend (linearized coupling
+/// takes strong coupling's fixed point in one Newton step). Reference: strong
+/// coupling of the same case and backend. Measured (largest twist, second half):
+/// 0.183 vs 0.183 deg with Dopri5, 0.162 vs 0.162 deg with generalized-alpha at the
+/// aero step (loose coupling with Dopri5: 0.68 deg). Bound: within 1 %, the guard
+/// quiet.
 #[test]
 fn linearized_coupling_keeps_the_goland_wing_bounded_at_one_solve_per_step() {
-    let mut c = case("goland-wing");
-    c.coupling.scheme = Scheme::Strong;
-    let (strong, _) = run_plan(&c);
-    let n = strong.len();
-    let reference = max_twist(&strong, n / 2, n);
-    c.coupling.scheme = Scheme::Linearized;
     for backend in [None, Some("generalized-alpha")] {
-        let mut c = c.clone();
+        let mut c = case("goland-wing");
         if let Some(b) = backend {
             c.solver.backend = BackendConfig::from_name(b, (1e-6, 1e-9), 1e-4).expect("backend");
         }
+        c.coupling.scheme = Scheme::Strong;
+        let (strong, _) = run_plan(&c);
+        let n = strong.len();
+        let reference = max_twist(&strong, n / 2, n);
+        c.coupling.scheme = Scheme::Linearized;
         let (recs, warnings) = run_plan(&c);
         let twist = max_twist(&recs, n / 2, n);
         println!(
-            "linearized ({backend:?}): {:.3} deg vs strong {:.3} deg",
+            "linearized ({backend:?}): {:.4} deg vs strong {:.4} deg",
             twist.to_degrees(),
             reference.to_degrees()
         );
         assert!(
-            (twist / reference - 1.0).abs() < 0.1,
+            (twist / reference - 1.0).abs() < 0.01,
             "{twist:e} vs {reference:e} rad"
         );
         assert!(warnings.is_empty(), "{warnings:?}");

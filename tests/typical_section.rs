@@ -275,33 +275,24 @@ fn bundled_text() -> String {
     .expect("bundled case")
 }
 
-/// Linearized coupling (one load solve per step, the loads' Jacobian in the
-/// equations of motion) against strong coupling on the section at 50 m/s, 0.5 s.
-/// Reference: strong coupling at the same aero step. Measured: 4.1e-3 of the
-/// amplitude at the bundled step and 1.2e-3 at half of it (strong coupling itself
-/// moves by 2.8e-2 between the two steps): the schemes differ by a time
-/// discretization error that falls faster than the coupled solution's own. Bounds:
-/// 6e-3 and 2e-3.
+/// Linearized coupling (strong coupling's fixed point in one Newton step, one load
+/// solve per step) against strong coupling on the section at 50 m/s, 0.5 s, at the
+/// bundled aero step. Reference: strong coupling, converged to 1e-6 in the loads.
+/// The schemes solve the same discrete equations, so they differ by the Newton step's
+/// error, not by a time discretization error. Measured: 3.7e-7 of the amplitude.
+/// Bound: 1e-5.
 #[test]
-fn linearized_coupling_follows_strong_coupling() {
-    let text = bundled_text();
-    let (d1, w1) = against_strong(&text, "linearized", 1, 0.5);
-    let (d2, _) = against_strong(&text, "linearized", 2, 0.5);
-    eprintln!("linearized vs strong: {d1:.2e} at dt, {d2:.2e} at dt / 2");
-    assert!(d1 < 6e-3 && d2 < 2e-3 && d2 < 0.5 * d1, "{d1:e}, {d2:e}");
-    assert!(w1.is_empty(), "{w1:?}");
+fn linearized_coupling_equals_strong_coupling() {
+    let (d, w) = against_strong(&bundled_text(), "linearized", 1, 0.5);
+    eprintln!("linearized vs strong: {d:.2e}");
+    assert!(d < 1e-5, "{d:e}");
+    assert!(w.is_empty(), "{w:?}");
 }
 
-/// The section made 100 times lighter (mass ratio 0.2: the air's added mass five
-/// times the wing's) at 5 m/s: loose coupling diverges (the held load's added-mass
-/// reaction overshoots each step) and ends in a typed error; strong coupling runs;
-/// linearized coupling runs but warns that it treats the added mass as a damping
-/// within the step and names strong coupling as the remedy (it is off by the
-/// response's whole amplitude there: the scheme is for structures heavier than the air
-/// they move).
-#[test]
-fn a_light_section_defeats_loose_coupling_and_is_flagged_for_linearized() {
-    let text = bundled_text()
+/// The bundled section made 100 times lighter (mass ratio 0.2: the air's added mass
+/// about five times the wing's) at 5 m/s, aero step c / (8 U).
+fn light_text() -> String {
+    bundled_text()
         .replace("mass = 0.30787608", "mass = 0.0030787608")
         .replace("mass = 307.87608", "mass = 3.0787608")
         .replace(
@@ -313,22 +304,29 @@ fn a_light_section_defeats_loose_coupling_and_is_flagged_for_linearized() {
         .replace("stiffness = [46181.412]", "stiffness = [461.81412]")
         .replace("speed = 50.0", "speed = 5.0")
         .replace("\ndt = 0.0025", "\ndt = 0.025")
-        .replace("output_dt = 0.0025", "output_dt = 0.025");
+        .replace("output_dt = 0.0025", "output_dt = 0.025")
+}
+
+/// On the light section loose coupling diverges (the held load's added-mass
+/// reaction overshoots each step) and ends in a typed error; strong coupling runs,
+/// and linearized coupling follows it at one load solve per step. Reference: strong
+/// coupling at the same step. Measured over 1 s: 2.3e-4 of the amplitude from an
+/// impulsive start (the first step's load jump is the least linear), 1.3e-4 from
+/// steady flight (40 spin-up steps). Bounds: 5e-4 and 3e-4, with the guard quiet.
+#[test]
+fn a_light_section_defeats_loose_coupling_not_linearized() {
+    let text = light_text().replace("t_end = 2.0", "t_end = 1.0");
     let (_, loose) = run_scheme(&text, "loose");
     assert!(
         !loose.stop.completed(),
         "loose coupling ran through: {}",
         loose.stop
     );
-    let (_, strong) = run_scheme(&text, "strong");
-    assert!(strong.stop.completed(), "{}", strong.stop);
-    let (_, linearized) = run_scheme(&text, "linearized");
-    assert!(linearized.stop.completed(), "{}", linearized.stop);
-    let w = &linearized.summary.warnings;
-    assert_eq!(w.len(), 1, "{w:?}");
-    assert!(
-        w[0].contains("added mass") && w[0].contains("coupling.scheme = \"strong\""),
-        "{}",
-        w[0]
-    );
+    let steady = text.replace("scheme = \"strong\"", "scheme = \"strong\"\nspin_up = 40");
+    for (text, bound) in [(text, 5e-4), (steady, 3e-4)] {
+        let (d, w) = against_strong(&text, "linearized", 1, 1.0);
+        eprintln!("light section: linearized vs strong {d:.2e}");
+        assert!(d < bound, "{d:e}");
+        assert!(w.is_empty(), "{w:?}");
+    }
 }

@@ -84,9 +84,13 @@ pub struct CouplingConfig {
     pub spin_up: usize,
     /// Linearized coupling: the Jacobian of the loads is computed again after this
     /// many aero steps, or sooner when it explains less than half of a step's change
-    /// of the loads.
+    /// of the loads or a step's interface residual exceeds `jacobian_residual`.
     #[serde(default = "default_jacobian_every")]
     pub jacobian_every: usize,
+    /// Linearized coupling: the relative interface residual above which the next
+    /// step computes the Jacobian of the loads again.
+    #[serde(default = "default_jacobian_residual")]
+    pub jacobian_residual: f64,
     /// `[system]` cases: the bodies that carry the lattice, root to tip (one body
     /// carries all of it; a chain splits it at `span_stations`). `[wing]` cases take
     /// the generator's bodies and leave it empty.
@@ -109,6 +113,9 @@ fn default_guard() -> f64 {
 }
 fn default_jacobian_every() -> usize {
     100
+}
+fn default_jacobian_residual() -> f64 {
+    1e-2
 }
 fn default_reuse() -> usize {
     8
@@ -142,6 +149,7 @@ impl Default for CouplingConfig {
             wake_every: 1,
             spin_up: 0,
             jacobian_every: default_jacobian_every(),
+            jacobian_residual: default_jacobian_residual(),
             bodies: Vec::new(),
             span_stations: Vec::new(),
         }
@@ -177,6 +185,13 @@ impl CouplingConfig {
                 "coupling.jacobian_every",
                 0,
                 ">= 1 aero step",
+            ));
+        }
+        if !(self.jacobian_residual.is_finite() && self.jacobian_residual > 0.0) {
+            return Err(ModelError::invalid(
+                "coupling.jacobian_residual",
+                self.jacobian_residual,
+                "a finite number > 0",
             ));
         }
         if self.max_iterations == 0 {

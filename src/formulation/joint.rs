@@ -4,7 +4,7 @@ use wingdyn_solver::{Form, Problem, ProblemError};
 
 use super::bodywise::Bodywise;
 use super::kinematics::{Kinematics, Tree};
-use super::{LinearLoad, Structural};
+use super::Structural;
 use crate::model::{Model, ModelError};
 
 /// The velocity transformation to joint coordinates: state `y = [theta, theta']`,
@@ -30,10 +30,6 @@ pub struct JointCoordinates {
     q_force: Vec<f64>,
     tmp: Vec<f64>,
     mr: Mat<f64>,
-    /// A load linear in the state (a linearized coupling step), added to `R^T Q`.
-    linear_load: Option<LinearLoad>,
-    /// Its value at the last evaluation.
-    linear: Vec<f64>,
 }
 
 /// Clear the upper halves of the vector registers (`vzeroupper`) where AVX exists.
@@ -84,8 +80,6 @@ impl JointCoordinates {
             q_force: vec![0.0; n],
             tmp: vec![0.0; n],
             mr: Mat::zeros(n, model_ndof),
-            linear_load: None,
-            linear: vec![0.0; model_ndof],
         })
     }
 
@@ -172,10 +166,7 @@ impl JointCoordinates {
     pub fn rhs_reference(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), ProblemError> {
         let d = self.model.ndof();
         let (theta, theta_d) = y.split_at(d);
-        let (mbar, mut g) = self.reduced(theta, theta_d, t);
-        if let Some(l) = &self.linear_load {
-            l.add_to(y, &mut g);
-        }
+        let (mbar, g) = self.reduced(theta, theta_d, t);
         let llt = mbar.llt(Side::Lower).map_err(|_| singular(t))?;
         let mut rhs = Mat::from_fn(d, 1, |i, _| g[i]);
         llt.solve_in_place(rhs.as_mut());
@@ -211,21 +202,9 @@ impl Problem for JointCoordinates {
         let d = self.model.ndof();
         let (theta, theta_d) = y.split_at(d);
         f[..d].copy_from_slice(theta_d);
-        let mut linear = std::mem::take(&mut self.linear);
-        if let Some(l) = &self.linear_load {
-            linear.fill(0.0);
-            l.add_to(y, &mut linear);
-        }
-        let has_linear = self.linear_load.is_some();
-        let solved = self.assemble(theta, theta_d, t).is_some_and(|bw| {
-            if has_linear {
-                for (g, v) in bw.g.iter_mut().zip(&linear) {
-                    *g += v;
-                }
-            }
-            bw.solve(&mut f[d..])
-        });
-        self.linear = linear;
+        let solved = self
+            .assemble(theta, theta_d, t)
+            .is_some_and(|bw| bw.solve(&mut f[d..]));
         if solved {
             Ok(())
         } else {
@@ -273,9 +252,5 @@ impl Structural for JointCoordinates {
     fn reduced_mass(&mut self, t: f64, y: &[f64]) -> Option<Mat<f64>> {
         let d = self.model.ndof();
         Some(self.reduced(&y[..d], &y[d..], t).0)
-    }
-    fn set_linear_load(&mut self, load: Option<LinearLoad>) -> bool {
-        self.linear_load = load;
-        true
     }
 }

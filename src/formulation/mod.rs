@@ -145,47 +145,15 @@ pub trait Structural: Problem {
         0.0
     }
     /// The generalized force of natural-coordinate forces `q_force` in the
-    /// equations of the state at `y` (joint coordinates: `R^T Q`), the space of a
-    /// [`LinearLoad`]; `None` where the formulation takes no linear load.
+    /// equations of the state at `y` (joint coordinates: `R^T Q`); `None` where the
+    /// formulation has no coordinates of its own (linearized coupling needs them).
     fn reduce_force(&mut self, _t: f64, _y: &[f64], _q_force: &[f64]) -> Option<Vec<f64>> {
         None
     }
     /// The mass matrix of the equations of the state at `y` (joint coordinates:
-    /// `R^T M R`); `None` where the formulation takes no linear load.
+    /// `R^T M R`); `None` where [`Structural::reduce_force`] is.
     fn reduced_mass(&mut self, _t: f64, _y: &[f64]) -> Option<Mat<f64>> {
         None
-    }
-    /// Add (or, with `None`, remove) a load linear in the state to the equations of
-    /// motion; false where the formulation takes none (see [`Structural::reduce_force`]).
-    fn set_linear_load(&mut self, _load: Option<LinearLoad>) -> bool {
-        false
-    }
-}
-
-/// A generalized force linear in the state, `jac (y - y0)`, in the space of
-/// [`Structural::reduce_force`] (joint coordinates: one row per joint coordinate, one
-/// column per state component, `y = [theta, theta']`).
-#[derive(Debug, Clone)]
-pub struct LinearLoad {
-    /// The state about which the load is linear.
-    pub y0: Vec<f64>,
-    /// `d(force) / dy`.
-    pub jac: Mat<f64>,
-}
-
-impl LinearLoad {
-    /// `out += jac (y - y0)`.
-    pub fn add_to(&self, y: &[f64], out: &mut [f64]) {
-        for (j, (a, b)) in y.iter().zip(&self.y0).enumerate() {
-            let dy = a - b;
-            if dy == 0.0 {
-                continue;
-            }
-            let col = self.jac.col(j);
-            for (i, o) in out.iter_mut().enumerate() {
-                *o += col[i] * dy;
-            }
-        }
     }
 }
 

@@ -178,12 +178,6 @@ pub struct Model {
     /// External generalized forces in natural coordinates (for example air loads),
     /// set from outside between steps.
     pub external: Vec<f64>,
-    /// Their rate of change (per second) from `external_t0` on: the external force at
-    /// `t` is `external + (t - external_t0) external_rate` (a load linear in time over
-    /// a coupling step; empty: constant).
-    pub external_rate: Vec<f64>,
-    /// Start time of `external_rate` (s).
-    pub external_t0: f64,
     mass: Mat<f64>,
     /// The mass matrix as slot blocks `(row slot, column slot, value)`, each block
     /// `value * I3`: natural coordinates make M block-sparse.
@@ -307,8 +301,6 @@ impl Model {
         let model = Self {
             mass_blocks,
             external: vec![0.0; n],
-            external_rate: Vec::new(),
-            external_t0: 0.0,
             slot_kinds,
             slot_names,
             q_ref,
@@ -443,10 +435,6 @@ impl Model {
         out.copy_from_slice(&self.q_gravity);
         for (o, e) in out.iter_mut().zip(&self.external) {
             *o += e;
-        }
-        let dt = t - self.external_t0;
-        for (o, r) in out.iter_mut().zip(&self.external_rate) {
-            *o += dt * r;
         }
         self.add_point_loads(out);
         let mut offset = 0;

@@ -14,14 +14,15 @@
 //!   by default, or Aitken's dynamic relaxation; `coupling::accelerate`) until the relative change of the loads is below the tolerance
 //!   (non-convergence is [`RunError::Coupling`]).
 //!
-//! - linearized coupling (joint coordinates) takes one load solve per step: the
-//!   loads `F*` at `t_n+1` with the structure held at `y_n` (a trial solve) and,
-//!   every so often, their finite-difference Jacobian `J`; the structure feels
-//!   `F_n + s (F* - F_n) + J (y - y_n)` over the step (`CoupledStep::linearized`).
+//! - linearized coupling (joint coordinates) takes strong coupling's fixed point in
+//!   one Newton step, with one load solve per step: the loads `F*` at `t_n+1` with
+//!   the structure held at `y_n` (a trial solve) and, every so often, their
+//!   finite-difference Jacobian `J` and the structure's linear response over the
+//!   step; the structure then holds the trapezoidal mean those predict
+//!   (`CoupledStep::linearized`).
 //!
-//! Loose and strong coupling hold their loads constant over each step, so their work
-//! on the structure is exactly `F_hold . (q_n+1 - q_n)` (linearized coupling: the
-//! trapezoidal rule on the loads at the step's ends); the run records it beside the
+//! Every scheme holds its load constant over each step, so its work on the structure
+//! is exactly `F_hold . (q_n+1 - q_n)`; the run records it beside the
 //! mechanical energy, so that `E(t) + D(t) - E(0) = W(t)` can be checked (for a root
 //! at rest).
 use wingdyn_aero::summation::Summation;
@@ -35,7 +36,8 @@ use super::{AeroRecord, AeroSample, Record, RunError};
 use crate::coupling::{
     Accelerator, Aitken, CouplingConfig, Guard, Iqn, LatticeMap, Nyquist, Scheme,
 };
-use crate::formulation::{matvec, LinearLoad, Structural};
+use crate::formulation::{matvec, Structural};
+use faer::linalg::solvers::Solve;
 use faer::Mat;
 
 /// The lattice on the structure at the last pose.
@@ -117,30 +119,75 @@ pub(crate) struct CoupledStep<'a, P: Structural, S: Stepper<P>> {
     warnings: Vec<String>,
     /// Linearized coupling: the loads' Jacobian and its age in aero steps.
     jacobian: Option<LoadJacobian>,
-    /// Linearized coupling: the added-mass warning was given.
-    warned_added_mass: bool,
+    /// Linearized coupling: Jacobians computed.
+    jacobians: usize,
     _problem: std::marker::PhantomData<P>,
 }
 
-/// Linearized coupling warns when the air's added mass exceeds this fraction of the
-/// structure's mass on a joint coordinate (docs/coupling.md: the light typical
-/// section, added mass 5 times its own, is off by its whole amplitude; at 1/20 the
-/// scheme follows strong coupling).
-const ADDED_MASS_WARNING: f64 = 0.25;
-
 /// The finite-difference Jacobian of the end-of-step loads with respect to the
-/// structural state, in natural coordinates (for the interface residual) and in the
-/// formulation's own (for the equations of motion).
+/// structural state, in natural coordinates (for the interface residual and the
+/// hold) and in the formulation's own (`R^T J`), with the structure's response.
 struct LoadJacobian {
     natural: Mat<f64>,
     reduced: Mat<f64>,
-    /// The largest ratio, over the joint coordinates, of the added mass (the share
-    /// of the velocity Jacobian from rho dGamma/dt, times dt) to the structure's
-    /// own mass on that coordinate.
-    added_mass_ratio: f64,
+    response: StructureResponse,
     age: usize,
     /// The last step's unexplained share of the change of the loads.
     drift: f64,
+}
+
+/// The structure's linear response over one aero step `dt` about a state: for
+/// `y' = f + A (y - y_n) + B (g - g_ref)` (`A` the right-hand side's Jacobian,
+/// `B = [0; M^-1]` for the reduced load `g`), `y_n+1 - y_n = E f + P (g - g_ref)`
+/// with `E = dt phi_1(A dt)` (the upper right block of `exp([[A, I], [0, 0]] dt)`) and
+/// `P = E B`. Exact for a linear structure.
+struct StructureResponse {
+    state: Mat<f64>,
+    load: Mat<f64>,
+}
+
+impl StructureResponse {
+    fn new<P: Structural>(problem: &mut P, t: f64, y: &[f64], dt: f64) -> Result<Self, RunError> {
+        let fail = |source| RunError::Solver(wingdyn_solver::SolverError::Problem { t, source });
+        let m = y.len();
+        let mut f0 = vec![0.0; m];
+        problem.rhs(t, y, &mut f0).map_err(fail)?;
+        // [[A dt, I dt], [0, 0]], A by forward differences of the right-hand side.
+        let mut aug = nalgebra::DMatrix::<f64>::zeros(2 * m, 2 * m);
+        let (mut yp, mut f) = (y.to_vec(), vec![0.0; m]);
+        for j in 0..m {
+            let h = 1e-7 * (1.0 + y[j].abs());
+            yp[j] = y[j] + h;
+            problem.rhs(t, &yp, &mut f).map_err(fail)?;
+            yp[j] = y[j];
+            for i in 0..m {
+                aug[(i, j)] = dt * (f[i] - f0[i]) / h;
+            }
+            aug[(j, m + j)] = dt;
+        }
+        let exp = aug.exp();
+        let state = Mat::from_fn(m, m, |i, j| exp[(i, m + j)]);
+        let mass = problem.reduced_mass(t, y).ok_or(LINEARIZED_FORMULATION)?;
+        let d = mass.nrows();
+        // B = [0; M^-1]: the velocity rows of y.
+        let mut inv = Mat::<f64>::identity(d, d);
+        mass.partial_piv_lu().solve_in_place(inv.as_mut());
+        let b = Mat::from_fn(m, d, |i, j| {
+            if i >= m - d {
+                inv[(i - (m - d), j)]
+            } else {
+                0.0
+            }
+        });
+        let load = &state * &b;
+        let finite = (0..d).all(|j| (0..m).all(|i| load[(i, j)].is_finite()));
+        if !finite {
+            return Err(fail(wingdyn_solver::ProblemError::msg(
+                "the structure's linear response over the aero step is not finite (singular mass matrix?)",
+            )));
+        }
+        Ok(Self { state, load })
+    }
 }
 
 impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
@@ -200,7 +247,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             switched: false,
             warnings: Vec::new(),
             jacobian: None,
-            warned_added_mass: false,
+            jacobians: 0,
             _problem: std::marker::PhantomData,
         }))
     }
@@ -335,11 +382,16 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             g = self.accelerator.next(&g, &f_new);
         }
     }
-    /// Linearized coupling: one load solve per step. Over the step the structure
-    /// feels `F_n + s (F* - F_n) + J (y - y_n)`, s = (t - t_n) / dt, where `F*`
-    /// are the loads at `t_n+1` with the structure held at `y_n` and `J` their
-    /// Jacobian there (finite differences, refreshed every `coupling.jacobian_every`
-    /// steps or when it explains less than half of a step's change of the loads).
+    /// Linearized coupling: strong coupling's fixed point taken in one Newton step,
+    /// with one load solve. Strong coupling holds `G = (F_n + F_n+1) / 2` over the
+    /// step, where `F_n+1` are the loads at the state the step reaches; here
+    /// `F_n+1 ~ F* + J (y_n+1 - y_n)` (`F*` the loads at `t_n+1` with the structure
+    /// held at `y_n`, `J` their Jacobian there) and `y_n+1 - y_n ~ E f + P (g - g_ref)`,
+    /// the structure's linear response over the step (`StructureResponse`) to the
+    /// reduced load `g = R^T G`. That gives a linear system for `g` of the joint
+    /// coordinates' size; the structure then integrates the step once with `G` held.
+    /// The Jacobians are refreshed every `coupling.jacobian_every` steps, or when `J`
+    /// explains less than half of a step's change of the loads.
     fn linearized(
         &mut self,
         t: f64,
@@ -347,54 +399,75 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         t_next: f64,
         breaks: &[f64],
     ) -> Result<(), RunError> {
-        let (f_star, _) = self.loads_at(t_next, y_start)?;
-        let due = self
-            .jacobian
-            .as_ref()
-            .is_none_or(|j| j.age >= self.cfg.jacobian_every || j.drift > 0.5);
+        let f_star = self.loads_at(t_next, y_start)?;
+        let due = self.jacobian.as_ref().is_none_or(|j| {
+            j.age >= self.cfg.jacobian_every
+                    || j.drift > 0.5
+                    || self.residual > self.cfg.jacobian_residual
+                    // At an impulsive start the first Jacobian is that of the jump
+                    // (its rho dGamma/dt term scales with the circulation's change).
+                    || (self.jacobians == 1 && j.age == 1)
+        });
         if due {
-            self.jacobian = Some(self.load_jacobian(t_next, y_start)?);
+            self.jacobian = Some(self.load_jacobian(t, t_next, y_start)?);
+            self.jacobians += 1;
         }
         let Some(jac) = self.jacobian.as_mut() else {
             return Ok(());
         };
         jac.age += 1;
-        if jac.added_mass_ratio > ADDED_MASS_WARNING && !self.warned_added_mass {
-            self.warned_added_mass = true;
-            self.warnings.push(format!(
-                "linearized coupling at t = {t:.4} s: the air's added mass is {:.2} times the \
-                 structure's own on some joint coordinate (above {ADDED_MASS_WARNING}); within a \
-                 step the linearized load treats it as a damping, which is only accurate for \
-                 structures much heavier than the air they move. Remedy: coupling.scheme = \
-                 \"strong\"",
-                jac.added_mass_ratio
-            ));
+        let mean: Vec<f64> = self
+            .f_now
+            .iter()
+            .zip(&f_star)
+            .map(|(a, b)| 0.5 * (a + b))
+            .collect();
+        let problem = self.stepper.problem_mut();
+        let mut slope = vec![0.0; y_start.len()];
+        problem
+            .rhs(t, y_start, &mut slope)
+            .map_err(|source| wingdyn_solver::SolverError::Problem { t, source })?;
+        let g_ref = reduced_force(problem, t, y_start, &self.held)?;
+        let g_mean = reduced_force(problem, t, y_start, &mean)?;
+        // Free response u = E f - P g_ref; then (I - J_r P / 2) g = g_mean + J_r u / 2.
+        let response = &jac.response;
+        let mut u = vec![0.0; slope.len()];
+        matvec(&response.state, &slope, &mut u);
+        let mut pg = vec![0.0; slope.len()];
+        matvec(&response.load, &g_ref, &mut pg);
+        for (a, b) in u.iter_mut().zip(&pg) {
+            *a -= b;
         }
-        let linear = LinearLoad {
-            y0: y_start.to_vec(),
-            jac: jac.reduced.clone(),
+        let d = g_mean.len();
+        let jr_p = &jac.reduced * &response.load;
+        let lhs = Mat::from_fn(d, d, |i, j| {
+            f64::from(u8::from(i == j)) - 0.5 * jr_p[(i, j)]
+        });
+        let mut jr_u = vec![0.0; d];
+        matvec(&jac.reduced, &u, &mut jr_u);
+        let mut g = Mat::from_fn(d, 1, |i, _| g_mean[i] + 0.5 * jr_u[i]);
+        lhs.partial_piv_lu().solve_in_place(g.as_mut());
+        let g: Vec<f64> = (0..d).map(|i| g[(i, 0)]).collect();
+        // The hold in natural coordinates: G = (F_n + F*) / 2 + J (u + P g) / 2.
+        matvec(&response.load, &g, &mut pg);
+        let dy: Vec<f64> = u.iter().zip(&pg).map(|(a, b)| a + b).collect();
+        let mut j_dy = vec![0.0; mean.len()];
+        matvec(&jac.natural, &dy, &mut j_dy);
+        let hold: Vec<f64> = mean.iter().zip(&j_dy).map(|(m, v)| m + 0.5 * v).collect();
+        if hold.iter().any(|v| !v.is_finite()) {
+            return Err(RunError::Coupling {
+                t,
+                iterations: 1,
+                residual: f64::INFINITY,
+                tolerance: self.cfg.tolerance,
+            });
+        }
+        self.hold_and_advance(&hold, (t, y_start), t_next, breaks, true)?;
+        // The loads the step assumed at its end, F* + J (y_n+1 - y_n).
+        let Some(jac) = self.jacobian.as_ref() else {
+            return Ok(());
         };
-        if self.cfg.apply_loads {
-            let dt = t_next - t;
-            let problem = self.stepper.problem_mut();
-            problem.set_linear_load(Some(linear));
-            let model = problem.model_mut();
-            model.external.copy_from_slice(&self.f_now);
-            model.external_rate = f_star
-                .iter()
-                .zip(&self.f_now)
-                .map(|(a, b)| (a - b) / dt)
-                .collect();
-            model.external_t0 = t;
-            self.stepper.inputs_changed()?;
-        }
-        let removed = advance_structure(&mut self.stepper, t_next, breaks)?;
-        self.probe.projected(removed);
-        self.probe.pose(&mut self.stepper);
-        self.lattice.carry(&self.probe.q, &self.probe.qd);
-        // The loads the step assumed at its end, and their trapezoidal mean for the
-        // work: F* + J (y_n+1 - y_n) in natural coordinates.
-        let dy: Vec<f64> = self
+        let reached: Vec<f64> = self
             .stepper
             .y()
             .iter()
@@ -402,24 +475,51 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             .map(|(a, b)| a - b)
             .collect();
         let mut assumed = vec![0.0; f_star.len()];
-        matvec(&jac.natural, &dy, &mut assumed);
+        matvec(&jac.natural, &reached, &mut assumed);
         for (a, f) in assumed.iter_mut().zip(&f_star) {
             *a += f;
         }
-        self.held = assumed
-            .iter()
-            .zip(&self.f_now)
-            .map(|(a, b)| 0.5 * (a + b))
-            .collect();
         self.assumed = assumed;
         self.iterations = 1;
         Ok(())
     }
 
-    /// The generalized loads of the lattice at `t` for the structure at state `y`,
-    /// and their share from rho dGamma/dt (a trial solve: the UVLM's wake is not
-    /// advanced); the lattice is left there.
-    fn loads_at(&mut self, t: f64, y: &[f64]) -> Result<(Vec<f64>, Vec<f64>), RunError> {
+    /// Linearized coupling: a rank-one (Broyden) update of the loads' Jacobian that
+    /// makes it reproduce the step just taken, `J (y_n+1 - y_n) = F_n+1 - F*`, from
+    /// that step's interface residual `r`. The Jacobian changes with the flow's own
+    /// state (the rho dGamma/dt term, whose geometric part follows dGamma/dt); the
+    /// update follows it along the direction the structure moves, at no cost.
+    fn secant_update(&mut self, t: f64, y_start: &[f64], r: &[f64]) -> Result<(), RunError> {
+        let dy: Vec<f64> = self
+            .stepper
+            .y()
+            .iter()
+            .zip(y_start)
+            .map(|(a, b)| a - b)
+            .collect();
+        let dd: f64 = dy.iter().map(|v| v * v).sum();
+        let Some(jac) = self.jacobian.as_mut() else {
+            return Ok(());
+        };
+        if dd == 0.0 {
+            return Ok(());
+        }
+        let rr = reduced_force(self.stepper.problem_mut(), t, y_start, r)?;
+        for (j, dj) in dy.iter().enumerate() {
+            let w = dj / dd;
+            for (i, ri) in r.iter().enumerate() {
+                jac.natural[(i, j)] += ri * w;
+            }
+            for (i, ri) in rr.iter().enumerate() {
+                jac.reduced[(i, j)] += ri * w;
+            }
+        }
+        Ok(())
+    }
+
+    /// The generalized loads of the lattice at `t` for the structure at state `y`
+    /// (a trial solve: the UVLM's wake is not advanced); the lattice is left there.
+    fn loads_at(&mut self, t: f64, y: &[f64]) -> Result<Vec<f64>, RunError> {
         let (mut q, mut qd) = (vec![0.0; self.lattice.n], vec![0.0; self.lattice.n]);
         self.stepper.problem_mut().natural(t, y, &mut q, &mut qd);
         self.lattice.carry(&q, &qd);
@@ -427,60 +527,47 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             .aero
             .trial_step(t, &self.lattice.nodes, &self.lattice.vel)
             .map_err(|e| aero_err(t, e))?;
-        Ok((
-            self.lattice.generalized(t, &loads)?,
-            self.lattice
-                .generalized_of(t, &loads.node_forces_unsteady)?,
-        ))
+        self.lattice.generalized(t, &loads)
     }
 
-    /// Forward differences of [`CoupledStep::loads_at`] about `y`, one state
-    /// component at a time, with steps of 1e-7 (1 + |y_j|), every influence summed
-    /// directly (`UvlmSolver::set_summation`).
-    fn load_jacobian(&mut self, t: f64, y: &[f64]) -> Result<LoadJacobian, RunError> {
+    /// Forward differences of [`CoupledStep::loads_at`] at `t_next` about `y`, one
+    /// state component at a time, with steps of 1e-7 (1 + |y_j|), every influence
+    /// summed directly (`UvlmSolver::set_summation`); and the structure's linear
+    /// response over the step from `t`.
+    fn load_jacobian(&mut self, t: f64, t_next: f64, y: &[f64]) -> Result<LoadJacobian, RunError> {
         let settings = self.aero.settings();
         let configured = (settings.convection_summation, settings.wash_summation);
         self.aero
             .set_summation(Summation::Direct, Summation::Direct);
-        let jac = self.load_differences(t, y);
+        let natural = self.load_differences(t_next, y);
         self.aero.set_summation(configured.0, configured.1);
-        jac
+        let natural = natural?;
+        let reduced = self.reduce(t, y, &natural)?;
+        let response = StructureResponse::new(self.stepper.problem_mut(), t, y, t_next - t)?;
+        Ok(LoadJacobian {
+            natural,
+            reduced,
+            response,
+            age: 0,
+            drift: 0.0,
+        })
     }
 
-    fn load_differences(&mut self, t: f64, y: &[f64]) -> Result<LoadJacobian, RunError> {
-        let (f0, u0) = self.loads_at(t, y)?;
+    fn load_differences(&mut self, t: f64, y: &[f64]) -> Result<Mat<f64>, RunError> {
+        let f0 = self.loads_at(t, y)?;
         let (n, m) = (f0.len(), y.len());
-        let (mut natural, mut unsteady) = (Mat::zeros(n, m), Mat::zeros(n, m));
+        let mut natural = Mat::zeros(n, m);
         let mut yp = y.to_vec();
         for j in 0..m {
             let h = 1e-7 * (1.0 + y[j].abs());
             yp[j] = y[j] + h;
-            let (f, u) = self.loads_at(t, &yp)?;
+            let f = self.loads_at(t, &yp)?;
             yp[j] = y[j];
             for i in 0..n {
                 natural[(i, j)] = (f[i] - f0[i]) / h;
-                unsteady[(i, j)] = (u[i] - u0[i]) / h;
             }
         }
-        let reduced = self.reduce(t, y, &natural)?;
-        let unsteady = self.reduce(t, y, &unsteady)?;
-        let dt = self.aero.dt();
-        let d = reduced.nrows();
-        let added_mass_ratio = match self.stepper.problem_mut().reduced_mass(t, y) {
-            Some(mass) => (0..d)
-                .map(|i| {
-                    (dt * unsteady[(i, d + i)]).abs() / mass[(i, i)].abs().max(f64::MIN_POSITIVE)
-                })
-                .fold(0.0, f64::max),
-            None => 0.0,
-        };
-        Ok(LoadJacobian {
-            natural,
-            reduced,
-            added_mass_ratio,
-            age: 0,
-            drift: 0.0,
-        })
+        Ok(natural)
     }
 
     /// The columns of a natural-coordinate force matrix in the formulation's own
@@ -490,14 +577,29 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         let mut cols = Vec::with_capacity(natural.ncols());
         for j in 0..natural.ncols() {
             let col: Vec<f64> = (0..natural.nrows()).map(|i| natural[(i, j)]).collect();
-            cols.push(problem.reduce_force(t, y, &col).ok_or(RunError::Unsupported {
-                what: "coupling.scheme = \"linearized\" with a formulation other than joint coordinates",
-            })?);
+            cols.push(reduced_force(problem, t, y, &col)?);
         }
         let d = cols.first().map_or(0, Vec::len);
         Ok(Mat::from_fn(d, cols.len(), |i, j| cols[j][i]))
     }
 }
+
+/// [`Structural::reduce_force`], or the error of a formulation without it.
+fn reduced_force<P: Structural>(
+    problem: &mut P,
+    t: f64,
+    y: &[f64],
+    q_force: &[f64],
+) -> Result<Vec<f64>, RunError> {
+    problem
+        .reduce_force(t, y, q_force)
+        .ok_or(LINEARIZED_FORMULATION)
+}
+
+/// Linearized coupling needs the formulation's own coordinates and mass matrix.
+const LINEARIZED_FORMULATION: RunError = RunError::Unsupported {
+    what: "coupling.scheme = \"linearized\" with a formulation other than joint coordinates",
+};
 
 /// The accelerator of a strongly coupled step.
 enum Accelerate {
@@ -573,6 +675,7 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
             if let Some(j) = self.jacobian.as_mut() {
                 let change: Vec<f64> = f_next.iter().zip(&self.f_now).map(|(a, b)| a - b).collect();
                 j.drift = norm(&r) / norm(&change).max(1e-12 * norm(&f_next));
+                self.secant_update(t, &y_start, &r)?;
             }
         }
         self.watch(t_next);
