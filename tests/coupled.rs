@@ -754,3 +754,38 @@ fn linearized_coupling_keeps_the_goland_wing_bounded_at_one_solve_per_step() {
             .all(|a| a.sample.iterations == 1));
     }
 }
+
+/// The bundled heave near the ground (4 s) and gust (3 s) at their own aero step:
+/// linearized coupling against strong coupling (converged to 1e-6 in the loads), the
+/// reference. Measured: largest lift difference over the largest lift 1.7e-5 and
+/// 1.8e-5; tip deflection relative to the fuselage, largest difference over its
+/// largest excursion from t = 0, 6.0e-4 and 8.3e-4 (loose coupling, extrapolated:
+/// 3.1e-3 / 8.5e-4 in lift, 2.7e-2 / 1.5e-2 at the tip). Bounds: 1e-4 in lift and
+/// 1e-3 at the tip, the agreement the coupling issue asks of a scheme at one load
+/// solve per step.
+#[test]
+fn linearized_coupling_follows_strong_on_the_bundled_heave_and_gust() {
+    for name in ["paper-wing-heave-ground", "paper-wing-gust"] {
+        let mut c = case(name);
+        c.coupling.scheme = Scheme::Strong;
+        let (strong, _) = run_plan(&c);
+        c.coupling.scheme = Scheme::Linearized;
+        let (linear, warnings) = run_plan(&c);
+        assert!(warnings.is_empty(), "{name}: {warnings:?}");
+        let scale = |v: &[f64]| v.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
+        let lifts = |r: &[Record]| r.iter().map(lift).collect::<Vec<_>>();
+        let (ls, ll) = (lifts(&strong), lifts(&linear));
+        let lift_error = max_abs_diff(&ls, &ll) / scale(&ls);
+        let tips = |r: &[Record]| {
+            let z0 = tip_deflection(&r[0], &c);
+            r.iter()
+                .map(|x| tip_deflection(x, &c) - z0)
+                .collect::<Vec<_>>()
+        };
+        let (ts, tl) = (tips(&strong), tips(&linear));
+        let tip_error = max_abs_diff(&ts, &tl) / scale(&ts);
+        println!("{name}: linearized vs strong, lift {lift_error:.2e}, tip {tip_error:.2e}");
+        assert!(lift_error < 1e-4, "{name}: lift {lift_error:e}");
+        assert!(tip_error < 1e-3, "{name}: tip {tip_error:e}");
+    }
+}
