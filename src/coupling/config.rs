@@ -15,10 +15,9 @@ pub enum Scheme {
     Strong,
     /// Loose until the guard trips (docs/coupling.md), strong from then on.
     Auto,
-    /// One load solve per step, the loads' dependence on the structure linearized
-    /// within the step (docs/coupling.md): `F(t, y) = F_n + s (F*_n+1 - F_n) +
-    /// J (y - y_n)`, `F*` the loads at the step's end with the structure held at
-    /// `y_n`, `J` their finite-difference Jacobian.
+    /// Strong coupling's fixed point in one Newton step, one load solve per step
+    /// (joint coordinates; docs/coupling.md): the loads' finite-difference Jacobian
+    /// and the structure's linear response over the step give the trapezoidal hold.
     Linearized,
 }
 

@@ -389,9 +389,8 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
     /// held at `y_n`, `J` their Jacobian there) and `y_n+1 - y_n ~ E f + P (g - g_ref)`,
     /// the structure's linear response over the step (`StructureResponse`) to the
     /// reduced load `g = R^T G`. That gives a linear system for `g` of the joint
-    /// coordinates' size; the structure then integrates the step once with `G` held.
-    /// The Jacobians are refreshed every `coupling.jacobian_every` steps, or when `J`
-    /// explains less than half of a step's change of the loads.
+    /// coordinates' size ([`CoupledStep::newton_hold`]); the structure then
+    /// integrates the step once with `G` held.
     fn linearized(
         &mut self,
         t: f64,
@@ -400,68 +399,17 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         breaks: &[f64],
     ) -> Result<(), RunError> {
         let f_star = self.loads_at(t_next, y_start)?;
-        let due = self.jacobian.as_ref().is_none_or(|j| {
-            j.age >= self.cfg.jacobian_every
-                    || j.drift > 0.5
-                    || self.residual > self.cfg.jacobian_residual
-                    // At an impulsive start the first Jacobian is that of the jump
-                    // (its rho dGamma/dt term scales with the circulation's change).
-                    || (self.jacobians == 1 && j.age == 1)
-        });
-        if due {
-            self.jacobian = Some(self.load_jacobian(t, t_next, y_start)?);
-            self.jacobians += 1;
-        }
-        let Some(jac) = self.jacobian.as_mut() else {
-            return Ok(());
+        let mut jac = match self.jacobian.take() {
+            Some(j) if !self.jacobian_due(&j) => j,
+            _ => {
+                self.jacobians += 1;
+                self.load_jacobian(t, t_next, y_start)?
+            }
         };
         jac.age += 1;
-        let mean: Vec<f64> = self
-            .f_now
-            .iter()
-            .zip(&f_star)
-            .map(|(a, b)| 0.5 * (a + b))
-            .collect();
-        let problem = self.stepper.problem_mut();
-        let mut slope = vec![0.0; y_start.len()];
-        problem
-            .rhs(t, y_start, &mut slope)
-            .map_err(|source| wingdyn_solver::SolverError::Problem { t, source })?;
-        let g_ref = reduced_force(problem, t, y_start, &self.held)?;
-        let g_mean = reduced_force(problem, t, y_start, &mean)?;
-        // Free response u = E f - P g_ref; then (I - J_r P / 2) g = g_mean + J_r u / 2.
-        let response = &jac.response;
-        let mut u = vec![0.0; slope.len()];
-        matvec(&response.state, &slope, &mut u);
-        let mut pg = vec![0.0; slope.len()];
-        matvec(&response.load, &g_ref, &mut pg);
-        for (a, b) in u.iter_mut().zip(&pg) {
-            *a -= b;
-        }
-        let d = g_mean.len();
-        let jr_p = &jac.reduced * &response.load;
-        let lhs = Mat::from_fn(d, d, |i, j| {
-            f64::from(u8::from(i == j)) - 0.5 * jr_p[(i, j)]
-        });
-        let mut jr_u = vec![0.0; d];
-        matvec(&jac.reduced, &u, &mut jr_u);
-        let mut g = Mat::from_fn(d, 1, |i, _| g_mean[i] + 0.5 * jr_u[i]);
-        lhs.partial_piv_lu().solve_in_place(g.as_mut());
-        let g: Vec<f64> = (0..d).map(|i| g[(i, 0)]).collect();
-        // The hold in natural coordinates: G = (F_n + F*) / 2 + J (u + P g) / 2.
-        matvec(&response.load, &g, &mut pg);
-        let dy: Vec<f64> = u.iter().zip(&pg).map(|(a, b)| a + b).collect();
-        let mut j_dy = vec![0.0; mean.len()];
-        matvec(&jac.natural, &dy, &mut j_dy);
-        let hold: Vec<f64> = mean.iter().zip(&j_dy).map(|(m, v)| m + 0.5 * v).collect();
-        if hold.iter().any(|v| !v.is_finite()) {
-            return Err(RunError::Coupling {
-                t,
-                iterations: 1,
-                residual: f64::INFINITY,
-                tolerance: self.cfg.tolerance,
-            });
-        }
+        let hold = self.newton_hold(&jac, t, y_start, &f_star);
+        self.jacobian = Some(jac);
+        let hold = hold?;
         self.hold_and_advance(&hold, (t, y_start), t_next, breaks, true)?;
         // The loads the step assumed at its end, F* + J (y_n+1 - y_n).
         let Some(jac) = self.jacobian.as_ref() else {
@@ -482,6 +430,77 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         self.assumed = assumed;
         self.iterations = 1;
         Ok(())
+    }
+
+    /// Whether linearized coupling computes its Jacobians again before this step:
+    /// every `coupling.jacobian_every` steps, when the last step's change of the
+    /// loads was less than half explained by `J`, when the last interface residual
+    /// exceeded `coupling.jacobian_residual`, and at the second step (at an impulsive
+    /// start the first Jacobian is that of the jump: the geometric part of
+    /// rho dGamma/dt scales with the circulation's change).
+    fn jacobian_due(&self, j: &LoadJacobian) -> bool {
+        j.age >= self.cfg.jacobian_every
+            || j.drift > 0.5
+            || self.residual > self.cfg.jacobian_residual
+            || (self.jacobians == 1 && j.age == 1)
+    }
+
+    /// The hold of one Newton step on strong coupling's fixed point, from the loads
+    /// `f_star` at `t_n+1` with the structure held at `y_start`: with the free
+    /// response `u = E f - P g_ref`, `(I - J_r P / 2) g = R^T (F_n + F*) / 2 + J_r u / 2`
+    /// (`J_r = R^T J`), and `G = (F_n + F*) / 2 + J (u + P g) / 2`.
+    fn newton_hold(
+        &mut self,
+        jac: &LoadJacobian,
+        t: f64,
+        y_start: &[f64],
+        f_star: &[f64],
+    ) -> Result<Vec<f64>, RunError> {
+        let mean: Vec<f64> = self
+            .f_now
+            .iter()
+            .zip(f_star)
+            .map(|(a, b)| 0.5 * (a + b))
+            .collect();
+        let problem = self.stepper.problem_mut();
+        let mut slope = vec![0.0; y_start.len()];
+        problem
+            .rhs(t, y_start, &mut slope)
+            .map_err(|source| wingdyn_solver::SolverError::Problem { t, source })?;
+        let g_ref = reduced_force(problem, t, y_start, &self.held)?;
+        let g_mean = reduced_force(problem, t, y_start, &mean)?;
+        let response = &jac.response;
+        let mut u = vec![0.0; slope.len()];
+        matvec(&response.state, &slope, &mut u);
+        let mut pg = vec![0.0; slope.len()];
+        matvec(&response.load, &g_ref, &mut pg);
+        for (a, b) in u.iter_mut().zip(&pg) {
+            *a -= b;
+        }
+        let d = g_mean.len();
+        let jr_p = &jac.reduced * &response.load;
+        let lhs = Mat::from_fn(d, d, |i, j| {
+            f64::from(u8::from(i == j)) - 0.5 * jr_p[(i, j)]
+        });
+        let mut jr_u = vec![0.0; d];
+        matvec(&jac.reduced, &u, &mut jr_u);
+        let mut g = Mat::from_fn(d, 1, |i, _| g_mean[i] + 0.5 * jr_u[i]);
+        lhs.partial_piv_lu().solve_in_place(g.as_mut());
+        let g: Vec<f64> = (0..d).map(|i| g[(i, 0)]).collect();
+        matvec(&response.load, &g, &mut pg);
+        let dy: Vec<f64> = u.iter().zip(&pg).map(|(a, b)| a + b).collect();
+        let mut j_dy = vec![0.0; mean.len()];
+        matvec(&jac.natural, &dy, &mut j_dy);
+        let hold: Vec<f64> = mean.iter().zip(&j_dy).map(|(m, v)| m + 0.5 * v).collect();
+        if hold.iter().any(|v| !v.is_finite()) {
+            return Err(RunError::Coupling {
+                t,
+                iterations: 1,
+                residual: f64::INFINITY,
+                tolerance: self.cfg.tolerance,
+            });
+        }
+        Ok(hold)
     }
 
     /// Linearized coupling: a rank-one (Broyden) update of the loads' Jacobian that
