@@ -597,8 +597,8 @@ fn run_plan(c: &Case) -> (Vec<Record>, Vec<String>) {
 /// load feeds them energy: the twist grows (measured: 0.15 deg in the first half, 0.68
 /// deg in the second), the interface residual stays above 10 %, and the guard warns
 /// once, naming the Nyquist frequency and the remedy. Strongly coupled, the same wing
-/// stays bounded (0.16 / 0.18 deg); `auto` switches to strong coupling when the guard
-/// trips and stays bounded as well. The numerical growth is the one the issue
+/// stays bounded (0.16 / 0.18 deg); `auto` switches to linearized coupling (joint
+/// coordinates) when the guard trips and stays bounded as well. The numerical growth is the one the issue
 /// reported for a Goland-type wing at this resolution (a twist oscillation of the
 /// high modes); the bounds below are half the measured growth and 1.5 x the
 /// measured strongly coupled amplitude.
@@ -618,7 +618,7 @@ fn the_guard_catches_loose_coupling_feeding_high_modes() {
     assert_eq!(warnings.len(), 1, "{warnings:?}");
     for w in [
         "Nyquist frequency 1/(2 dt) = 153.1 Hz",
-        "coupling.scheme = \"strong\"",
+        "coupling.scheme = \"linearized\" (joint coordinates) or \"strong\"",
     ] {
         assert!(warnings[0].contains(w), "{}", warnings[0]);
     }
@@ -644,12 +644,12 @@ fn the_guard_catches_loose_coupling_feeding_high_modes() {
     );
     assert_eq!(switched.len(), 1);
     assert!(
-        switched[0].contains("strong coupling from here on"),
+        switched[0].contains("linearized coupling from here on"),
         "{}",
         switched[0]
     );
     let last = auto.last().and_then(|r| r.aero.as_ref()).expect("coupled");
-    assert!(last.sample.iterations > 1, "auto ends strongly coupled");
+    assert_eq!(last.sample.iterations, 1, "auto ends linearized");
 }
 
 /// Below flutter and on the bundled cases the guard stays quiet: the paper wing's

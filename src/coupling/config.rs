@@ -4,16 +4,17 @@ use serde::{Deserialize, Serialize};
 
 use crate::model::ModelError;
 
-/// Loose or strong coupling.
+/// How the structure and the air loads are coupled within an aero step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Scheme {
     /// Loads from the start of the step (optionally extrapolated), one solve per step.
-    #[default]
     Loose,
     /// Sub-iterations of each step until the loads converge.
     Strong,
-    /// Loose until the guard trips (docs/coupling.md), strong from then on.
+    /// Loose until the guard trips (docs/coupling.md), then linearized on joint
+    /// coordinates and strong on the other formulations.
+    #[default]
     Auto,
     /// Strong coupling's fixed point in one Newton step, one load solve per step
     /// (joint coordinates; docs/coupling.md): the loads' finite-difference Jacobian
@@ -135,7 +136,7 @@ fn one() -> usize {
 impl Default for CouplingConfig {
     fn default() -> Self {
         Self {
-            scheme: Scheme::Loose,
+            scheme: Scheme::Auto,
             extrapolate: false,
             tolerance: default_tolerance(),
             max_iterations: default_iterations(),

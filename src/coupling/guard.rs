@@ -115,9 +115,9 @@ impl Guard {
             "coupling guard at t = {t:.4} s: the loads at the reached structural state differ \
              from those the coupling assumed by up to {:.1} % over {STREAK} aero steps \
              (coupling.guard_residual = {}); {modes}. An oscillation growing from here may \
-             be numerical, not flutter. Remedy: coupling.scheme = \"strong\" (or \"auto\"), \
-             a smaller aero step, or stiffness-proportional damping of the high modes \
-             (wing.stiffness_damping)",
+             be numerical, not flutter. Remedy: coupling.scheme = \"linearized\" (joint \
+             coordinates) or \"strong\", a smaller aero step, or stiffness-proportional \
+             damping of the high modes (wing.stiffness_damping)",
             100.0 * self.largest,
             self.threshold
         )

@@ -113,8 +113,11 @@ pub(crate) struct CoupledStep<'a, P: Structural, S: Stepper<P>> {
     assumed: Vec<f64>,
     /// Watches the interface residual.
     guard: Guard,
-    /// `auto` coupling after the guard tripped: strong from then on.
+    /// `auto` coupling after the guard tripped: `after_guard` from then on.
     switched: bool,
+    /// What `auto` coupling turns to: linearized on joint coordinates, strong on
+    /// the formulations without coordinates of their own.
+    after_guard: Scheme,
     /// Warnings not yet taken by the run loop.
     warnings: Vec<String>,
     /// Linearized coupling: the loads' Jacobian and its age in aero steps.
@@ -227,6 +230,11 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             .step(t0, &lattice.nodes, &lattice.vel)
             .map_err(|e| aero_err(t0, e))?;
         let f_now = lattice.generalized(t0, &loads)?;
+        let y0 = stepper.y().to_vec();
+        let after_guard = match stepper.problem_mut().reduce_force(t0, &y0, &f_now) {
+            Some(_) => Scheme::Linearized,
+            None => Scheme::Strong,
+        };
         Ok(Some(Self {
             stepper,
             probe,
@@ -245,6 +253,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             assumed: Vec::new(),
             guard: Guard::new(cfg.guard_residual, nyquist),
             switched: false,
+            after_guard,
             warnings: Vec::new(),
             jacobian: None,
             jacobians: 0,
@@ -287,13 +296,29 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         Ok(())
     }
 
+    /// The scheme of the next step: `auto` is loose until the guard trips, then
+    /// `after_guard`.
+    fn scheme_now(&self) -> Scheme {
+        match (self.cfg.scheme, self.switched) {
+            (Scheme::Auto, false) => Scheme::Loose,
+            (Scheme::Auto, true) => self.after_guard,
+            (scheme, _) => scheme,
+        }
+    }
+
     /// Feed the step's interface residual to the guard; `auto` coupling turns strong
     /// when it trips.
     fn watch(&mut self, t: f64) {
         if let Some(mut w) = self.guard.observe(t, self.residual) {
             if self.cfg.scheme == Scheme::Auto {
                 self.switched = true;
-                w.push_str("; coupling = \"auto\": strong coupling from here on");
+                let name = match self.after_guard {
+                    Scheme::Linearized => "linearized",
+                    _ => "strong",
+                };
+                w.push_str(&format!(
+                    "; coupling = \"auto\": {name} coupling from here on"
+                ));
             }
             self.warnings.push(w);
         }
@@ -662,14 +687,10 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
         let t = self.stepper.t();
         let q_start = self.probe.q.clone();
         let y_start = self.stepper.y().to_vec();
-        match (self.cfg.scheme, self.switched) {
-            (Scheme::Loose, _) | (Scheme::Auto, false) => {
-                self.loose(t, &y_start, t_next, breaks)?
-            }
-            (Scheme::Strong, _) | (Scheme::Auto, true) => {
-                self.strong(t, &y_start, t_next, breaks)?
-            }
-            (Scheme::Linearized, _) => self.linearized(t, &y_start, t_next, breaks)?,
+        match self.scheme_now() {
+            Scheme::Loose | Scheme::Auto => self.loose(t, &y_start, t_next, breaks)?,
+            Scheme::Strong => self.strong(t, &y_start, t_next, breaks)?,
+            Scheme::Linearized => self.linearized(t, &y_start, t_next, breaks)?,
         }
         // Work of the held load over the step, exact for a constant force.
         self.work += self
