@@ -440,13 +440,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         let Some(jac) = self.jacobian.as_ref() else {
             return Ok(());
         };
-        let reached: Vec<f64> = self
-            .stepper
-            .y()
-            .iter()
-            .zip(y_start)
-            .map(|(a, b)| a - b)
-            .collect();
+        let reached = self.state_change(y_start);
         let mut assumed = vec![0.0; f_star.len()];
         matvec(&jac.natural, &reached, &mut assumed);
         for (a, f) in assumed.iter_mut().zip(&f_star) {
@@ -528,19 +522,23 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         Ok(hold)
     }
 
+    /// The stepper's state minus `y_start`.
+    fn state_change(&self, y_start: &[f64]) -> Vec<f64> {
+        self.stepper
+            .y()
+            .iter()
+            .zip(y_start)
+            .map(|(a, b)| a - b)
+            .collect()
+    }
+
     /// Linearized coupling: a rank-one (Broyden) update of the loads' Jacobian that
     /// makes it reproduce the step just taken, `J (y_n+1 - y_n) = F_n+1 - F*`, from
     /// that step's interface residual `r`. The Jacobian changes with the flow's own
     /// state (the rho dGamma/dt term, whose geometric part follows dGamma/dt); the
     /// update follows it along the direction the structure moves, at no cost.
     fn secant_update(&mut self, t: f64, y_start: &[f64], r: &[f64]) -> Result<(), RunError> {
-        let dy: Vec<f64> = self
-            .stepper
-            .y()
-            .iter()
-            .zip(y_start)
-            .map(|(a, b)| a - b)
-            .collect();
+        let dy = self.state_change(y_start);
         let dd: f64 = dy.iter().map(|v| v * v).sum();
         let Some(jac) = self.jacobian.as_mut() else {
             return Ok(());
