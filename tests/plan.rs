@@ -391,6 +391,20 @@ fn surface_bodies_and_schemes_are_checked() {
             with("bodies = [\"wing\"]\njacobian_every = 0"),
             &["coupling.jacobian_every", ">= 1"],
         ),
+        (
+            "no Newton step",
+            with("bodies = [\"wing\"]\nnewton_steps = 0"),
+            &[
+                "coupling.newton_steps",
+                "0",
+                "1 ..= coupling.max_iterations (30)",
+            ],
+        ),
+        (
+            "a refresh residual of zero",
+            with("bodies = [\"wing\"]\njacobian_residual = 0.0"),
+            &["coupling.jacobian_residual", "a finite number > 0"],
+        ),
     ];
     assert_refused(&cases);
 }

@@ -311,8 +311,11 @@ fn light_text() -> String {
 /// reaction overshoots each step) and ends in a typed error; strong coupling runs,
 /// and linearized coupling follows it at one load solve per step. Reference: strong
 /// coupling at the same step. Measured over 1 s: 2.3e-4 of the amplitude from an
-/// impulsive start (the first step's load jump is the least linear), 1.3e-4 from
-/// steady flight (40 spin-up steps). Bounds: 5e-4 and 3e-4, with the guard quiet.
+/// impulsive start, 1.1e-4 from steady flight (40 spin-up steps): the Newton step's
+/// error, the loads being quadratic in the plunge rate (2 % of the flow speed here)
+/// through the lattice's own velocity. With a second Newton step
+/// (`coupling.newton_steps = 2`): 6.8e-7 and 1.6e-6. Bounds: 5e-4 and 3e-4 with one
+/// step, 1e-5 with two, the guard quiet.
 #[test]
 fn a_light_section_defeats_loose_coupling_not_linearized() {
     let text = light_text().replace("t_end = 2.0", "t_end = 1.0");
@@ -323,7 +326,19 @@ fn a_light_section_defeats_loose_coupling_not_linearized() {
         loose.stop
     );
     let steady = text.replace("scheme = \"strong\"", "scheme = \"strong\"\nspin_up = 40");
-    for (text, bound) in [(text, 5e-4), (steady, 3e-4)] {
+    let two = |t: &str| {
+        t.replace(
+            "scheme = \"strong\"",
+            "scheme = \"strong\"\nnewton_steps = 2",
+        )
+    };
+    let runs = [
+        (two(&text), 1e-5),
+        (two(&steady), 1e-5),
+        (text, 5e-4),
+        (steady, 3e-4),
+    ];
+    for (text, bound) in runs {
         let (d, w) = against_strong(&text, "linearized", 1, 1.0);
         eprintln!("light section: linearized vs strong {d:.2e}");
         assert!(d < bound, "{d:e}");

@@ -91,6 +91,11 @@ pub struct CouplingConfig {
     /// step computes the Jacobian of the loads again.
     #[serde(default = "default_jacobian_residual")]
     pub jacobian_residual: f64,
+    /// Linearized coupling: Newton steps on strong coupling's fixed point per aero
+    /// step, fewer once the interface residual is below `tolerance` (1: one load
+    /// solve per step; each further step adds a trial solve and an integration).
+    #[serde(default = "one")]
+    pub newton_steps: usize,
     /// `[system]` cases: the bodies that carry the lattice, root to tip (one body
     /// carries all of it; a chain splits it at `span_stations`). `[wing]` cases take
     /// the generator's bodies and leave it empty.
@@ -150,6 +155,7 @@ impl Default for CouplingConfig {
             spin_up: 0,
             jacobian_every: default_jacobian_every(),
             jacobian_residual: default_jacobian_residual(),
+            newton_steps: 1,
             bodies: Vec::new(),
             span_stations: Vec::new(),
         }
@@ -192,6 +198,13 @@ impl CouplingConfig {
                 "coupling.jacobian_residual",
                 self.jacobian_residual,
                 "a finite number > 0",
+            ));
+        }
+        if self.newton_steps == 0 || self.newton_steps > self.max_iterations {
+            return Err(ModelError::invalid(
+                "coupling.newton_steps",
+                self.newton_steps,
+                format!("1 ..= coupling.max_iterations ({})", self.max_iterations),
             ));
         }
         if self.max_iterations == 0 {

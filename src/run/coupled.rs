@@ -434,21 +434,86 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         jac.age += 1;
         let hold = self.newton_hold(&jac, t, y_start, &f_star);
         self.jacobian = Some(jac);
-        let hold = hold?;
+        let mut hold = hold?;
         self.hold_and_advance(&hold, (t, y_start), t_next, breaks, true)?;
-        // The loads the step assumed at its end, F* + J (y_n+1 - y_n).
-        let Some(jac) = self.jacobian.as_ref() else {
-            return Ok(());
-        };
-        let reached = self.state_change(y_start);
-        let mut assumed = vec![0.0; f_star.len()];
-        matvec(&jac.natural, &reached, &mut assumed);
-        for (a, f) in assumed.iter_mut().zip(&f_star) {
-            *a += f;
+        // The loads the step assumes at its end are F_k + J (y_n+1 - y_k), from the
+        // state y_k and the loads F_k the last Newton step linearized about.
+        let (mut f_base, mut y_base) = (f_star, y_start.to_vec());
+        let mut steps = 1;
+        while steps < self.cfg.newton_steps {
+            let f_k = self.loads_here(t_next)?;
+            let predicted = self.assumed_loads(&f_base, &y_base);
+            let r: Vec<f64> = f_k.iter().zip(&predicted).map(|(a, b)| a - b).collect();
+            if norm(&r) <= self.cfg.tolerance * norm(&f_k) {
+                break;
+            }
+            let jac = self.jacobian.take().ok_or(LINEARIZED_FORMULATION)?;
+            let next = self.newton_correction(&jac, t, y_start, &f_k, &hold);
+            self.jacobian = Some(jac);
+            hold = next?;
+            (f_base, y_base) = (f_k, self.stepper.y().to_vec());
+            self.hold_and_advance(&hold, (t, y_start), t_next, breaks, false)?;
+            steps += 1;
         }
-        self.assumed = assumed;
-        self.iterations = 1;
+        self.assumed = self.assumed_loads(&f_base, &y_base);
+        self.iterations = steps;
         Ok(())
+    }
+
+    /// `f_base + J (y - y_base)` at the stepper's state `y`.
+    fn assumed_loads(&self, f_base: &[f64], y_base: &[f64]) -> Vec<f64> {
+        let mut assumed = f_base.to_vec();
+        if let Some(jac) = self.jacobian.as_ref() {
+            let dy = self.state_change(y_base);
+            let mut j_dy = vec![0.0; assumed.len()];
+            matvec(&jac.natural, &dy, &mut j_dy);
+            for (a, v) in assumed.iter_mut().zip(&j_dy) {
+                *a += v;
+            }
+        }
+        assumed
+    }
+
+    /// The loads of the lattice where it is (at the stepper's state), by a trial
+    /// solve at `t`.
+    fn loads_here(&mut self, t: f64) -> Result<Vec<f64>, RunError> {
+        let trial = self
+            .aero
+            .trial_step(t, &self.lattice.nodes, &self.lattice.vel)
+            .map_err(|e| aero_err(t, e))?;
+        self.lattice.generalized(t, &trial)
+    }
+
+    /// A further Newton step on strong coupling's fixed point, about the state the
+    /// last hold `hold` reached and the loads `f_k` there: with the target
+    /// `T = (F_n + F_k) / 2`, `(I - J_r P / 2) dg = R^T (T - hold)`, and the new hold
+    /// is `T + J P dg / 2`.
+    fn newton_correction(
+        &mut self,
+        jac: &LoadJacobian,
+        t: f64,
+        y_start: &[f64],
+        f_k: &[f64],
+        hold: &[f64],
+    ) -> Result<Vec<f64>, RunError> {
+        let target: Vec<f64> = self
+            .f_now
+            .iter()
+            .zip(f_k)
+            .map(|(a, b)| 0.5 * (a + b))
+            .collect();
+        let gap: Vec<f64> = target.iter().zip(hold).map(|(a, b)| a - b).collect();
+        let rhs = reduced_force(self.stepper.problem_mut(), t, y_start, &gap)?;
+        let dg = interface_solve(jac, &rhs);
+        let mut dy = vec![0.0; jac.response.load.nrows()];
+        matvec(&jac.response.load, &dg, &mut dy);
+        let mut j_dy = vec![0.0; target.len()];
+        matvec(&jac.natural, &dy, &mut j_dy);
+        finite_hold(
+            target.iter().zip(&j_dy).map(|(a, v)| a + 0.5 * v).collect(),
+            t,
+            self.cfg.tolerance,
+        )
     }
 
     /// Whether linearized coupling computes its Jacobians again before this step:
@@ -497,29 +562,19 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             *a -= b;
         }
         let d = g_mean.len();
-        let jr_p = &jac.reduced * &response.load;
-        let lhs = Mat::from_fn(d, d, |i, j| {
-            f64::from(u8::from(i == j)) - 0.5 * jr_p[(i, j)]
-        });
         let mut jr_u = vec![0.0; d];
         matvec(&jac.reduced, &u, &mut jr_u);
-        let mut g = Mat::from_fn(d, 1, |i, _| g_mean[i] + 0.5 * jr_u[i]);
-        lhs.partial_piv_lu().solve_in_place(g.as_mut());
-        let g: Vec<f64> = (0..d).map(|i| g[(i, 0)]).collect();
+        let rhs: Vec<f64> = (0..d).map(|i| g_mean[i] + 0.5 * jr_u[i]).collect();
+        let g = interface_solve(jac, &rhs);
         matvec(&response.load, &g, &mut pg);
         let dy: Vec<f64> = u.iter().zip(&pg).map(|(a, b)| a + b).collect();
         let mut j_dy = vec![0.0; mean.len()];
         matvec(&jac.natural, &dy, &mut j_dy);
-        let hold: Vec<f64> = mean.iter().zip(&j_dy).map(|(m, v)| m + 0.5 * v).collect();
-        if hold.iter().any(|v| !v.is_finite()) {
-            return Err(RunError::Coupling {
-                t,
-                iterations: 1,
-                residual: f64::INFINITY,
-                tolerance: self.cfg.tolerance,
-            });
-        }
-        Ok(hold)
+        finite_hold(
+            mean.iter().zip(&j_dy).map(|(m, v)| m + 0.5 * v).collect(),
+            t,
+            self.cfg.tolerance,
+        )
     }
 
     /// The stepper's state minus `y_start`.
@@ -623,6 +678,34 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         }
         let d = cols.first().map_or(0, Vec::len);
         Ok(Mat::from_fn(d, cols.len(), |i, j| cols[j][i]))
+    }
+}
+
+/// `(I - J_r P / 2) x = rhs`: the interface's Newton matrix in linearized coupling
+/// (`J_r = R^T J` the reduced loads' Jacobian, `P` the structure's response to a held
+/// reduced load).
+fn interface_solve(jac: &LoadJacobian, rhs: &[f64]) -> Vec<f64> {
+    let d = rhs.len();
+    let jr_p = &jac.reduced * &jac.response.load;
+    let lhs = Mat::from_fn(d, d, |i, j| {
+        f64::from(u8::from(i == j)) - 0.5 * jr_p[(i, j)]
+    });
+    let mut x = Mat::from_fn(d, 1, |i, _| rhs[i]);
+    lhs.partial_piv_lu().solve_in_place(x.as_mut());
+    (0..d).map(|i| x[(i, 0)]).collect()
+}
+
+/// A linearized coupling hold, or the coupling error at `t` if it is not finite.
+fn finite_hold(hold: Vec<f64>, t: f64, tolerance: f64) -> Result<Vec<f64>, RunError> {
+    if hold.iter().all(|v| v.is_finite()) {
+        Ok(hold)
+    } else {
+        Err(RunError::Coupling {
+            t,
+            iterations: 1,
+            residual: f64::INFINITY,
+            tolerance,
+        })
     }
 }
 
