@@ -432,9 +432,22 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             }
         };
         jac.age += 1;
-        let hold = self.newton_hold(&jac, t, y_start, &f_star);
+        let stepped = self.newton_steps(&jac, (t, y_start), t_next, breaks, f_star);
         self.jacobian = Some(jac);
-        let mut hold = hold?;
+        stepped
+    }
+
+    /// The Newton steps of [`CoupledStep::linearized`] with the Jacobians `jac`, from
+    /// the loads `f_star` at `t_next` with the structure held at `y_start`.
+    fn newton_steps(
+        &mut self,
+        jac: &LoadJacobian,
+        (t, y_start): (f64, &[f64]),
+        t_next: f64,
+        breaks: &[f64],
+        f_star: Vec<f64>,
+    ) -> Result<(), RunError> {
+        let mut hold = self.newton_hold(jac, t, y_start, &f_star)?;
         self.hold_and_advance(&hold, (t, y_start), t_next, breaks, true)?;
         // The loads the step assumes at its end are F_k + J (y_n+1 - y_k), from the
         // state y_k and the loads F_k the last Newton step linearized about.
@@ -442,34 +455,28 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         let mut steps = 1;
         while steps < self.cfg.newton_steps {
             let f_k = self.loads_here(t_next)?;
-            let predicted = self.assumed_loads(&f_base, &y_base);
+            let predicted = self.assumed_loads(jac, &f_base, &y_base);
             let r: Vec<f64> = f_k.iter().zip(&predicted).map(|(a, b)| a - b).collect();
             if norm(&r) <= self.cfg.tolerance * norm(&f_k) {
                 break;
             }
-            let jac = self.jacobian.take().ok_or(LINEARIZED_FORMULATION)?;
-            let next = self.newton_correction(&jac, t, y_start, &f_k, &hold);
-            self.jacobian = Some(jac);
-            hold = next?;
+            hold = self.newton_correction(jac, t, y_start, &f_k, &hold)?;
             (f_base, y_base) = (f_k, self.stepper.y().to_vec());
             self.hold_and_advance(&hold, (t, y_start), t_next, breaks, false)?;
             steps += 1;
         }
-        self.assumed = self.assumed_loads(&f_base, &y_base);
+        self.assumed = self.assumed_loads(jac, &f_base, &y_base);
         self.iterations = steps;
         Ok(())
     }
 
     /// `f_base + J (y - y_base)` at the stepper's state `y`.
-    fn assumed_loads(&self, f_base: &[f64], y_base: &[f64]) -> Vec<f64> {
-        let mut assumed = f_base.to_vec();
-        if let Some(jac) = self.jacobian.as_ref() {
-            let dy = self.state_change(y_base);
-            let mut j_dy = vec![0.0; assumed.len()];
-            matvec(&jac.natural, &dy, &mut j_dy);
-            for (a, v) in assumed.iter_mut().zip(&j_dy) {
-                *a += v;
-            }
+    fn assumed_loads(&self, jac: &LoadJacobian, f_base: &[f64], y_base: &[f64]) -> Vec<f64> {
+        let dy = self.state_change(y_base);
+        let mut assumed = vec![0.0; f_base.len()];
+        matvec(&jac.natural, &dy, &mut assumed);
+        for (a, f) in assumed.iter_mut().zip(f_base) {
+            *a += f;
         }
         assumed
     }
