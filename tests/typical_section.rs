@@ -314,7 +314,7 @@ fn light_text() -> String {
 /// impulsive start, 1.1e-4 from steady flight (40 spin-up steps): the Newton step's
 /// error, the loads being quadratic in the plunge rate (2 % of the flow speed here)
 /// through the lattice's own velocity. With a second Newton step
-/// (`coupling.newton_steps = 2`): 6.8e-7 and 1.6e-6. Bounds: 5e-4 and 3e-4 with one
+/// (`coupling.newton_steps = 2`): 9.8e-7 and 1.7e-6. Bounds: 5e-4 and 3e-4 with one
 /// step, 1e-5 with two, the guard quiet.
 #[test]
 fn a_light_section_defeats_loose_coupling_not_linearized() {

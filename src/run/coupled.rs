@@ -124,6 +124,9 @@ pub(crate) struct CoupledStep<'a, P: Structural, S: Stepper<P>> {
     jacobian: Option<LoadJacobian>,
     /// Linearized coupling: Jacobians computed.
     jacobians: usize,
+    /// Linearized coupling: the loads F* of the step that ended here (at its end,
+    /// with the structure held at its start), the base of the secant update.
+    frozen_loads: Vec<f64>,
     _problem: std::marker::PhantomData<P>,
 }
 
@@ -257,6 +260,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             warnings: Vec::new(),
             jacobian: None,
             jacobians: 0,
+            frozen_loads: Vec::new(),
             _problem: std::marker::PhantomData,
         }))
     }
@@ -377,12 +381,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         let mut it = 0;
         loop {
             it += 1;
-            let hold: Vec<f64> = self
-                .f_now
-                .iter()
-                .zip(&g)
-                .map(|(a, b)| 0.5 * (a + b))
-                .collect();
+            let hold = self.trapezoidal_hold(&g);
             self.hold_and_advance(&hold, (t, y_start), t_next, breaks, it == 1)?;
             let trial = self
                 .aero
@@ -451,6 +450,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         self.hold_and_advance(&hold, (t, y_start), t_next, breaks, true)?;
         // The loads the step assumes at its end are F_k + J (y_n+1 - y_k), from the
         // state y_k and the loads F_k the last Newton step linearized about.
+        self.frozen_loads.clone_from(&f_star);
         let (mut f_base, mut y_base) = (f_star, y_start.to_vec());
         let mut steps = 1;
         while steps < self.cfg.newton_steps {
@@ -503,12 +503,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         f_k: &[f64],
         hold: &[f64],
     ) -> Result<Vec<f64>, RunError> {
-        let target: Vec<f64> = self
-            .f_now
-            .iter()
-            .zip(f_k)
-            .map(|(a, b)| 0.5 * (a + b))
-            .collect();
+        let target = self.trapezoidal_hold(f_k);
         let gap: Vec<f64> = target.iter().zip(hold).map(|(a, b)| a - b).collect();
         let rhs = reduced_force(self.stepper.problem_mut(), t, y_start, &gap)?;
         let dg = interface_solve(jac, &rhs);
@@ -547,12 +542,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         y_start: &[f64],
         f_star: &[f64],
     ) -> Result<Vec<f64>, RunError> {
-        let mean: Vec<f64> = self
-            .f_now
-            .iter()
-            .zip(f_star)
-            .map(|(a, b)| 0.5 * (a + b))
-            .collect();
+        let mean = self.trapezoidal_hold(f_star);
         let problem = self.stepper.problem_mut();
         let mut slope = vec![0.0; y_start.len()];
         problem
@@ -584,6 +574,16 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         )
     }
 
+    /// `(F_n + f_end) / 2`: the hold of the trapezoidal rule for end-of-step loads
+    /// `f_end`.
+    fn trapezoidal_hold(&self, f_end: &[f64]) -> Vec<f64> {
+        self.f_now
+            .iter()
+            .zip(f_end)
+            .map(|(a, b)| 0.5 * (a + b))
+            .collect()
+    }
+
     /// The stepper's state minus `y_start`.
     fn state_change(&self, y_start: &[f64]) -> Vec<f64> {
         self.stepper
@@ -596,19 +596,26 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
 
     /// Linearized coupling: a rank-one (Broyden) update of the loads' Jacobian that
     /// makes it reproduce the step just taken, `J (y_n+1 - y_n) = F_n+1 - F*`, from
-    /// that step's interface residual `r`. The Jacobian changes with the flow's own
-    /// state (the rho dGamma/dt term, whose geometric part follows dGamma/dt); the
-    /// update follows it along the direction the structure moves, at no cost.
-    fn secant_update(&mut self, t: f64, y_start: &[f64], r: &[f64]) -> Result<(), RunError> {
-        let dy = self.state_change(y_start);
-        let dd: f64 = dy.iter().map(|v| v * v).sum();
-        let Some(jac) = self.jacobian.as_mut() else {
+    /// the loads `f_next` the step reached (after several Newton steps, too, the
+    /// secant is the whole step's, from the frozen-structure loads `F*`). The
+    /// Jacobian changes with the flow's own state (the rho dGamma/dt term, whose
+    /// geometric part follows dGamma/dt); the update follows it along the direction
+    /// the structure moves, at no cost.
+    fn secant_update(&mut self, t: f64, y_start: &[f64], f_next: &[f64]) -> Result<(), RunError> {
+        let Some(jac) = self.jacobian.as_ref() else {
             return Ok(());
         };
+        let predicted = self.assumed_loads(jac, &self.frozen_loads, y_start);
+        let r: Vec<f64> = f_next.iter().zip(&predicted).map(|(a, b)| a - b).collect();
+        let dy = self.state_change(y_start);
+        let dd: f64 = dy.iter().map(|v| v * v).sum();
         if dd == 0.0 {
             return Ok(());
         }
-        let rr = reduced_force(self.stepper.problem_mut(), t, y_start, r)?;
+        let rr = reduced_force(self.stepper.problem_mut(), t, y_start, &r)?;
+        let Some(jac) = self.jacobian.as_mut() else {
+            return Ok(());
+        };
         for (j, dj) in dy.iter().enumerate() {
             let w = dj / dd;
             for (i, ri) in r.iter().enumerate() {
@@ -803,7 +810,7 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
             if let Some(j) = self.jacobian.as_mut() {
                 let change: Vec<f64> = f_next.iter().zip(&self.f_now).map(|(a, b)| a - b).collect();
                 j.drift = norm(&r) / norm(&change).max(1e-12 * norm(&f_next));
-                self.secant_update(t, &y_start, &r)?;
+                self.secant_update(t, &y_start, &f_next)?;
             }
         }
         self.watch(t_next);
