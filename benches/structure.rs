@@ -173,6 +173,7 @@ fn squeezer(c: &mut Criterion) {
                 rho_inf: 0.5,
                 rtol: Some(1e-12),
                 atol: Some(1e-12),
+                project_velocities: false,
             },
         ),
     ];

@@ -516,6 +516,20 @@ fn generalized_alpha_options() {
         "backend = { kind = \"generalized-alpha\", rtol = 0.0, atol = 1e-9 }",
     );
     assert_mentions(&error_of(&t), &["solver.backend.rtol", ">= 2.2e-14"]);
+    // The velocity projection is for the index-3 DAE (the paper wing runs on joint
+    // coordinates, whose natural coordinates meet the constraints identically).
+    let t = paper_text().replace(
+        "backend = { kind = \"dopri5\", rtol = 1e-8, atol = 1e-10 }",
+        "backend = { kind = \"generalized-alpha\", dt = 1e-3, project_velocities = true }",
+    );
+    assert_mentions(
+        &error_of(&t),
+        &[
+            "solver.backend.project_velocities",
+            "joint-coordinates",
+            "index-3",
+        ],
+    );
 }
 
 /// Sizes and counts are bounded before anything is allocated: records, bodies,

@@ -687,6 +687,7 @@ fn generalized_alpha_at_the_aero_step_on_the_goland_wing() {
         rho_inf: 0.5,
         rtol: None,
         atol: None,
+        project_velocities: false,
     };
     c.coupling.scheme = Scheme::Loose;
     let plan = wingdyn::case::Plan::from_case(&c).expect("plan");

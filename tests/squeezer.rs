@@ -166,6 +166,7 @@ fn index3_generalized_alpha_reaches_six_digits() {
         rho_inf: 0.5,
         rtol: Some(1e-12),
         atol: Some(1e-12),
+        project_velocities: false,
     };
     let (scd, _) = digits(
         "index-3 / generalized-alpha 1e-12",

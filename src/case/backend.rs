@@ -68,6 +68,11 @@ pub enum BackendConfig {
         /// Absolute tolerance of the adaptive step (given with `rtol`).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         atol: Option<f64>,
+        /// With the index-3 formulation, project the velocities onto the velocity
+        /// constraints at the end of every step (which the method alone meets to
+        /// O(h^2)).
+        #[serde(default)]
+        project_velocities: bool,
     },
 }
 
@@ -129,6 +134,7 @@ impl BackendConfig {
                 rho_inf: default_rho_inf(),
                 rtol: None,
                 atol: None,
+                project_velocities: false,
             },
             other => {
                 return Err(ModelError::invalid(
@@ -154,12 +160,14 @@ impl BackendConfig {
                         rho_inf,
                         rtol: None,
                         atol: None,
+                        project_velocities: false,
                     },
                     Self::GeneralizedAlpha {
                         dt: None,
                         rho_inf,
                         rtol: Some(tolerances.0),
                         atol: Some(tolerances.1),
+                        project_velocities: false,
                     },
                 ],
                 b => vec![b],
@@ -298,15 +306,20 @@ impl BackendConfig {
                 rho_inf,
                 rtol: Some(rtol),
                 atol: Some(atol),
+                project_velocities,
             } => {
-                let method = GeneralizedAlpha::adaptive(rtol, atol, rho_inf);
+                let method = GeneralizedAlpha::adaptive(rtol, atol, rho_inf)
+                    .with_velocity_projection(project_velocities);
                 job.with(&dt.map_or(method, |h| method.with_first_step(h)))
             }
             Self::GeneralizedAlpha {
                 dt: Some(dt),
                 rho_inf,
+                project_velocities,
                 ..
-            } => job.with(&GeneralizedAlpha::new(dt, rho_inf)),
+            } => job.with(
+                &GeneralizedAlpha::new(dt, rho_inf).with_velocity_projection(project_velocities),
+            ),
             // The plan sets the step of a coupled case; a structural one must give it.
             Self::GeneralizedAlpha { dt: None, .. } => job.without(SolverError::invalid(
                 "dt",

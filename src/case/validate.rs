@@ -145,6 +145,20 @@ impl Case {
                 ));
             }
         }
+        if let BackendConfig::GeneralizedAlpha {
+            project_velocities: true,
+            ..
+        } = s.backend
+        {
+            if s.formulation != FormulationKind::Index3 {
+                return Err(ModelError::invalid(
+                    "solver.backend.project_velocities",
+                    format!("true with the {} formulation", s.formulation.name()),
+                    "true only with the index-3 formulation (joint coordinates meet the \
+                     constraints identically; index-1 has its own projection)",
+                ));
+            }
+        }
         if let FormulationKind::Index1 { alpha, beta, .. } = s.formulation {
             for (f, v) in [("alpha", alpha), ("beta", beta)] {
                 if !(v.is_finite() && v >= 0.0) {

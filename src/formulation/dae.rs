@@ -124,6 +124,21 @@ impl Problem for Index3 {
         );
         Ok(())
     }
+    fn velocity_constraints(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        rates: &mut [f64],
+        phi_q: &mut Vec<(usize, usize, f64)>,
+    ) -> Result<bool, ProblemError> {
+        let n = self.model.nq();
+        self.model
+            .velocity_constraints(&y[..n], &y[n..2 * n], t, rates);
+        phi_q.clear();
+        self.model
+            .for_phi_q(&y[..n], |r, j, v| phi_q.push((r, j, v)));
+        Ok(true)
+    }
 }
 
 impl Structural for Index3 {
@@ -137,6 +152,19 @@ impl Structural for Index3 {
         let n = self.model.nq();
         q.copy_from_slice(&y[..n]);
         qd.copy_from_slice(&y[n..2 * n]);
+    }
+    fn natural_accelerations(
+        &mut self,
+        _t: f64,
+        _y: &[f64],
+        yp: Option<&[f64]>,
+        qdd: &mut [f64],
+    ) -> bool {
+        let n = self.model.nq();
+        yp.is_some_and(|yp| {
+            qdd.copy_from_slice(&yp[n..2 * n]);
+            true
+        })
     }
     fn state_from(&mut self, t: f64, _th: &[f64], _thd: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64> {
         let lam =
@@ -269,6 +297,19 @@ impl Structural for Ggl {
         let n = self.model.nq();
         q.copy_from_slice(&y[..n]);
         qd.copy_from_slice(&y[n..2 * n]);
+    }
+    fn natural_accelerations(
+        &mut self,
+        _t: f64,
+        _y: &[f64],
+        yp: Option<&[f64]>,
+        qdd: &mut [f64],
+    ) -> bool {
+        let n = self.model.nq();
+        yp.is_some_and(|yp| {
+            qdd.copy_from_slice(&yp[n..2 * n]);
+            true
+        })
     }
     fn state_from(&mut self, t: f64, _th: &[f64], _thd: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64> {
         let m = self.model.nc();

@@ -370,6 +370,27 @@ impl Structural for Index1 {
         q.copy_from_slice(&y[..n]);
         qd.copy_from_slice(&y[n..2 * n]);
     }
+    /// The accelerations of the index-1 solve at `y` (Baumgarte terms included),
+    /// or the integrator's `y'`.
+    fn natural_accelerations(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        yp: Option<&[f64]>,
+        qdd: &mut [f64],
+    ) -> bool {
+        let n = self.model.nq();
+        if let Some(yp) = yp {
+            qdd.copy_from_slice(&yp[n..2 * n]);
+            return true;
+        }
+        let mut f = vec![0.0; y.len()];
+        if self.rhs(t, y, &mut f).is_err() {
+            return false;
+        }
+        qdd.copy_from_slice(&f[n..2 * n]);
+        true
+    }
     fn state_from(
         &mut self,
         _t: f64,

@@ -116,6 +116,21 @@ pub trait Structural: Problem {
     fn model_mut(&mut self) -> &mut Model;
     /// Natural coordinates and velocities from the state `y` at `t`.
     fn natural(&mut self, t: f64, y: &[f64], q: &mut [f64], qd: &mut [f64]);
+    /// Natural accelerations at the state `y` at `t` into `qdd`, from the
+    /// integrator's `y'` there where it has one (`yp`); `false` where there are none
+    /// to report: the DAE forms without `y'` (their accelerations are the
+    /// integrator's), and joint coordinates, whose natural coordinates follow from
+    /// the joint angles and meet every level of the constraints identically.
+    fn natural_accelerations(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        yp: Option<&[f64]>,
+        qdd: &mut [f64],
+    ) -> bool {
+        let _ = (t, y, yp, qdd);
+        false
+    }
     /// The state for natural coordinates `(q, q')` consistent with the constraints
     /// and joint coordinates `(theta, theta')`.
     fn state_from(

@@ -277,6 +277,11 @@ impl H5Writer {
             scalar(|r| r.phid_norm),
         )?;
         w.add(
+            "structure/constraint_acceleration",
+            &[],
+            scalar(|r| r.phidd_norm),
+        )?;
+        w.add(
             "structure/constraint_projected",
             &[],
             scalar(|r| r.projected),

@@ -112,4 +112,26 @@ impl Model {
             out[nd + i] = d.signal.eval(t).2;
         }
     }
+
+    /// The velocity constraints `Phi_q q' + Phi_t` at `(q, q', t)` into `out`: zero
+    /// on the motion.
+    pub fn velocity_constraints(&self, q: &[f64], qd: &[f64], t: f64, out: &mut [f64]) {
+        self.phi_t(t, out);
+        self.for_phi_q(q, |r, j, v| out[r] += v * qd[j]);
+    }
+
+    /// The acceleration constraints `Phi_q q'' - gamma` at `(q, q', q'', t)` into
+    /// `out`: zero on the motion.
+    pub fn acceleration_constraints(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &[f64],
+        t: f64,
+        out: &mut [f64],
+    ) {
+        self.gamma(q, qd, t, out);
+        out.iter_mut().for_each(|g| *g = -*g);
+        self.for_phi_q(q, |r, j, v| out[r] += v * qdd[j]);
+    }
 }

@@ -11,8 +11,7 @@ fn constraint_norms(model: &Model, t: f64, q: &[f64], qd: &[f64]) -> (f64, f64) 
     let mut phi = vec![0.0; m];
     model.phi(q, t, &mut phi);
     let mut rate = vec![0.0; m];
-    model.phi_t(t, &mut rate);
-    model.for_phi_q(q, |r, j, v| rate[r] += v * qd[j]);
+    model.velocity_constraints(q, qd, t, &mut rate);
     let max = |v: &[f64]| v.iter().fold(0.0f64, |a, b| a.max(b.abs()));
     (max(&phi), max(&rate))
 }
@@ -96,13 +95,17 @@ impl PrescribedWork {
 pub(crate) fn structural_record(
     model: &Model,
     t: f64,
-    q: &[f64],
-    qd: &[f64],
+    (q, qd, qdd): (&[f64], &[f64], Option<&[f64]>),
     dissipated: f64,
     prescribed: (f64, Vec<f64>),
     wall: f64,
 ) -> Record {
     let (phi_norm, phid_norm) = constraint_norms(model, t, q, qd);
+    let phidd_norm = qdd.map_or(0.0, |qdd| {
+        let mut acc = vec![0.0; model.nc()];
+        model.acceleration_constraints(q, qd, qdd, t, &mut acc);
+        acc.iter().fold(0.0f64, |a, b| a.max(b.abs()))
+    });
     Record {
         prescribed_work: prescribed.0,
         drive_forces: prescribed.1,
@@ -114,6 +117,7 @@ pub(crate) fn structural_record(
         qd: qd.to_vec(),
         phi_norm,
         phid_norm,
+        phidd_norm,
         projected: 0.0,
         dissipated,
         wall,

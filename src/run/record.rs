@@ -21,6 +21,10 @@ pub struct Record {
     pub phi_norm: f64,
     /// Max |Phi_q q' + Phi_t| (velocity-level violation).
     pub phid_norm: f64,
+    /// Max |Phi_q q'' - gamma| (acceleration-level violation) of the integrator's
+    /// accelerations; 0 with joint coordinates and where the integrator has no
+    /// `y'` at the record (docs/output.md).
+    pub phidd_norm: f64,
     /// The largest violation (position or velocity level) the projection removed
     /// since the last record; 0 if it did not act.
     pub projected: f64,

@@ -87,6 +87,18 @@ pub(crate) struct Sample {
     pub t: f64,
     /// The stepper's state vector at `t`.
     pub y: Vec<f64>,
+    /// Its `y'`, where the integrator gives it at `t`.
+    pub yp: Option<Vec<f64>>,
+}
+
+impl Sample {
+    /// The stepper's own state, at a step's end.
+    fn landed<P, S: Stepper<P>>(&mut self, stepper: &S, t: f64) {
+        self.t = t;
+        self.y.clear();
+        self.y.extend_from_slice(stepper.y());
+        self.yp = Some(stepper.yp().to_vec());
+    }
 }
 
 /// Whether the structure's outputs come from the integrator's interpolant: for a
@@ -129,9 +141,7 @@ pub(crate) fn advance_sampled<P: Structural, S: Stepper<P>>(
         // The method lands on t_next, or the next break (or the end) is at t_next
         // itself: stop there.
         let removed = advance_structure(stepper, t_next, breaks)?;
-        sample.t = t_next;
-        sample.y.clear();
-        sample.y.extend_from_slice(stepper.y());
+        sample.landed(stepper, t_next);
         return Ok(removed);
     }
     let mut removed = 0.0f64;
@@ -150,14 +160,16 @@ pub(crate) fn advance_sampled<P: Structural, S: Stepper<P>>(
             }
         }
     }
-    sample.t = t_next;
-    sample.y.resize(stepper.y().len(), 0.0);
     if stepper.t() > t_next {
+        sample.t = t_next;
+        sample.y.resize(stepper.y().len(), 0.0);
         stepper.interpolate(t_next, &mut sample.y)?;
         let corrected = stepper.problem_mut().correct_sample(t_next, &mut sample.y);
         removed = removed.max(corrected);
+        let mut yp = vec![0.0; sample.y.len()];
+        sample.yp = stepper.interpolate_rate(t_next, &mut yp)?.then_some(yp);
     } else {
-        sample.y.copy_from_slice(stepper.y());
+        sample.landed(stepper, t_next);
     }
     Ok(removed)
 }
@@ -169,6 +181,9 @@ pub(crate) struct StructureProbe {
     pub q: Vec<f64>,
     /// Natural velocities at the last sample.
     pub qd: Vec<f64>,
+    /// Natural accelerations at the last sample, where the formulation has them
+    /// ([`Structural::natural_accelerations`]).
+    qdd: Option<Vec<f64>>,
     dissipation: Dissipation,
     prescribed: PrescribedWork,
     dissipated: f64,
@@ -183,6 +198,7 @@ impl StructureProbe {
         Self {
             q: vec![0.0; n],
             qd: vec![0.0; n],
+            qdd: None,
             dissipation: Dissipation::default(),
             prescribed: PrescribedWork::new(problem.model()),
             dissipated: 0.0,
@@ -199,13 +215,23 @@ impl StructureProbe {
     /// Natural coordinates of the stepper's state.
     pub(crate) fn pose<P: Structural, S: Stepper<P>>(&mut self, stepper: &mut S) {
         let t = stepper.t();
-        let y = stepper.y().to_vec();
-        self.pose_of(stepper.problem_mut(), t, &y);
+        let (y, yp) = (stepper.y().to_vec(), stepper.yp().to_vec());
+        self.pose_of(stepper.problem_mut(), t, &y, Some(&yp));
     }
 
-    /// Natural coordinates of the state `y` at `t`.
-    pub(crate) fn pose_of<P: Structural>(&mut self, problem: &mut P, t: f64, y: &[f64]) {
+    /// Natural coordinates of the state `y` at `t`, with its `y'` where known.
+    pub(crate) fn pose_of<P: Structural>(
+        &mut self,
+        problem: &mut P,
+        t: f64,
+        y: &[f64],
+        yp: Option<&[f64]>,
+    ) {
         problem.natural(t, y, &mut self.q, &mut self.qd);
+        let mut qdd = self.qdd.take().unwrap_or_else(|| vec![0.0; self.q.len()]);
+        self.qdd = problem
+            .natural_accelerations(t, y, yp, &mut qdd)
+            .then_some(qdd);
     }
 
     /// Sample the dissipation and the prescribed work at the last pose.
@@ -221,8 +247,7 @@ impl StructureProbe {
         let mut r = structural_record(
             problem.model(),
             t,
-            &self.q,
-            &self.qd,
+            (&self.q, &self.qd, self.qdd.as_deref()),
             self.dissipated,
             self.work.clone(),
             wall,
@@ -251,6 +276,7 @@ impl<P: Structural, S: Stepper<P>> StructureStep<P, S> {
         let sample = Sample {
             t: stepper.t(),
             y: stepper.y().to_vec(),
+            yp: Some(stepper.yp().to_vec()),
         };
         Self {
             stepper,
@@ -281,8 +307,9 @@ impl<P: Structural, S: Stepper<P>> Strategy for StructureStep<P, S> {
     }
 
     fn sample(&mut self) {
-        let Sample { t, y } = &self.sample;
-        self.probe.pose_of(self.stepper.problem_mut(), *t, y);
+        let Sample { t, y, yp } = &self.sample;
+        self.probe
+            .pose_of(self.stepper.problem_mut(), *t, y, yp.as_deref());
         self.probe.sample(self.stepper.problem(), *t);
     }
 

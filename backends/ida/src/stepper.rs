@@ -53,6 +53,43 @@ pub struct IdaStepper<P: Problem> {
 }
 
 impl<P: Problem> IdaStepper<P> {
+    /// The `k`-th derivative of IDA's interpolating polynomial at `t`, inside the
+    /// last step, into `y`.
+    fn derivative_at(&self, t: f64, k: c_int, y: &mut [f64]) -> Result<(), SolverError> {
+        check_state_len(y, self.n)?;
+        let (mut tcur, mut hlast) = (0.0, 0.0);
+        // SAFETY: valid memory and out pointers.
+        unsafe {
+            sun::IDAGetCurrentTime(self.mem.raw(), &mut tcur);
+            sun::IDAGetLastStep(self.mem.raw(), &mut hlast);
+        }
+        let t_prev = tcur - hlast;
+        let slack = 1e-12 * tcur.abs().max(1.0);
+        if hlast == 0.0 || !(t >= t_prev - slack && t <= self.t.max(tcur) + slack) {
+            return Err(SolverError::invalid(
+                "t",
+                t,
+                format!("a time inside the last step [{t_prev}, {tcur}]"),
+            ));
+        }
+        let tq = t.clamp(t_prev, tcur);
+        // SAFETY: valid memory; dky is a scratch vector of length n that no Rust
+        // reference points into while IDA writes it.
+        let flag = unsafe { sun::IDAGetDky(self.mem.raw(), tq, k, self.dky.raw()) };
+        if flag < 0 {
+            return Err(SolverError::invalid(
+                "t",
+                t,
+                format!(
+                    "a time inside the last step [{t_prev}, {tcur}] ({})",
+                    ffi::flag_name(flag)
+                ),
+            ));
+        }
+        y.copy_from_slice(self.dky.as_slice());
+        Ok(())
+    }
+
     pub(crate) fn new(opts: Ida, problem: P, t0: f64, y0: &[f64]) -> Result<Self, SolverError> {
         check_options(&opts, t0)?;
         let n = problem.dim();
@@ -328,38 +365,13 @@ impl<P: Problem> Stepper<P> for IdaStepper<P> {
     }
 
     fn interpolate(&self, t: f64, y: &mut [f64]) -> Result<(), SolverError> {
-        check_state_len(y, self.n)?;
-        let (mut tcur, mut hlast) = (0.0, 0.0);
-        // SAFETY: valid memory and out pointers.
-        unsafe {
-            sun::IDAGetCurrentTime(self.mem.raw(), &mut tcur);
-            sun::IDAGetLastStep(self.mem.raw(), &mut hlast);
-        }
-        let t_prev = tcur - hlast;
-        let slack = 1e-12 * tcur.abs().max(1.0);
-        if hlast == 0.0 || !(t >= t_prev - slack && t <= self.t.max(tcur) + slack) {
-            return Err(SolverError::invalid(
-                "t",
-                t,
-                format!("a time inside the last step [{t_prev}, {tcur}]"),
-            ));
-        }
-        let tq = t.clamp(t_prev, tcur);
-        // SAFETY: valid memory; dky is a scratch vector of length n that no Rust
-        // reference points into while IDA writes it.
-        let flag = unsafe { sun::IDAGetDky(self.mem.raw(), tq, 0, self.dky.raw()) };
-        if flag < 0 {
-            return Err(SolverError::invalid(
-                "t",
-                t,
-                format!(
-                    "a time inside the last step [{t_prev}, {tcur}] ({})",
-                    ffi::flag_name(flag)
-                ),
-            ));
-        }
-        y.copy_from_slice(self.dky.as_slice());
-        Ok(())
+        self.derivative_at(t, 0, y)
+    }
+
+    /// `y'` at `t` from IDA's interpolating polynomial (its first derivative).
+    fn interpolate_rate(&self, t: f64, yp: &mut [f64]) -> Result<bool, SolverError> {
+        self.derivative_at(t, 1, yp)?;
+        Ok(true)
     }
 
     fn restart(&mut self) -> Result<(), SolverError> {

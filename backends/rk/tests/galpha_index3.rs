@@ -59,6 +59,17 @@ impl Problem for Pendulum {
         f[4] = x * x + z * z - L * L;
         Ok(())
     }
+    fn velocity_constraints(
+        &mut self,
+        _t: f64,
+        y: &[f64],
+        rates: &mut [f64],
+        phi_q: &mut Vec<(usize, usize, f64)>,
+    ) -> Result<bool, ProblemError> {
+        rates[0] = 2.0 * (y[0] * y[2] + y[1] * y[3]);
+        *phi_q = vec![(0, 0, 2.0 * y[0]), (0, 1, 2.0 * y[1])];
+        Ok(true)
+    }
 }
 
 /// The angle's ODE, for the reference.
@@ -201,6 +212,128 @@ fn velocity_drift_falls_with_the_step() {
     let (d1, d2) = (drift(0.01), drift(0.005));
     println!("velocity drift: {d1:.2e} at 10 ms, {d2:.2e} at 5 ms");
     assert!(d1 / d2 > 3.0, "{d1} / {d2}");
+}
+
+/// The pendulum over `t_end` at the step `h`, with or without the velocity
+/// projection: the largest |Phi| and |Phi_q v| at the step ends, the position error
+/// at `t_end` against the angle ODE, and the largest energy error / m g l (1 - cos
+/// theta0).
+fn projected_run(h: f64, rho: f64, project: bool, t_end: f64) -> [f64; 4] {
+    projected_run_split(h, rho, project, t_end, t_end).0
+}
+
+/// [`projected_run`], with the largest energy error before `t_split` and after it.
+fn projected_run_split(
+    h: f64,
+    rho: f64,
+    project: bool,
+    t_end: f64,
+    t_split: f64,
+) -> ([f64; 4], f64, f64) {
+    let mut s = GeneralizedAlpha::new(h, rho)
+        .with_velocity_projection(project)
+        .init(Pendulum::new(), 0.0, &Pendulum::y0())
+        .expect("init");
+    let e0 = Pendulum::energy(&Pendulum::y0());
+    let scale = M * G * L * (1.0 - THETA0.cos());
+    let (mut position, mut velocity) = (0.0_f64, 0.0_f64);
+    let (mut before, mut after) = (0.0_f64, 0.0_f64);
+    let n = (t_end / h).round() as usize;
+    for k in 1..=n {
+        s.advance_to(k as f64 * h).expect("advance");
+        let y = s.y();
+        position = position.max((y[0] * y[0] + y[1] * y[1] - L * L).abs());
+        velocity = velocity.max((2.0 * (y[0] * y[2] + y[1] * y[3])).abs());
+        let de = (Pendulum::energy(y) - e0).abs() / scale;
+        if k as f64 * h <= t_split {
+            before = before.max(de);
+        } else {
+            after = after.max(de);
+        }
+    }
+    let exact = reference(&[t_end])[0];
+    let y = s.y();
+    let error = (y[0] - exact[0]).abs().max((y[1] - exact[1]).abs());
+    (
+        [position, velocity, error, before.max(after)],
+        before,
+        after,
+    )
+}
+
+/// With the velocity projection the velocity constraint holds at every step to
+/// round-off (bound 1e-9 m^2/s; measured 4e-16 to 1.6e-15, against 8.9e-4 m^2/s
+/// without at 10 ms), the position constraint
+/// as before, and the method stays second order on the positions (Arnold & Bruls'
+/// order is that of the positions; the projection moves the velocities by their
+/// O(h^2) drift): the fitted slope within 0.1 of 2, as the issue asks of the method.
+#[test]
+fn velocity_projection_holds_the_velocity_constraint_at_second_order() {
+    let hs = [0.01, 0.005, 0.0025, 0.00125];
+    let runs: Vec<[f64; 4]> = hs
+        .iter()
+        .map(|&h| projected_run(h, 0.5, true, 2.0))
+        .collect();
+    let plain = projected_run(0.01, 0.5, false, 2.0);
+    for (h, r) in hs.iter().zip(&runs) {
+        println!(
+            "h {h}: |Phi| {:.1e}, |Phi_q v| {:.1e}, error {:.2e} (without: |Phi_q v| {:.1e}, error {:.2e} at 10 ms)",
+            r[0], r[1], r[2], plain[1], plain[2]
+        );
+        assert!(r[0] < 1e-8, "h {h}: |Phi| {}", r[0]);
+        assert!(r[1] < 1e-9, "h {h}: |Phi_q v| {}", r[1]);
+    }
+    let errs: Vec<f64> = runs.iter().map(|r| r[2]).collect();
+    let p = fitted_order(&hs, &errs);
+    println!("slope with the projection {p:.3}");
+    assert!((p - 2.0).abs() < 0.1, "slope {p}, errors {errs:?}");
+    assert!(
+        plain[1] > 1e-5,
+        "the drift without projection: {}",
+        plain[1]
+    );
+}
+
+/// The projected method on the undamped pendulum at its least damping (rho_inf
+/// 0.95, 5 ms, 200 s, as in the test without projection above). Each projection
+/// takes out the kinetic energy of the velocity it removes, `c^T (Phi_q M^-1
+/// Phi_q^T)^-1 c / 2` for a violation `c`, so the energy falls slowly instead of
+/// oscillating about its start: measured 1.2e-4 of the energy in play in the first
+/// 40 s and 2.6e-4 by 200 s (without projection 8.5e-5, bounded). The bound, 5e-4,
+/// is twice that; a projection whose `Phi_q` is kept from an old Jacobian moves the
+/// velocity along the constraints too and gave 7.1e-3, and one kept while it
+/// contracts, with no bound on how far `Phi_q` moved, created 1e-3 J. The energy at
+/// the end is below the start's (the projection never creates energy), and both
+/// constraints hold.
+#[test]
+fn velocity_projection_takes_energy_out_slowly_and_never_creates_it() {
+    let ([position, velocity, _, energy], early, late) =
+        projected_run_split(0.005, 0.95, true, 200.0, 40.0);
+    println!(
+        "200 s: |Phi| {position:.1e}, |Phi_q v| {velocity:.1e}, energy error first 40 s \
+         {early:.2e}, after {late:.2e}"
+    );
+    assert!(energy < 5e-4, "{energy}");
+    assert!(position < 1e-8 && velocity < 1e-9, "{position} {velocity}");
+    let mut s = GeneralizedAlpha::new(0.005, 0.95)
+        .with_velocity_projection(true)
+        .init(Pendulum::new(), 0.0, &Pendulum::y0())
+        .expect("init");
+    s.advance_to(200.0).expect("advance");
+    let change = Pendulum::energy(s.y()) - Pendulum::energy(&Pendulum::y0());
+    assert!(change < 0.0, "energy created: {change} J");
+}
+
+/// An explicit ODE has no constraints to project onto: the option is refused
+/// there, naming it.
+#[test]
+fn velocity_projection_on_an_ode_is_refused() {
+    let err = GeneralizedAlpha::new(0.01, 0.5)
+        .with_velocity_projection(true)
+        .init(Angle, 0.0, &[THETA0, 0.0])
+        .err()
+        .expect("refused");
+    assert!(err.to_string().contains("project_velocities"), "{err}");
 }
 
 /// Dense output between steps: cubic Hermite in the positions, whose error at the

@@ -154,6 +154,25 @@ pub trait Problem {
         None
     }
 
+    /// For a second-order index-3 form `y = [q, v, lambda]`
+    /// ([`Problem::second_order_coordinates`]), the velocity constraints
+    /// `Phi_q(q, t) v + Phi_t(q, t)` at `(t, y)` into `rates` (one row per
+    /// constraint) and the nonzeros of their gradient `Phi_q` into `phi_q` as
+    /// `(constraint, coordinate, value)`, in the same order at every call (entries
+    /// at the same position add up), which a method projecting its velocities onto
+    /// the constraints needs. `Ok(false)` (the default): the problem does not give
+    /// them.
+    fn velocity_constraints(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        rates: &mut [f64],
+        phi_q: &mut Vec<(usize, usize, f64)>,
+    ) -> Result<bool, ProblemError> {
+        let _ = (t, y, rates, phi_q);
+        Ok(false)
+    }
+
     /// For an index-2/3 form, the power `p` of the step size that scales each
     /// component's error weight in the implicit backends (IDA weighs component `i`
     /// by `h^p_i / (rtol |y_i| + atol)`), for components whose Newton corrections
@@ -224,5 +243,14 @@ impl<P: Problem + ?Sized> Problem for Box<P> {
     }
     fn error_weight_powers(&self) -> Option<Vec<u8>> {
         (**self).error_weight_powers()
+    }
+    fn velocity_constraints(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        rates: &mut [f64],
+        phi_q: &mut Vec<(usize, usize, f64)>,
+    ) -> Result<bool, ProblemError> {
+        (**self).velocity_constraints(t, y, rates, phi_q)
     }
 }

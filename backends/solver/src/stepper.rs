@@ -47,6 +47,14 @@ pub trait Stepper<P> {
     /// continuous extension. Outside that interval it is an error.
     fn interpolate(&self, t: f64, y: &mut [f64]) -> Result<(), SolverError>;
 
+    /// `y'` at `t` inside the last step, from the method's continuous extension,
+    /// where the method gives it (`Ok(false)` by default: a caller that needs `y'`
+    /// then has it only at the step ends, [`Stepper::yp`]).
+    fn interpolate_rate(&self, t: f64, yp: &mut [f64]) -> Result<bool, SolverError> {
+        let _ = (t, yp);
+        Ok(false)
+    }
+
     /// The inputs of the problem changed discontinuously at the current time: drop
     /// the step history and restart (the state is kept).
     fn restart(&mut self) -> Result<(), SolverError>;

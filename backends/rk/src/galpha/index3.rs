@@ -57,6 +57,20 @@ pub const INDEX3_RHO_MAX: f64 = 0.95;
 /// epsilons.
 const ROUNDOFF: f64 = 100.0 * f64::EPSILON;
 
+/// A kept projection matrix serves while each solve leaves at most this share of
+/// the velocity constraints' violation (with the current `Phi_q`, round-off).
+const PROJECTION_CONTRACTION: f64 = 1e-3;
+
+/// The projection matrix is built again when `Phi_q` has moved by more than this
+/// share of its largest entry: the correction's component along the constraints is
+/// that share of it, and it changes the energy at first order in the drift, where
+/// the normal correction takes it out at second order.
+const PROJECTOR_DRIFT: f64 = 1e-3;
+
+/// Solves of the velocity projection per step at most: with a matrix that serves,
+/// two reach round-off from any drift below 1e-6 relative.
+const PROJECTION_SOLVES: usize = 4;
+
 /// The time step (s) of the second differences of the constraints at a start, cut
 /// where the coordinates move more than 1e-3 of their size in it.
 const CURVATURE_STEP: f64 = 1e-3;
@@ -198,6 +212,15 @@ pub struct Index3Stepper<P> {
     acc_start: Vec<f64>,
     /// Where the inputs last changed, for [`Stepper::rewind`].
     mark: Option<Point>,
+    /// Whether each step's velocities are projected onto the velocity constraints,
+    /// and the factorized `[M_vv, Phi_q^T; Phi_q, 0]` of the Jacobian (built at the
+    /// first projection after each refresh).
+    project: bool,
+    projector: Option<NewtonLu>,
+    /// The nonzeros of `Phi_q` at the step's end, for the projection, and those
+    /// `projector` holds.
+    phi_q: Vec<(usize, usize, f64)>,
+    projector_phi_q: Vec<(usize, usize, f64)>,
     stats: Stats,
 }
 
@@ -257,8 +280,28 @@ impl<P: Problem> Index3Stepper<P> {
             f: vec![0.0; dim],
             acc_start: vec![0.0; n],
             mark: None,
+            project: method.project_velocities,
+            projector: None,
+            phi_q: Vec::new(),
+            projector_phi_q: Vec::new(),
             stats: Stats::default(),
         };
+        if stepper.project {
+            let mut rates = vec![0.0; blocks.m];
+            let given = stepper
+                .problem
+                .velocity_constraints(t0, y0, &mut rates, &mut stepper.phi_q)
+                .map_err(|source| SolverError::Problem { t: t0, source })?;
+            if !given {
+                return Err(SolverError::UnsupportedForm {
+                    method: "generalized-alpha",
+                    form: "an index-3 DAE without its velocity constraints".into(),
+                    hint: "the velocity projection needs Phi_q v + Phi_t \
+                           (Problem::velocity_constraints); integrate without it"
+                        .into(),
+                });
+            }
+        }
         stepper.start_rates()?;
         stepper.stats.restarts = 0;
         let now = &stepper.now;
@@ -524,6 +567,106 @@ impl<P: Problem> Index3Stepper<P> {
         Ok(None)
     }
 
+    /// Move the velocities of the step's end onto `Phi_q v + Phi_t = 0`: the
+    /// correction `dv` smallest in the kinetic-energy norm, from
+    /// `[M, Phi_q^T; Phi_q, 0] [dv; mu] = [0; -c]`, which takes out only the velocity
+    /// normal to the constraints. The factorized matrix is kept over steps while its
+    /// `Phi_q` serves: a solve must leave at most `PROJECTION_CONTRACTION` of the
+    /// violation, else the matrix is refilled with the `Phi_q` of the step's end (on
+    /// its kept sparse pattern); the solves go on until the violation is at
+    /// round-off. A `Phi_q` far from the
+    /// current one also moves the velocity along the constraints: with the
+    /// Jacobian's, some steps old and never refilled, the pendulum's energy error
+    /// over 200 s was 7.1e-3 instead of 2.6e-4. The positions, accelerations and
+    /// multipliers are the method's.
+    fn project_velocities(&mut self) -> Result<(), SolverError> {
+        let Blocks { n, m } = self.blocks;
+        let t = self.now.t;
+        let mut rates = vec![0.0; m];
+        self.constraint_rates(&mut rates)?;
+        // `phi_q` is now that of the step's end (it depends on the positions only).
+        let largest = |v: &[f64]| v.iter().fold(0.0f64, |a, c| a.max(c.abs()));
+        let gradient = self.phi_q.iter().fold(0.0f64, |a, e| a.max(e.2.abs()));
+        let floor = ROUNDOFF * gradient * largest(&self.now.y[n..2 * n]);
+        let mut last = largest(&rates);
+        let mut fresh = self.projector.is_none() || self.projector_moved(gradient);
+        if fresh {
+            self.refill_projector();
+        }
+        for _ in 0..PROJECTION_SOLVES {
+            if last <= floor {
+                break;
+            }
+            let Some(projector) = self.projector.as_mut() else {
+                break;
+            };
+            let mut x = Mat::from_fn(n + m, 1, |i, _| if i < n { 0.0 } else { -rates[i - n] });
+            projector.solve(x.as_mut());
+            self.stats.linear_solves += 1;
+            let mut moved = self.now.y.clone();
+            for i in 0..n {
+                moved[n + i] += x[(i, 0)];
+            }
+            check_finite(t, &moved[n..2 * n])?;
+            let mut after = vec![0.0; m];
+            self.problem
+                .velocity_constraints(t, &moved, &mut after, &mut self.phi_q)
+                .map_err(|source| SolverError::Problem { t, source })?;
+            let left = largest(&after);
+            let served = left <= PROJECTION_CONTRACTION * last;
+            if left < last {
+                self.now.y = moved;
+                (rates, last) = (after, left);
+            }
+            if !served && !fresh {
+                self.refill_projector();
+                fresh = true;
+            }
+        }
+        self.now.yp[..n].copy_from_slice(&self.now.y[n..2 * n]);
+        Ok(())
+    }
+
+    /// `Phi_q v + Phi_t` at the step's end into `rates`, and `Phi_q` into `phi_q`.
+    fn constraint_rates(&mut self, rates: &mut [f64]) -> Result<(), SolverError> {
+        let t = self.now.t;
+        self.problem
+            .velocity_constraints(t, &self.now.y, rates, &mut self.phi_q)
+            .map(|_| ())
+            .map_err(|source| SolverError::Problem { t, source })
+    }
+
+    /// Whether `Phi_q` moved since the projection matrix was built by more than
+    /// `PROJECTOR_DRIFT` of its largest entry `gradient`.
+    fn projector_moved(&self, gradient: f64) -> bool {
+        let (a, b) = (&self.phi_q, &self.projector_phi_q);
+        a.len() != b.len()
+            || a.iter().zip(b).any(|(x, y)| {
+                (x.0, x.1) != (y.0, y.1) || (x.2 - y.2).abs() > PROJECTOR_DRIFT * gradient
+            })
+    }
+
+    /// Factor `[M, Phi_q^T; Phi_q, 0]` with the `phi_q` held, on the kept pattern.
+    fn refill_projector(&mut self) {
+        let Blocks { n, m } = self.blocks;
+        let mut phi_q = Mat::<f64>::zeros(m, n);
+        for &(r, c, v) in &self.phi_q {
+            phi_q[(r, c)] += v;
+        }
+        let mass = &self.mass;
+        let entry = |r: usize, c: usize| match (r < n, c < n) {
+            (true, true) => mass[(r, c)],
+            (true, false) => phi_q[(c - n, r)],
+            (false, true) => phi_q[(r - n, c)],
+            (false, false) => 0.0,
+        };
+        if !self.projector.as_mut().is_some_and(|p| p.refill(entry)) {
+            let matrix = Mat::from_fn(n + m, n + m, entry);
+            self.projector = Some(NewtonLu::factor(matrix.as_ref(), self.projector.take()));
+        }
+        self.projector_phi_q.clone_from(&self.phi_q);
+    }
+
     /// Newton's start for `(vd, lambda)` at the end of a step `h`: extrapolated
     /// linearly from the last two step ends (the last step's values after a restart).
     fn predicted(&self, h: f64) -> Vec<f64> {
@@ -593,7 +736,11 @@ impl<P: Problem> StepParts for Index3Stepper<P> {
             now.yp[2 * n + k] = (lam - prev.y[2 * n + k]) / h;
         }
         now.acc.copy_from_slice(&acc);
-        check_finite(t_new, &now.y)
+        check_finite(t_new, &now.y)?;
+        if self.project {
+            self.project_velocities()?;
+        }
+        Ok(())
     }
 }
 

@@ -138,6 +138,9 @@ pub struct GeneralizedAlpha {
     pub rho_inf: f64,
     /// Largest number of steps before [`SolverError::TooManySteps`].
     pub max_steps: usize,
+    /// On an index-3 DAE, project the velocities onto the velocity constraints at
+    /// the end of every step ([`GeneralizedAlpha::with_velocity_projection`]).
+    pub project_velocities: bool,
 }
 
 impl GeneralizedAlpha {
@@ -147,7 +150,17 @@ impl GeneralizedAlpha {
             step: StepSize::Fixed(dt),
             rho_inf,
             max_steps: 10_000_000,
+            project_velocities: false,
         }
+    }
+
+    /// This method projecting, on an index-3 DAE, the velocities at the end of every
+    /// step onto the velocity constraints `Phi_q v + Phi_t = 0`, which the method
+    /// alone meets only to O(h^2) (module [`index3`]). An explicit ODE has no
+    /// constraints to project onto: `init` refuses the option there.
+    pub fn with_velocity_projection(mut self, project: bool) -> Self {
+        self.project_velocities = project;
+        self
     }
 
     /// The method with its step chosen from the local error estimate of the
@@ -236,6 +249,14 @@ impl Method for GeneralizedAlpha {
             Form::Mass { index: 3 } => GeneralizedAlphaStepper::Index3(Box::new(
                 Index3Stepper::new(problem, self, t0, y0)?,
             )),
+            _ if self.project_velocities => {
+                return Err(SolverError::invalid(
+                    "project_velocities",
+                    true,
+                    "false on an explicit ODE (joint coordinates, index-1): it has no \
+                     constraints to project onto; the projection is for the index-3 DAE",
+                ))
+            }
             _ => GeneralizedAlphaStepper::FirstOrder(Box::new(FirstOrderStepper::new(
                 problem, self, t0, y0,
             )?)),
