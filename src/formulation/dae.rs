@@ -37,6 +37,16 @@ fn mass_residual(model: &Model, yp: &[f64], mass_rate: &mut [f64], res: &mut [f6
     }
 }
 
+/// The accelerations `v'` of a second-order state's `y' = [q', v', ...]`, where
+/// the integrator gives `y'`.
+fn accelerations_of_rate(yp: Option<&[f64]>, qdd: &mut [f64]) -> bool {
+    let n = qdd.len();
+    yp.is_some_and(|yp| {
+        qdd.copy_from_slice(&yp[n..2 * n]);
+        true
+    })
+}
+
 /// Consistent multipliers `lambda` at `(q, q', t)` from the index-1 system.
 fn consistent_lambda(model: &Model, t: f64, q: &[f64], qd: &[f64]) -> Result<Vec<f64>, ModelError> {
     let mut index1 = Index1::new(model.clone(), 0.0, 0.0, false);
@@ -160,11 +170,7 @@ impl Structural for Index3 {
         yp: Option<&[f64]>,
         qdd: &mut [f64],
     ) -> bool {
-        let n = self.model.nq();
-        yp.is_some_and(|yp| {
-            qdd.copy_from_slice(&yp[n..2 * n]);
-            true
-        })
+        accelerations_of_rate(yp, qdd)
     }
     fn state_from(&mut self, t: f64, _th: &[f64], _thd: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64> {
         let lam =
@@ -305,11 +311,7 @@ impl Structural for Ggl {
         yp: Option<&[f64]>,
         qdd: &mut [f64],
     ) -> bool {
-        let n = self.model.nq();
-        yp.is_some_and(|yp| {
-            qdd.copy_from_slice(&yp[n..2 * n]);
-            true
-        })
+        accelerations_of_rate(yp, qdd)
     }
     fn state_from(&mut self, t: f64, _th: &[f64], _thd: &[f64], q: &[f64], qd: &[f64]) -> Vec<f64> {
         let m = self.model.nc();
