@@ -329,7 +329,7 @@ fn dae_forms_with_ida_on_pendulums() {
 ///   solve that imposes `Phi_q q'' = gamma`, so the channel is round-off (bound
 ///   1e-9 against accelerations of order 1e3 m/s^2; measured 2.8e-12): a wrong
 ///   sign or term in `gamma` would show here at the size of `gamma` itself;
-/// - GGL with IDA does not impose it; its records are interpolated between IDA's
+/// - GGL with IDA (in a build with it) does not impose it; its records are interpolated between IDA's
 ///   steps, with `y'` from IDA's interpolating polynomial (`interpolate_rate`), and
 ///   the drift follows the integration error: tightening rtol by 100 x shrinks it by
 ///   more than 10 x (measured 2.2e-4 at 1e-5, 9.1e-6 at 1e-7);
@@ -360,17 +360,18 @@ fn the_acceleration_constraint_is_measured_with_the_integrators_accelerations() 
         };
         largest(&run(&c).expect("ggl"))
     };
-    let (loose, tight) = (ggl(1e-5), ggl(1e-7));
     let joint = largest(&run(&base).expect("joint coordinates"));
-    println!(
-        "index-1 {index1:.2e}; GGL / IDA {loose:.2e} at 1e-5, {tight:.2e} at 1e-7; joint {joint}"
-    );
+    println!("index-1 {index1:.2e}; joint coordinates {joint}");
     assert!(index1 < 1e-9, "index-1: {index1:e}");
-    assert!(
-        loose > 0.0 && tight < 0.1 * loose,
-        "GGL: {loose:e} -> {tight:e}"
-    );
     assert_eq!(joint, 0.0);
+    if cfg!(feature = "ida") {
+        let (loose, tight) = (ggl(1e-5), ggl(1e-7));
+        println!("GGL / IDA {loose:.2e} at 1e-5, {tight:.2e} at 1e-7");
+        assert!(
+            loose > 0.0 && tight < 0.1 * loose,
+            "GGL: {loose:e} -> {tight:e}"
+        );
+    }
 }
 
 /// Generalized-alpha on the index-3 DAE with the velocity projection
