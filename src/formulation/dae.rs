@@ -3,7 +3,7 @@
 use faer::Mat;
 use wingdyn_solver::{Form, Problem, ProblemError};
 
-use super::{project_onto, Index1, ProjectionThresholds, Structural};
+use super::{accelerations_of_rate, project_onto, Index1, ProjectionThresholds, Structural};
 use crate::model::{Model, ModelError};
 
 fn block_mass(model: &Model, extra: usize) -> Mat<f64> {
@@ -35,16 +35,6 @@ fn mass_residual(model: &Model, yp: &[f64], mass_rate: &mut [f64], res: &mut [f6
     for r in &mut res[2 * n..] {
         *r = -*r;
     }
-}
-
-/// The accelerations `v'` of a second-order state's `y' = [q', v', ...]`, where
-/// the integrator gives `y'`.
-fn accelerations_of_rate(yp: Option<&[f64]>, qdd: &mut [f64]) -> bool {
-    let n = qdd.len();
-    yp.is_some_and(|yp| {
-        qdd.copy_from_slice(&yp[n..2 * n]);
-        true
-    })
 }
 
 /// Consistent multipliers `lambda` at `(q, q', t)` from the index-1 system.

@@ -379,11 +379,10 @@ impl Structural for Index1 {
         yp: Option<&[f64]>,
         qdd: &mut [f64],
     ) -> bool {
-        let n = self.model.nq();
-        if let Some(yp) = yp {
-            qdd.copy_from_slice(&yp[n..2 * n]);
+        if super::accelerations_of_rate(yp, qdd) {
             return true;
         }
+        let n = self.model.nq();
         let mut f = vec![0.0; y.len()];
         if self.rhs(t, y, &mut f).is_err() {
             return false;

@@ -108,6 +108,17 @@ impl FormulationKind {
     }
 }
 
+/// The accelerations `v'` of a second-order state's `y' = [q', v', ...]`, where
+/// the integrator gives `y'` (the natural accelerations of the formulations whose
+/// state is `[q, q', ...]`).
+fn accelerations_of_rate(yp: Option<&[f64]>, qdd: &mut [f64]) -> bool {
+    let n = qdd.len();
+    yp.is_some_and(|yp| {
+        qdd.copy_from_slice(&yp[n..2 * n]);
+        true
+    })
+}
+
 /// What the run loop needs from every formulation besides the [`Problem`].
 pub trait Structural: Problem {
     /// The model.

@@ -6,14 +6,26 @@ use super::{Record, RunError};
 use crate::formulation::{Index1, Structural};
 use crate::model::Model;
 
-fn constraint_norms(model: &Model, t: f64, q: &[f64], qd: &[f64]) -> (f64, f64) {
+/// The largest violation of the constraints at each level at `(t, q, q', q'')`:
+/// positions, velocities, and accelerations where `q''` is known (0 otherwise).
+/// `phi_t` and `gamma` write every row, so one buffer serves the three levels.
+fn constraint_norms(
+    model: &Model,
+    t: f64,
+    (q, qd, qdd): (&[f64], &[f64], Option<&[f64]>),
+) -> (f64, f64, f64) {
     let m = model.nc();
-    let mut phi = vec![0.0; m];
-    model.phi(q, t, &mut phi);
-    let mut rate = vec![0.0; m];
-    model.velocity_constraints(q, qd, t, &mut rate);
     let max = |v: &[f64]| v.iter().fold(0.0f64, |a, b| a.max(b.abs()));
-    (max(&phi), max(&rate))
+    let mut level = vec![0.0; m];
+    model.phi(q, t, &mut level);
+    let position = max(&level);
+    model.velocity_constraints(q, qd, t, &mut level);
+    let velocity = max(&level);
+    let acceleration = qdd.map_or(0.0, |qdd| {
+        model.acceleration_constraints(q, qd, qdd, t, &mut level);
+        max(&level)
+    });
+    (position, velocity, acceleration)
 }
 
 /// Damper dissipation since the start, by the trapezoidal rule over the times it is
@@ -100,12 +112,7 @@ pub(crate) fn structural_record(
     prescribed: (f64, Vec<f64>),
     wall: f64,
 ) -> Record {
-    let (phi_norm, phid_norm) = constraint_norms(model, t, q, qd);
-    let phidd_norm = qdd.map_or(0.0, |qdd| {
-        let mut acc = vec![0.0; model.nc()];
-        model.acceleration_constraints(q, qd, qdd, t, &mut acc);
-        acc.iter().fold(0.0f64, |a, b| a.max(b.abs()))
-    });
+    let (phi_norm, phid_norm, phidd_norm) = constraint_norms(model, t, (q, qd, qdd));
     Record {
         prescribed_work: prescribed.0,
         drive_forces: prescribed.1,

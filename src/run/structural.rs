@@ -97,7 +97,10 @@ impl Sample {
         self.t = t;
         self.y.clear();
         self.y.extend_from_slice(stepper.y());
-        self.yp = Some(stepper.yp().to_vec());
+        let mut yp = self.yp.take().unwrap_or_default();
+        yp.clear();
+        yp.extend_from_slice(stepper.yp());
+        self.yp = Some(yp);
     }
 }
 
@@ -166,7 +169,8 @@ pub(crate) fn advance_sampled<P: Structural, S: Stepper<P>>(
         stepper.interpolate(t_next, &mut sample.y)?;
         let corrected = stepper.problem_mut().correct_sample(t_next, &mut sample.y);
         removed = removed.max(corrected);
-        let mut yp = vec![0.0; sample.y.len()];
+        let mut yp = sample.yp.take().unwrap_or_default();
+        yp.resize(sample.y.len(), 0.0);
         sample.yp = stepper.interpolate_rate(t_next, &mut yp)?.then_some(yp);
     } else {
         sample.landed(stepper, t_next);

@@ -213,8 +213,8 @@ pub struct Index3Stepper<P> {
     /// Where the inputs last changed, for [`Stepper::rewind`].
     mark: Option<Point>,
     /// Whether each step's velocities are projected onto the velocity constraints,
-    /// and the factorized `[M_vv, Phi_q^T; Phi_q, 0]` of the Jacobian (built at the
-    /// first projection after each refresh).
+    /// and the factorized `[M_vv, Phi_q^T; Phi_q, 0]` of the projection, built again
+    /// when `Phi_q` has moved ([`Index3Stepper::project_velocities`]).
     project: bool,
     projector: Option<NewtonLu>,
     /// The nonzeros of `Phi_q` at the step's end, for the projection, and those
@@ -573,12 +573,12 @@ impl<P: Problem> Index3Stepper<P> {
     /// normal to the constraints. The factorized matrix is kept over steps while its
     /// `Phi_q` serves: a solve must leave at most `PROJECTION_CONTRACTION` of the
     /// violation, else the matrix is refilled with the `Phi_q` of the step's end (on
-    /// its kept sparse pattern); the solves go on until the violation is at
-    /// round-off. A `Phi_q` far from the
-    /// current one also moves the velocity along the constraints: with the
-    /// Jacobian's, some steps old and never refilled, the pendulum's energy error
-    /// over 200 s was 7.1e-3 instead of 2.6e-4. The positions, accelerations and
-    /// multipliers are the method's.
+    /// its kept sparse pattern), as it is when `Phi_q` has moved by more than
+    /// `PROJECTOR_DRIFT`; the solves go on until the violation is at round-off. A
+    /// `Phi_q` far from the current one also moves the velocity along the
+    /// constraints: with the Jacobian's, some steps old and never refilled, the
+    /// pendulum's energy error over 200 s was 7.1e-3 instead of 2.6e-4. The
+    /// positions, accelerations and multipliers are the method's.
     fn project_velocities(&mut self) -> Result<(), SolverError> {
         let Blocks { n, m } = self.blocks;
         let t = self.now.t;
