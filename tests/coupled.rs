@@ -718,13 +718,16 @@ fn generalized_alpha_at_the_aero_step_on_the_goland_wing() {
 }
 
 /// The Goland-type wing at 140 m/s, linearized coupling: one load solve per aero
-/// step (iterations 1) and the twist stays bounded where loose coupling's grows, at
-/// strong coupling's amplitude on the same structural backend (linearized coupling
-/// takes strong coupling's fixed point in one Newton step). Reference: strong
-/// coupling of the same case and backend. Measured (largest twist, second half):
-/// 0.183 vs 0.183 deg with Dopri5, 0.162 vs 0.162 deg with generalized-alpha at the
-/// aero step (loose coupling with Dopri5: 0.68 deg). Bound: within 1 %, the guard
-/// quiet.
+/// step (a second Newton step only where the Jacobian of the loads was just
+/// computed, and after steps whose first Newton step left an interface residual
+/// above 3e-4) and the twist
+/// stays bounded where loose coupling's grows, at strong coupling's amplitude on the
+/// same structural backend (linearized coupling takes strong coupling's fixed point
+/// in one Newton step). Reference: strong coupling of the same case and backend.
+/// Measured (largest twist, second half): 0.183 vs 0.183 deg with Dopri5, 0.162 vs
+/// 0.162 deg with generalized-alpha at the aero step (loose coupling with Dopri5:
+/// 0.68 deg); 3 of 154 aero steps with a second load solve. Bounds: within 1 %, the
+/// guard quiet, at most 5 % of the aero steps with a second load solve.
 #[test]
 fn linearized_coupling_keeps_the_goland_wing_bounded_at_one_solve_per_step() {
     for backend in [None, Some("generalized-alpha")] {
@@ -749,18 +752,26 @@ fn linearized_coupling_keeps_the_goland_wing_bounded_at_one_solve_per_step() {
             "{twist:e} vs {reference:e} rad"
         );
         assert!(warnings.is_empty(), "{warnings:?}");
-        assert!(recs
+        let iterations: Vec<usize> = recs
             .iter()
             .filter_map(|r| r.aero.as_ref())
-            .all(|a| a.sample.iterations == 1));
+            .map(|a| a.sample.iterations)
+            .collect();
+        let second = iterations.iter().filter(|&&i| i > 1).count();
+        println!(
+            "  {second} of {} aero steps with a second load solve",
+            iterations.len()
+        );
+        assert!(iterations.iter().all(|&i| i <= 2), "{iterations:?}");
+        assert!(second * 20 <= iterations.len(), "{second} second solves");
     }
 }
 
 /// The bundled heave near the ground (4 s) and gust (3 s) at their own aero step:
 /// linearized coupling against strong coupling (converged to 1e-6 in the loads), the
-/// reference. Measured: largest lift difference over the largest lift 1.7e-5 and
-/// 1.8e-5; tip deflection relative to the fuselage, largest difference over its
-/// largest excursion from t = 0, 6.0e-4 and 8.3e-4 (loose coupling, extrapolated:
+/// reference. Measured: largest lift difference over the largest lift 9.2e-6 and
+/// 4.2e-8; tip deflection relative to the fuselage, largest difference over its
+/// largest excursion from t = 0, 4.6e-4 and 1.3e-6 (loose coupling, extrapolated:
 /// 3.1e-3 / 8.5e-4 in lift, 2.7e-2 / 1.5e-2 at the tip). Bounds: 1e-4 in lift and
 /// 1e-3 at the tip, the agreement the coupling issue asks of a scheme at one load
 /// solve per step.

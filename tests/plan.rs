@@ -401,6 +401,11 @@ fn surface_bodies_and_schemes_are_checked() {
             ],
         ),
         (
+            "a negative Newton residual",
+            with("bodies = [\"wing\"]\nnewton_residual = -1e-3"),
+            &["coupling.newton_residual", "-0.001", "a finite number >= 0"],
+        ),
+        (
             "a refresh residual of zero",
             with("bodies = [\"wing\"]\njacobian_residual = 0.0"),
             &["coupling.jacobian_residual", "a finite number > 0"],

@@ -279,13 +279,13 @@ fn bundled_text() -> String {
 /// solve per step) against strong coupling on the section at 50 m/s, 0.5 s, at the
 /// bundled aero step. Reference: strong coupling, converged to 1e-6 in the loads.
 /// The schemes solve the same discrete equations, so they differ by the Newton step's
-/// error, not by a time discretization error. Measured: 3.7e-7 of the amplitude.
-/// Bound: 1e-5.
+/// error, not by a time discretization error. Measured: 1.8e-8 of the amplitude.
+/// Bound: 1e-6.
 #[test]
 fn linearized_coupling_equals_strong_coupling() {
     let (d, w) = against_strong(&bundled_text(), "linearized", 1, 0.5);
     eprintln!("linearized vs strong: {d:.2e}");
-    assert!(d < 1e-5, "{d:e}");
+    assert!(d < 1e-6, "{d:e}");
     assert!(w.is_empty(), "{w:?}");
 }
 
@@ -309,13 +309,18 @@ fn light_text() -> String {
 
 /// On the light section loose coupling diverges (the held load's added-mass
 /// reaction overshoots each step) and ends in a typed error; strong coupling runs,
-/// and linearized coupling follows it at one load solve per step. Reference: strong
-/// coupling at the same step. Measured over 1 s: 2.3e-4 of the amplitude from an
-/// impulsive start, 1.1e-4 from steady flight (40 spin-up steps): the Newton step's
-/// error, the loads being quadratic in the plunge rate (2 % of the flow speed here)
-/// through the lattice's own velocity. With a second Newton step
-/// (`coupling.newton_steps = 2`): 9.8e-7 and 1.7e-6. Bounds: 5e-4 and 3e-4 with one
-/// step, 1e-5 with two, the guard quiet.
+/// and linearized coupling follows it. Reference: strong coupling at the same step.
+/// Linearized coupling takes a second Newton step where the Jacobian of the loads
+/// was just computed and after a step whose first Newton step left an interface
+/// residual above `coupling.newton_residual` (3e-4): what one step leaves is its
+/// linearization error, the loads being quadratic in the plunge rate (2 % of the
+/// flow speed here) through the lattice's own velocity. Measured over 1 s (impulsive
+/// start / steady flight after 40 spin-up steps):
+/// - the defaults: 8.9e-6 / 2.0e-6 of the amplitude, at 1.3 / 1.5 load solves per
+///   step; bound 2e-5 (the coupling issue asks for 1e-4);
+/// - one Newton step per aero step (`newton_steps = 1`): 3.1e-4 / 5.6e-4; bounds
+///   6e-4 / 1e-3;
+/// - two at every step (`newton_residual = 0`): 3.0e-7 / 2.1e-7; bound 1e-6.
 #[test]
 fn a_light_section_defeats_loose_coupling_not_linearized() {
     let text = light_text().replace("t_end = 2.0", "t_end = 1.0");
@@ -326,21 +331,23 @@ fn a_light_section_defeats_loose_coupling_not_linearized() {
         loose.stop
     );
     let steady = text.replace("scheme = \"strong\"", "scheme = \"strong\"\nspin_up = 40");
-    let two = |t: &str| {
+    let with = |t: &str, option: &str| {
         t.replace(
             "scheme = \"strong\"",
-            "scheme = \"strong\"\nnewton_steps = 2",
+            &format!("scheme = \"strong\"\n{option}"),
         )
     };
     let runs = [
-        (two(&text), 1e-5),
-        (two(&steady), 1e-5),
-        (text, 5e-4),
-        (steady, 3e-4),
+        (text.clone(), 2e-5),
+        (steady.clone(), 2e-5),
+        (with(&text, "newton_steps = 1"), 6e-4),
+        (with(&steady, "newton_steps = 1"), 1e-3),
+        (with(&text, "newton_residual = 0.0"), 1e-6),
+        (with(&steady, "newton_residual = 0.0"), 1e-6),
     ];
     for (text, bound) in runs {
         let (d, w) = against_strong(&text, "linearized", 1, 1.0);
-        eprintln!("light section: linearized vs strong {d:.2e}");
+        eprintln!("light section: linearized vs strong {d:.2e} (bound {bound:e})");
         assert!(d < bound, "{d:e}");
         assert!(w.is_empty(), "{w:?}");
     }

@@ -91,11 +91,17 @@ pub struct CouplingConfig {
     /// step computes the Jacobian of the loads again.
     #[serde(default = "default_jacobian_residual")]
     pub jacobian_residual: f64,
-    /// Linearized coupling: Newton steps on strong coupling's fixed point per aero
-    /// step, fewer once the interface residual is below `tolerance` (1: one load
-    /// solve per step; each further step adds a trial solve and an integration).
-    #[serde(default = "one")]
+    /// Linearized coupling: the most Newton steps on strong coupling's fixed point
+    /// per aero step (1: one load solve per step; each further step adds a trial
+    /// solve and an integration). Steps after the first are taken only where the
+    /// last aero step's interface residual exceeded `newton_residual`, and stop once
+    /// the residual is below `tolerance`.
+    #[serde(default = "default_newton_steps")]
     pub newton_steps: usize,
+    /// Linearized coupling: the relative interface residual of an aero step above
+    /// which the next one may take further Newton steps (up to `newton_steps`).
+    #[serde(default = "default_newton_residual")]
+    pub newton_residual: f64,
     /// `[system]` cases: the bodies that carry the lattice, root to tip (one body
     /// carries all of it; a chain splits it at `span_stations`). `[wing]` cases take
     /// the generator's bodies and leave it empty.
@@ -137,6 +143,12 @@ fn default_modes() -> usize {
 fn one() -> usize {
     1
 }
+fn default_newton_steps() -> usize {
+    2
+}
+fn default_newton_residual() -> f64 {
+    3e-4
+}
 
 impl Default for CouplingConfig {
     fn default() -> Self {
@@ -155,7 +167,8 @@ impl Default for CouplingConfig {
             spin_up: 0,
             jacobian_every: default_jacobian_every(),
             jacobian_residual: default_jacobian_residual(),
-            newton_steps: 1,
+            newton_steps: default_newton_steps(),
+            newton_residual: default_newton_residual(),
             bodies: Vec::new(),
             span_stations: Vec::new(),
         }
@@ -198,6 +211,13 @@ impl CouplingConfig {
                 "coupling.jacobian_residual",
                 self.jacobian_residual,
                 "a finite number > 0",
+            ));
+        }
+        if !(self.newton_residual.is_finite() && self.newton_residual >= 0.0) {
+            return Err(ModelError::invalid(
+                "coupling.newton_residual",
+                self.newton_residual,
+                "a finite number >= 0 (0: every step may take further Newton steps)",
             ));
         }
         if self.newton_steps == 0 || self.newton_steps > self.max_iterations {

@@ -124,9 +124,14 @@ pub(crate) struct CoupledStep<'a, P: Structural, S: Stepper<P>> {
     jacobian: Option<LoadJacobian>,
     /// Linearized coupling: Jacobians computed.
     jacobians: usize,
-    /// Linearized coupling: the loads F* of the step that ended here (at its end,
-    /// with the structure held at its start), the base of the secant update.
+    /// Linearized coupling: the loads of the step that ended here at its end, with
+    /// the structure at the state predicted for it, and that state: the base of the
+    /// secant update.
     frozen_loads: Vec<f64>,
+    frozen_state: Vec<f64>,
+    /// Linearized coupling: the interface residual the last step had after its first
+    /// Newton step, which decides whether the next step takes more.
+    one_step_residual: f64,
     _problem: std::marker::PhantomData<P>,
 }
 
@@ -261,6 +266,8 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             jacobian: None,
             jacobians: 0,
             frozen_loads: Vec::new(),
+            frozen_state: Vec::new(),
+            one_step_residual: 0.0,
             _problem: std::marker::PhantomData,
         }))
     }
@@ -367,16 +374,7 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         breaks: &[f64],
     ) -> Result<(), RunError> {
         let cfg = self.cfg;
-        // First guess of the end-of-step loads: linear extrapolation.
-        let mut g: Vec<f64> = match &self.f_prev {
-            Some(fp) => self
-                .f_now
-                .iter()
-                .zip(fp)
-                .map(|(a, b)| 2.0 * a - b)
-                .collect(),
-            None => self.f_now.clone(),
-        };
+        let mut g = self.extrapolated_loads();
         self.accelerator.next_step();
         let mut it = 0;
         loop {
@@ -406,15 +404,32 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             g = self.accelerator.next(&g, &f_new);
         }
     }
+    /// The end-of-step loads extrapolated linearly from the last two aero times
+    /// (the loads now at the first step).
+    fn extrapolated_loads(&self) -> Vec<f64> {
+        match &self.f_prev {
+            Some(fp) => self
+                .f_now
+                .iter()
+                .zip(fp)
+                .map(|(a, b)| 2.0 * a - b)
+                .collect(),
+            None => self.f_now.clone(),
+        }
+    }
+
     /// Linearized coupling: strong coupling's fixed point taken in one Newton step,
     /// with one load solve. Strong coupling holds `G = (F_n + F_n+1) / 2` over the
     /// step, where `F_n+1` are the loads at the state the step reaches; here
-    /// `F_n+1 ~ F* + J (y_n+1 - y_n)` (`F*` the loads at `t_n+1` with the structure
-    /// held at `y_n`, `J` their Jacobian there) and `y_n+1 - y_n ~ E f + P (g - g_ref)`,
+    /// `F_n+1 ~ F_p + J (y_n+1 - y_p)` (`F_p` the loads at `t_n+1` with the structure
+    /// at a predicted state `y_p`, `J` their Jacobian) and `y_n+1 - y_n ~ u + P g`,
     /// the structure's linear response over the step (`StructureResponse`) to the
     /// reduced load `g = R^T G`. That gives a linear system for `g` of the joint
     /// coordinates' size ([`CoupledStep::newton_hold`]); the structure then
-    /// integrates the step once with `G` held.
+    /// integrates the step once with `G` held. The loads are linearized about `y_p`,
+    /// the structure's linear response to the extrapolated hold, not about `y_n`: the
+    /// linearization error is quadratic in the distance to the state reached, and the
+    /// prediction is much closer to it than the step's start.
     fn linearized(
         &mut self,
         t: f64,
@@ -422,7 +437,6 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         t_next: f64,
         breaks: &[f64],
     ) -> Result<(), RunError> {
-        let f_star = self.loads_at(t_next, y_start)?;
         let mut jac = match self.jacobian.take() {
             Some(j) if !self.jacobian_due(&j) => j,
             _ => {
@@ -431,33 +445,103 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
             }
         };
         jac.age += 1;
-        let stepped = self.newton_steps(&jac, (t, y_start), t_next, breaks, f_star);
+        let free = self.free_response(&jac, t, y_start)?;
+        let y_pred = self.predicted_state(&jac, t, y_start, &free)?;
+        let f_pred = self.loads_at(t_next, &y_pred)?;
+        // F* = F_p - J (y_p - y_n): the loads at y_n that the linearization about y_p
+        // implies, so that the Newton step below is written from y_n as before.
+        let dy_pred: Vec<f64> = y_pred.iter().zip(y_start).map(|(a, b)| a - b).collect();
+        let mut f_star = vec![0.0; f_pred.len()];
+        matvec(&jac.natural, &dy_pred, &mut f_star);
+        for (s, f) in f_star.iter_mut().zip(&f_pred) {
+            *s = f - *s;
+        }
+        (self.frozen_loads, self.frozen_state) = (f_pred, y_pred);
+        let stepped = self.newton_steps(&jac, (t, y_start), t_next, breaks, (f_star, &free));
         self.jacobian = Some(jac);
         stepped
     }
 
+    /// The structure's response over the step with no load, `u = E f - P g_ref`
+    /// (`f` the right-hand side at the start, with the hold `g_ref` of the last step).
+    fn free_response(
+        &mut self,
+        jac: &LoadJacobian,
+        t: f64,
+        y_start: &[f64],
+    ) -> Result<Vec<f64>, RunError> {
+        let problem = self.stepper.problem_mut();
+        let mut slope = vec![0.0; y_start.len()];
+        problem
+            .rhs(t, y_start, &mut slope)
+            .map_err(|source| wingdyn_solver::SolverError::Problem { t, source })?;
+        let g_ref = reduced_force(problem, t, y_start, &self.held)?;
+        let response = &jac.response;
+        let mut u = vec![0.0; slope.len()];
+        matvec(&response.state, &slope, &mut u);
+        let mut pg = vec![0.0; slope.len()];
+        matvec(&response.load, &g_ref, &mut pg);
+        for (a, b) in u.iter_mut().zip(&pg) {
+            *a -= b;
+        }
+        Ok(u)
+    }
+
+    /// The state the structure reaches at the step's end, predicted without a load
+    /// solve: the Newton step of [`CoupledStep::newton_hold`] with the loads `F_n` of
+    /// the step's start in place of `F*`, and the structure's linear response to its
+    /// hold, `y_n + u + P R^T G`. Through `J` it carries the air's stiffness and added
+    /// mass, so it holds for structures lighter than the air as well.
+    fn predicted_state(
+        &mut self,
+        jac: &LoadJacobian,
+        t: f64,
+        y_start: &[f64],
+        free: &[f64],
+    ) -> Result<Vec<f64>, RunError> {
+        let f_now = self.f_now.clone();
+        let hold = self.newton_hold(jac, free, t, y_start, &f_now)?;
+        let g = reduced_force(self.stepper.problem_mut(), t, y_start, &hold)?;
+        let mut pg = vec![0.0; free.len()];
+        matvec(&jac.response.load, &g, &mut pg);
+        Ok(y_start
+            .iter()
+            .zip(free)
+            .zip(&pg)
+            .map(|((y, u), p)| y + u + p)
+            .collect())
+    }
+
     /// The Newton steps of [`CoupledStep::linearized`] with the Jacobians `jac`, from
-    /// the loads `f_star` at `t_next` with the structure held at `y_start`.
+    /// the loads `f_star` at `t_next` with the structure at `y_start` and the
+    /// structure's free response `free` over the step.
     fn newton_steps(
         &mut self,
         jac: &LoadJacobian,
         (t, y_start): (f64, &[f64]),
         t_next: f64,
         breaks: &[f64],
-        f_star: Vec<f64>,
+        (f_star, free): (Vec<f64>, &[f64]),
     ) -> Result<(), RunError> {
-        let mut hold = self.newton_hold(jac, t, y_start, &f_star)?;
+        let mut hold = self.newton_hold(jac, free, t, y_start, &f_star)?;
         self.hold_and_advance(&hold, (t, y_start), t_next, breaks, true)?;
         // The loads the step assumes at its end are F_k + J (y_n+1 - y_k), from the
         // state y_k and the loads F_k the last Newton step linearized about.
-        self.frozen_loads.clone_from(&f_star);
         let (mut f_base, mut y_base) = (f_star, y_start.to_vec());
         let mut steps = 1;
-        while steps < self.cfg.newton_steps {
+        // What one Newton step left at the last step says whether this one needs more;
+        // so does a Jacobian just computed (its 2 d + 1 load solves make a trial solve
+        // cheap, and its first step has no residual to judge by).
+        let nonlinear = jac.age == 1 || self.one_step_residual > self.cfg.newton_residual;
+        while nonlinear && steps < self.cfg.newton_steps {
             let f_k = self.loads_here(t_next)?;
             let predicted = self.assumed_loads(jac, &f_base, &y_base);
             let r: Vec<f64> = f_k.iter().zip(&predicted).map(|(a, b)| a - b).collect();
-            if norm(&r) <= self.cfg.tolerance * norm(&f_k) {
+            let rel = norm(&r) / norm(&f_k).max(f64::MIN_POSITIVE);
+            if steps == 1 {
+                self.one_step_residual = rel;
+            }
+            if rel <= self.cfg.tolerance {
                 break;
             }
             hold = self.newton_correction(jac, t, y_start, &f_k, &hold)?;
@@ -532,38 +616,27 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
     }
 
     /// The hold of one Newton step on strong coupling's fixed point, from the loads
-    /// `f_star` at `t_n+1` with the structure held at `y_start`: with the free
-    /// response `u = E f - P g_ref`, `(I - J_r P / 2) g = R^T (F_n + F*) / 2 + J_r u / 2`
-    /// (`J_r = R^T J`), and `G = (F_n + F*) / 2 + J (u + P g) / 2`.
+    /// `f_star` at `t_n+1` with the structure at `y_start`: with the free response
+    /// `u` ([`CoupledStep::free_response`]),
+    /// `(I - J_r P / 2) g = R^T (F_n + F*) / 2 + J_r u / 2` (`J_r = R^T J`), and
+    /// `G = (F_n + F*) / 2 + J (u + P g) / 2`.
     fn newton_hold(
         &mut self,
         jac: &LoadJacobian,
+        u: &[f64],
         t: f64,
         y_start: &[f64],
         f_star: &[f64],
     ) -> Result<Vec<f64>, RunError> {
         let mean = self.trapezoidal_hold(f_star);
-        let problem = self.stepper.problem_mut();
-        let mut slope = vec![0.0; y_start.len()];
-        problem
-            .rhs(t, y_start, &mut slope)
-            .map_err(|source| wingdyn_solver::SolverError::Problem { t, source })?;
-        let g_ref = reduced_force(problem, t, y_start, &self.held)?;
-        let g_mean = reduced_force(problem, t, y_start, &mean)?;
-        let response = &jac.response;
-        let mut u = vec![0.0; slope.len()];
-        matvec(&response.state, &slope, &mut u);
-        let mut pg = vec![0.0; slope.len()];
-        matvec(&response.load, &g_ref, &mut pg);
-        for (a, b) in u.iter_mut().zip(&pg) {
-            *a -= b;
-        }
+        let g_mean = reduced_force(self.stepper.problem_mut(), t, y_start, &mean)?;
         let d = g_mean.len();
         let mut jr_u = vec![0.0; d];
-        matvec(&jac.reduced, &u, &mut jr_u);
+        matvec(&jac.reduced, u, &mut jr_u);
         let rhs: Vec<f64> = (0..d).map(|i| g_mean[i] + 0.5 * jr_u[i]).collect();
         let g = interface_solve(jac, &rhs);
-        matvec(&response.load, &g, &mut pg);
+        let mut pg = vec![0.0; u.len()];
+        matvec(&jac.response.load, &g, &mut pg);
         let dy: Vec<f64> = u.iter().zip(&pg).map(|(a, b)| a + b).collect();
         let mut j_dy = vec![0.0; mean.len()];
         matvec(&jac.natural, &dy, &mut j_dy);
@@ -595,9 +668,9 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
     }
 
     /// Linearized coupling: a rank-one (Broyden) update of the loads' Jacobian that
-    /// makes it reproduce the step just taken, `J (y_n+1 - y_n) = F_n+1 - F*`, from
+    /// makes it reproduce the step just taken, `J (y_n+1 - y_p) = F_n+1 - F_p`, from
     /// the loads `f_next` the step reached (after several Newton steps, too, the
-    /// secant is the whole step's, from the frozen-structure loads `F*`). The
+    /// secant is the whole step's, from the loads `F_p` at the predicted state). The
     /// Jacobian changes with the flow's own state (the rho dGamma/dt term, whose
     /// geometric part follows dGamma/dt); the update follows it along the direction
     /// the structure moves, at no cost.
@@ -605,9 +678,9 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         let Some(jac) = self.jacobian.as_ref() else {
             return Ok(());
         };
-        let predicted = self.assumed_loads(jac, &self.frozen_loads, y_start);
+        let predicted = self.assumed_loads(jac, &self.frozen_loads, &self.frozen_state);
         let r: Vec<f64> = f_next.iter().zip(&predicted).map(|(a, b)| a - b).collect();
-        let dy = self.state_change(y_start);
+        let dy = self.state_change(&self.frozen_state);
         let dd: f64 = dy.iter().map(|v| v * v).sum();
         if dd == 0.0 {
             return Ok(());
@@ -807,6 +880,9 @@ impl<P: Structural, S: Stepper<P>> Strategy for CoupledStep<'_, P, S> {
                 .map(|(a, b)| a - b)
                 .collect();
             self.residual = norm(&r) / norm(&f_next).max(f64::MIN_POSITIVE);
+            if self.iterations == 1 {
+                self.one_step_residual = self.residual;
+            }
             if let Some(j) = self.jacobian.as_mut() {
                 let change: Vec<f64> = f_next.iter().zip(&self.f_now).map(|(a, b)| a - b).collect();
                 j.drift = norm(&r) / norm(&change).max(1e-12 * norm(&f_next));
