@@ -79,9 +79,10 @@ fn flutter_speed(nc: usize, lo: f64, hi: f64) -> (f64, f64) {
 
 /// Reference: the UVLM's own convergence with the chordwise panels. With 16 spanwise
 /// panels, the flutter speed moves by 6.4 % from 4 to 8 chordwise panels (133.4 to
-/// 141.9 m/s, docs/stability.md) and by 1.3 % from 8 to 12 (143.8 m/s): the
-/// unsteady pitching moment converges slowly with uniform chordwise panels, about as
-/// nc^-1.4 here. The test asserts the 8 -> 12 change below 2 % (the bound,
+/// 141.9 m/s, docs/stability.md) and by 1.3 % from 8 to 12 (143.8 m/s): with
+/// uniform chordwise panels the flutter speed converges about as nc^-2 (the linear
+/// analysis's study to 24 panels in docs/stability.md), 4 panels 7.8 % below the
+/// limit. The test asserts the 8 -> 12 change below 2 % (the bound,
 /// which the 4 -> 8 step does not meet) and the flutter frequency near 11 Hz (Goland's
 /// 11.25 Hz by strip theory; torsion at 14.2 Hz instead of Goland's 15.2 Hz lowers
 /// both).
