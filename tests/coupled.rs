@@ -60,8 +60,10 @@ fn amplitude(v: &[f64]) -> f64 {
     0.5 * (hi - lo)
 }
 
-/// With the air loads not applied, the coupled loop (lattice riding along, loads
-/// computed and recorded) integrates exactly what the structure-only run does: the
+/// With the air loads not applied, the coupled loop of every scheme (lattice riding
+/// along, loads computed and recorded) integrates exactly what the structure-only
+/// run does (linearized and strong coupling take no further Newton steps or
+/// iterations then): the
 /// same stops, no restarts, so the same floating-point operations. Reference: the
 /// structure-only run of the same case; tolerance: bitwise (0), because any
 /// difference would mean the coupling changed the structural integration.
@@ -70,18 +72,21 @@ fn aero_off_reproduces_structure_only() {
     let mut c = case("paper-wing-heave-ground");
     c.solver.t_end = 0.5;
     c.coupling.apply_loads = false;
-    let coupled = run(&c);
     let mut s = c.clone();
     s.aero = None;
     let alone = run(&s);
-    assert_eq!(coupled.len(), alone.len());
-    for (a, b) in coupled.iter().zip(&alone) {
-        assert_eq!(a.t, b.t);
-        assert_eq!(max_abs_diff(&a.q, &b.q), 0.0, "t = {}", a.t);
-        assert_eq!(a.aero.as_ref().map(|x| x.sample.work), Some(0.0));
+    for scheme in [Scheme::Loose, Scheme::Linearized, Scheme::Strong] {
+        c.coupling.scheme = scheme;
+        let coupled = run(&c);
+        assert_eq!(coupled.len(), alone.len());
+        for (a, b) in coupled.iter().zip(&alone) {
+            assert_eq!(a.t, b.t);
+            assert_eq!(max_abs_diff(&a.q, &b.q), 0.0, "{scheme:?}: t = {}", a.t);
+            assert_eq!(a.aero.as_ref().map(|x| x.sample.work), Some(0.0));
+        }
+        // The loads were computed all the same.
+        assert!(coupled.iter().all(|r| lift(r) > 1e5));
     }
-    // The loads were computed all the same.
-    assert!(coupled.iter().all(|r| lift(r) > 1e5));
 }
 
 /// A rigid wing (E and G x 1e4: first bending 430 Hz) on a prescribed fuselage motion

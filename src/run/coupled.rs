@@ -532,7 +532,9 @@ impl<'a, P: Structural, S: Stepper<P>> CoupledStep<'a, P, S> {
         // What one Newton step left at the last step says whether this one needs more;
         // so does a Jacobian just computed (its 2 d + 1 load solves make a trial solve
         // cheap, and its first step has no residual to judge by).
-        let nonlinear = jac.age == 1 || self.one_step_residual > self.cfg.newton_residual;
+        // Loads computed but not applied leave nothing to iterate.
+        let nonlinear = self.cfg.apply_loads
+            && (jac.age == 1 || self.one_step_residual > self.cfg.newton_residual);
         while nonlinear && steps < self.cfg.newton_steps {
             let f_k = self.loads_here(t_next)?;
             let predicted = self.assumed_loads(jac, &f_base, &y_base);
