@@ -18,7 +18,8 @@ pub enum Scheme {
     Auto,
     /// Strong coupling's fixed point in one Newton step, one load solve per step
     /// (joint coordinates; docs/coupling.md): the loads' finite-difference Jacobian
-    /// and the structure's linear response over the step give the trapezoidal hold.
+    /// and the structure's linear response over the step give the trapezoidal hold;
+    /// a second Newton step where one leaves a residual above `newton_residual`.
     Linearized,
 }
 

@@ -15,11 +15,12 @@
 //!   (non-convergence is [`RunError::Coupling`]).
 //!
 //! - linearized coupling (joint coordinates) takes strong coupling's fixed point in
-//!   one Newton step, with one load solve per step: the loads `F*` at `t_n+1` with
-//!   the structure held at `y_n` (a trial solve) and, every so often, their
+//!   one Newton step, with one load solve per step: the loads at `t_n+1` with the
+//!   structure at a predicted end state (a trial solve) and, every so often, their
 //!   finite-difference Jacobian `J` and the structure's linear response over the
 //!   step; the structure then holds the trapezoidal mean those predict
-//!   (`CoupledStep::linearized`).
+//!   (`CoupledStep::linearized`). A second Newton step follows where the last step's
+//!   first one left a large interface residual, or the Jacobian is new.
 //!
 //! Every scheme holds its load constant over each step, so its work on the structure
 //! is exactly `F_hold . (q_n+1 - q_n)`; the run records it beside the
