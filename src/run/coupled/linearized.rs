@@ -88,10 +88,10 @@ impl<P: Structural, S: Stepper<P>> CoupledStep<'_, P, S> {
     /// the structure's linear response over the step (`StructureResponse`) to the
     /// reduced load `g = R^T G`. That gives a linear system for `g` of the joint
     /// coordinates' size ([`CoupledStep::newton_hold`]); the structure then
-    /// integrates the step once with `G` held. The loads are linearized about `y_p`,
-    /// the structure's linear response to the extrapolated hold, not about `y_n`: the
-    /// linearization error is quadratic in the distance to the state reached, and the
-    /// prediction is much closer to it than the step's start.
+    /// integrates the step once with `G` held. The loads are linearized about `y_p`
+    /// ([`CoupledStep::predicted_state`]), not about `y_n`: the linearization error
+    /// is quadratic in the distance to the state reached, and the prediction is much
+    /// closer to it than the step's start.
     pub(super) fn linearized(
         &mut self,
         t: f64,
