@@ -100,7 +100,7 @@ fn cloud() -> (Segments, Points) {
 fn summed_and_matrix_forms_agree_with_the_scalar_kernel() {
     // The vectorized loops (AVX2 with hardware square roots, AVX-512 with Newton-refined
     // reciprocal square roots, whichever the CPU has; 1003 points to exercise the
-    // remainder loop) must agree with the portable loop to round-off: 1e-12 relative to
+    // masked last group) must agree with the portable loop to round-off: 1e-12 relative to
     // the largest velocity.
     let (seg, pts) = cloud();
     for core in [

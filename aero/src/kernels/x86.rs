@@ -1,11 +1,12 @@
 //! The x86-64 inner loops: AVX2 + FMA and AVX-512 copies of the portable loop for the
-//! Vatistas and cut-off cores (Lamb-Oseen and the remainder points use the portable
-//! loop), and the per-segment drivers compiled with those features.
+//! Vatistas and cut-off cores (Lamb-Oseen uses the portable loop; the last partial
+//! group of points runs masked), and the per-segment drivers compiled with those
+//! features.
 
 use std::ops::Range;
 
 use super::cores::{Core, Lamb, TINY};
-use super::portable::{seg_block, seg_block_portable, FOUR_PI_INV};
+use super::portable::{seg_block, FOUR_PI_INV};
 use super::soa::{seg_of, Out, Points, Segments};
 
 /// One segment's constants broadcast to the four lanes of [`seg_block_avx2`].
@@ -163,7 +164,9 @@ fn seg_block_avx2(
 }
 
 /// AVX-512 version of [`seg_block_avx2`]: eight lanes, `vrsqrt14pd` (14 bits) refined by
-/// two Newton steps (28 -> 56 bits, i.e. full double precision), 32 vector registers.
+/// two Newton steps (28 -> 56 bits, i.e. full double precision), 32 vector registers,
+/// the last partial group masked. The tree's near field calls it on batches of 20-64
+/// points, where a scalar remainder loop would cost as much as the vector groups.
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
 fn seg_block_avx512(
@@ -225,13 +228,21 @@ fn seg_block_avx512(
     let vrc = _mm512_set1_pd(rc2l2);
     let vs = _mm512_set1_pd(scale);
     let mut p = 0;
-    while p + 8 <= n {
-        // SAFETY: p + 8 <= n and every slice holds at least n elements.
+    while p < n {
+        // The last partial group through masked loads and stores: masked-off lanes
+        // load 0 (a finite evaluation at the origin) and are not stored.
+        let mask: __mmask8 = if n - p >= 8 {
+            0xff
+        } else {
+            (1u8 << (n - p)) - 1
+        };
+        // SAFETY: the mask reads and writes only lanes below n - p, and every slice
+        // holds at least n elements.
         let (x, y, z) = unsafe {
             (
-                _mm512_loadu_pd(px.as_ptr().add(p)),
-                _mm512_loadu_pd(py.as_ptr().add(p)),
-                _mm512_loadu_pd(pz.as_ptr().add(p)),
+                _mm512_maskz_loadu_pd(mask, px.as_ptr().add(p)),
+                _mm512_maskz_loadu_pd(mask, py.as_ptr().add(p)),
+                _mm512_maskz_loadu_pd(mask, pz.as_ptr().add(p)),
             )
         };
         let (r1x, r1y, r1z) = (
@@ -268,26 +279,14 @@ fn seg_block_avx512(
             let pu = u.as_mut_ptr().add(p);
             let pv = v.as_mut_ptr().add(p);
             let pw = w.as_mut_ptr().add(p);
-            _mm512_storeu_pd(pu, _mm512_fmadd_pd(f, cx, _mm512_loadu_pd(pu)));
-            _mm512_storeu_pd(pv, _mm512_fmadd_pd(f, cy, _mm512_loadu_pd(pv)));
-            _mm512_storeu_pd(pw, _mm512_fmadd_pd(f, cz, _mm512_loadu_pd(pw)));
+            let su = _mm512_fmadd_pd(f, cx, _mm512_maskz_loadu_pd(mask, pu));
+            let sv = _mm512_fmadd_pd(f, cy, _mm512_maskz_loadu_pd(mask, pv));
+            let sw = _mm512_fmadd_pd(f, cz, _mm512_maskz_loadu_pd(mask, pw));
+            _mm512_mask_storeu_pd(pu, mask, su);
+            _mm512_mask_storeu_pd(pv, mask, sv);
+            _mm512_mask_storeu_pd(pw, mask, sw);
         }
         p += 8;
-    }
-    if p < n {
-        let (tu, tv, tw) = (&mut u[p..n], &mut v[p..n], &mut w[p..n]);
-        seg_block_portable(
-            core,
-            a,
-            b,
-            scale,
-            &px[p..n],
-            &py[p..n],
-            &pz[p..n],
-            tu,
-            tv,
-            tw,
-        );
     }
 }
 
