@@ -532,6 +532,42 @@ fn generalized_alpha_options() {
     );
 }
 
+/// ALI3-P takes the index-3 formulation, a step in a structural case and a penalty
+/// weight in its documented range.
+#[test]
+fn ali3p_options() {
+    let with = |backend: &str, formulation: &str| {
+        paper_text()
+            .replace(
+                "backend = { kind = \"dopri5\", rtol = 1e-8, atol = 1e-10 }",
+                backend,
+            )
+            .replace(
+                "formulation = { kind = \"joint-coordinates\" }",
+                formulation,
+            )
+    };
+    let index3 = "formulation = { kind = \"index-3\" }";
+    let t = with(
+        "backend = { kind = \"ali3p\", dt = 1e-3 }",
+        "formulation = { kind = \"joint-coordinates\" }",
+    );
+    assert_mentions(
+        &error_of(&t),
+        &["solver.backend.kind", "joint-coordinates", "index-3"],
+    );
+    let t = with("backend = { kind = \"ali3p\" }", index3);
+    assert_mentions(&error_of(&t), &["solver.backend.dt", "absent", "aero step"]);
+    let t = with(
+        "backend = { kind = \"ali3p\", dt = 1e-3, penalty = 1e4 }",
+        index3,
+    );
+    assert_mentions(
+        &error_of(&t),
+        &["solver.backend.penalty", "10000", "1e1 ..= 1e3"],
+    );
+}
+
 /// Sizes and counts are bounded before anything is allocated: records, bodies,
 /// panels, aero steps and spin-up steps beyond the documented limits, and a tip load
 /// that is not finite, are refused with the field, the value and the limit (never a

@@ -473,6 +473,67 @@ fn generalized_alpha_on_natural_coordinates_is_second_order() {
     }
 }
 
+/// ALI3-P (the index-3 augmented Lagrangian with projections, trapezoidal rule) on
+/// the paper wing, 1 s from the released tip load, against the tight joint-coordinate
+/// reference: second order on the positions (fitted slope within 0.1 of 2 over 1 ...
+/// 0.25 ms, the criterion of the index-3 methods), its error within a factor 2 of
+/// generalized-alpha's at rho_inf 0.95 (its least damped setting on index 3, close to
+/// the trapezoidal rule that ALI3-P is), and every level of the constraints
+/// held at every output, where generalized-alpha holds the positions only: |Phi|
+/// below 1e-9 (Newton's tolerance), |Phi_q q' + Phi_t| below 1e-9 and
+/// |Phi_q q'' - gamma| below 1e-5 against accelerations of order 1e3 m/s^2 (each
+/// projection solve takes out most of a violation, and the solves stop at round-off,
+/// when they stop gaining or after eight). Measured: relative errors 3.50e-3,
+/// 8.76e-4, 2.18e-4 (slope 2.002; generalized-alpha 0.95 3.51e-3, 8.79e-4,
+/// 2.19e-4); |Phi| <= 2.3e-11, |Phi_q q'| <= 2.6e-10, |Phi_q q'' - gamma| <= 5.1e-7.
+#[test]
+fn ali3p_on_natural_coordinates_is_second_order_with_every_level_held() {
+    let base = case("paper-wing.toml", 1.0, 0.01);
+    let refs = reference_run(&base);
+    let steps = [1e-3, 5e-4, 2.5e-4];
+    let mut errs = vec![];
+    for &dt in &steps {
+        let mut c = base.clone();
+        c.solver.formulation = FormulationKind::Index3;
+        c.solver.backend = BackendConfig::Ali3p {
+            dt: Some(dt),
+            penalty: wingdyn_rk::DEFAULT_PENALTY,
+        };
+        let recs = run(&c).unwrap_or_else(|e| panic!("ali3p dt {dt}: {e}"));
+        let largest = |f: &dyn Fn(&Record) -> f64| recs.iter().map(f).fold(0.0, f64::max);
+        let (phi, phid, phidd) = (
+            largest(&|r| r.phi_norm),
+            largest(&|r| r.phid_norm),
+            largest(&|r| r.phidd_norm),
+        );
+        let err = relative_error(&recs, &refs);
+        c.solver.backend = BackendConfig::GeneralizedAlpha {
+            dt: Some(dt),
+            rho_inf: wingdyn_rk::INDEX3_RHO_MAX,
+            rtol: None,
+            atol: None,
+            project_velocities: false,
+        };
+        let galpha = relative_error(&run(&c).expect("generalized-alpha"), &refs);
+        println!(
+            "ali3p dt {dt:e}: error {err:.3e} (generalized-alpha 0.95: {galpha:.3e}), |Phi| \
+             {phi:.1e}, |Phi'| {phid:.1e}, |Phi''| {phidd:.1e}"
+        );
+        assert!(
+            phi < 1e-9 && phid < 1e-9 && phidd < 1e-5,
+            "dt {dt}: {phi:e} {phid:e} {phidd:e}"
+        );
+        assert!(
+            (0.5..=2.0).contains(&(err / galpha)),
+            "dt {dt}: {err:e} against {galpha:e}"
+        );
+        errs.push(err);
+    }
+    let slope = fitted_slope(&steps, &errs);
+    println!("ali3p: slope {slope:.3}");
+    assert!((slope - 2.0).abs() < 0.1, "slope {slope}, errors {errs:?}");
+}
+
 /// Least-squares slope of log(err) against log(h).
 fn fitted_slope(h: &[f64], err: &[f64]) -> f64 {
     let x: Vec<f64> = h.iter().map(|v| v.ln()).collect();

@@ -246,7 +246,8 @@ pub fn compare_at_accuracy(
 fn tolerance_label(b: &BackendConfig) -> String {
     match b {
         BackendConfig::Rk4 { dt } => format!("dt={dt:.1e}"),
-        BackendConfig::GeneralizedAlpha { dt: Some(dt), .. } => format!("dt={dt:.1e}"),
+        BackendConfig::GeneralizedAlpha { dt: Some(dt), .. }
+        | BackendConfig::Ali3p { dt: Some(dt), .. } => format!("dt={dt:.1e}"),
         _ => String::new(),
     }
 }

@@ -3,7 +3,7 @@
 //! file, so a backend is added here and nowhere else.
 use serde::{Deserialize, Serialize};
 use wingdyn_diffsol::{DiffsolBdf, DiffsolSdirk};
-use wingdyn_rk::{Dopri5, GeneralizedAlpha, Rk4};
+use wingdyn_rk::{Ali3p, Dopri5, GeneralizedAlpha, Rk4};
 use wingdyn_solver::{Form, Method, SolverError, Tolerances};
 
 use crate::model::ModelError;
@@ -74,6 +74,21 @@ pub enum BackendConfig {
         #[serde(default)]
         project_velocities: bool,
     },
+    /// The index-3 augmented Lagrangian with projections (ALI3-P, trapezoidal rule,
+    /// index-3 only): every level of the constraints held at each step, no
+    /// numerical damping.
+    Ali3p {
+        /// Fixed step (s); absent: the aero step of a coupled case.
+        #[serde(default)]
+        dt: Option<f64>,
+        /// The penalty's weight against the mass matrix ([`wingdyn_rk::PENALTY_RANGE`]).
+        #[serde(default = "default_penalty")]
+        penalty: f64,
+    },
+}
+
+fn default_penalty() -> f64 {
+    wingdyn_rk::DEFAULT_PENALTY
 }
 
 fn five() -> u8 {
@@ -90,13 +105,14 @@ pub const DEFAULT_RK4_DT: f64 = 1e-4;
 pub const DEFAULT_TOLERANCES: (f64, f64) = (1e-8, 1e-10);
 
 /// The backends by name, in the order tables list them.
-pub const BACKEND_NAMES: [&str; 6] = [
+pub const BACKEND_NAMES: [&str; 7] = [
     "rk4",
     "dopri5",
     "ida",
     "diffsol-bdf",
     "diffsol-sdirk",
     "generalized-alpha",
+    "ali3p",
 ];
 
 /// Run a job with the [`Method`] a backend configuration builds.
@@ -136,6 +152,10 @@ impl BackendConfig {
                 atol: None,
                 project_velocities: false,
             },
+            "ali3p" => Self::Ali3p {
+                dt: None,
+                penalty: default_penalty(),
+            },
             other => {
                 return Err(ModelError::invalid(
                     "backend",
@@ -170,6 +190,10 @@ impl BackendConfig {
                         project_velocities: false,
                     },
                 ],
+                Self::Ali3p { penalty, .. } => vec![Self::Ali3p {
+                    dt: Some(fixed_dt),
+                    penalty,
+                }],
                 b => vec![b],
             })
             .collect()
@@ -195,6 +219,7 @@ impl BackendConfig {
             Self::DiffsolBdf { .. } => "diffsol-bdf",
             Self::DiffsolSdirk { .. } => "diffsol-sdirk",
             Self::GeneralizedAlpha { .. } => "generalized-alpha",
+            Self::Ali3p { .. } => "ali3p",
         }
     }
 
@@ -206,7 +231,7 @@ impl BackendConfig {
                 atol: Some(atol),
                 ..
             } => Some((rtol, atol)),
-            Self::Rk4 { .. } | Self::GeneralizedAlpha { .. } => None,
+            Self::Rk4 { .. } | Self::GeneralizedAlpha { .. } | Self::Ali3p { .. } => None,
             Self::Dopri5 { rtol, atol }
             | Self::Ida { rtol, atol, .. }
             | Self::DiffsolBdf { rtol, atol }
@@ -269,6 +294,21 @@ impl BackendConfig {
             Self::GeneralizedAlpha { rho_inf, .. } if !(0.0..=1.0).contains(&rho_inf) => Err(
                 ModelError::invalid("solver.backend.rho_inf", rho_inf, "0 <= rho_inf <= 1"),
             ),
+            Self::Ali3p { dt: Some(dt), .. } if !(dt.is_finite() && dt > 0.0) => Err(
+                ModelError::invalid("solver.backend.dt", dt, "a finite number > 0 s"),
+            ),
+            Self::Ali3p { penalty, .. }
+                if !(penalty.is_finite()
+                    && (wingdyn_rk::PENALTY_RANGE.0..=wingdyn_rk::PENALTY_RANGE.1)
+                        .contains(&penalty)) =>
+            {
+                let (low, high) = wingdyn_rk::PENALTY_RANGE;
+                Err(ModelError::invalid(
+                    "solver.backend.penalty",
+                    penalty,
+                    format!("{low:e} ..= {high:e} (the penalty's weight against the mass matrix)"),
+                ))
+            }
             _ => Ok(()),
         }
     }
@@ -320,12 +360,18 @@ impl BackendConfig {
             } => job.with(
                 &GeneralizedAlpha::new(dt, rho_inf).with_velocity_projection(project_velocities),
             ),
+            Self::Ali3p {
+                dt: Some(dt),
+                penalty,
+            } => job.with(&Ali3p::new(dt).with_penalty(penalty)),
             // The plan sets the step of a coupled case; a structural one must give it.
-            Self::GeneralizedAlpha { dt: None, .. } => job.without(SolverError::invalid(
-                "dt",
-                "absent",
-                "a step, rtol and atol, or a coupled case whose aero step it takes",
-            )),
+            Self::GeneralizedAlpha { dt: None, .. } | Self::Ali3p { dt: None, .. } => {
+                job.without(SolverError::invalid(
+                    "dt",
+                    "absent",
+                    "a step, rtol and atol, or a coupled case whose aero step it takes",
+                ))
+            }
             #[cfg(feature = "ida")]
             Self::Ida {
                 rtol,

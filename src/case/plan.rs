@@ -165,8 +165,11 @@ fn structure_kind(mut case: Case) -> Result<PlanKind, CaseError> {
     case.validate_structure()?;
     let placed = case.placed_aero()?;
     // A fixed-step backend without a step runs at the aero step.
-    if let (BackendConfig::GeneralizedAlpha { dt: dt @ None, .. }, Some(a)) =
-        (&mut case.solver.backend, &placed)
+    if let (
+        BackendConfig::GeneralizedAlpha { dt: dt @ None, .. }
+        | BackendConfig::Ali3p { dt: dt @ None, .. },
+        Some(a),
+    ) = (&mut case.solver.backend, &placed)
     {
         *dt = Some(wingdyn_aero::time_grid(a).1);
     }

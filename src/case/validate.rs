@@ -115,6 +115,25 @@ impl Case {
             ));
         }
         s.backend.validate()?;
+        if let BackendConfig::Ali3p { dt: None, .. } = s.backend {
+            if self.aero.is_none() {
+                return Err(ModelError::invalid(
+                    "solver.backend.dt",
+                    "absent",
+                    "a step (s) for ali3p in a structural case (a coupled case takes the \
+                     aero step)",
+                ));
+            }
+        }
+        if let BackendConfig::Ali3p { .. } = s.backend {
+            if s.formulation != FormulationKind::Index3 {
+                return Err(ModelError::invalid(
+                    "solver.backend.kind",
+                    format!("ali3p with the {} formulation", s.formulation.name()),
+                    "ali3p with the index-3 formulation only (it integrates the index-3 DAE)",
+                ));
+            }
+        }
         if let BackendConfig::GeneralizedAlpha {
             dt: None,
             rtol: None,

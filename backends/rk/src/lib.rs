@@ -9,7 +9,10 @@
 //! * [`GeneralizedAlpha`]: the implicit generalized-alpha method with a fixed step
 //!   (for stiff structures on the aero step) or one chosen from the local error of
 //!   the coordinates, and controlled high-frequency damping, on explicit ODEs and on
-//!   the index-3 DAE of natural coordinates.
+//!   the index-3 DAE of natural coordinates;
+//! * [`Ali3p`]: the index-3 augmented Lagrangian with projections (trapezoidal rule,
+//!   fixed step) on the index-3 DAE, holding the position, velocity and acceleration
+//!   constraints at every step.
 //!
 //! The Runge-Kutta methods accept only explicit ODEs
 //! ([`wingdyn_solver::Form::Explicit`]); a DAE is refused with an error that names
@@ -33,10 +36,12 @@
 //! ```
 #![warn(missing_docs)]
 
+mod ali3p;
 mod dopri5;
 mod galpha;
 mod rk4;
 
+pub use ali3p::{Ali3p, Ali3pStepper, DEFAULT_PENALTY, PENALTY_RANGE};
 pub use dopri5::{Dopri5, Dopri5Stepper};
 pub use galpha::{GeneralizedAlpha, GeneralizedAlphaStepper, INDEX3_RHO_MAX};
 pub use rk4::{Rk4, Rk4Stepper};

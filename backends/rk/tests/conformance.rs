@@ -83,3 +83,19 @@ mod generalized_alpha_adaptive {
         adaptive: false,
     });
 }
+
+/// ALI3-P has no tolerance: `tol` maps to the step dt = tol^(1/2) of a second-order
+/// method, on the index-3 form only (the others are refused). Not error-controlled:
+/// no blow-up check.
+mod ali3p {
+    use super::*;
+    use wingdyn_rk::Ali3p;
+    wingdyn_solver::conformance_tests!(Subject::<Ali3p> {
+        make: |tol| Ali3p::new(tol.sqrt()),
+        accepts: &[Form::Mass { index: 3 }],
+        error_constant: 6.0,
+        dense_constant: 6.0,
+        rerun_tolerance: 0.0,
+        adaptive: false,
+    });
+}

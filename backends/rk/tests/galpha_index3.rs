@@ -1,10 +1,10 @@
-//! Generalized-alpha on the index-3 DAE (Arnold & Bruls 2007) on the pendulum in
-//! natural (Cartesian) coordinates: one point of mass m on a massless rod of length l,
+//! The index-3 methods, generalized-alpha (Arnold & Bruls 2007) and ALI3-P (Bayo &
+//! Ledesma 1996), on the pendulum in natural (Cartesian) coordinates: one point of mass m on a massless rod of length l,
 //! `y = [x, z, u, w, lambda]`, `m u' = -2 x lambda`, `m w' = -m g - 2 z lambda`,
 //! `0 = x^2 + z^2 - l^2`. The reference is the angle's ODE `theta'' = -(g/l) sin
 //! theta` by Dopri5 at rtol 1e-12 (1e-10 m on the positions, far below the errors
 //! measured).
-use wingdyn_rk::{Dopri5, GeneralizedAlpha};
+use wingdyn_rk::{Ali3p, Dopri5, GeneralizedAlpha};
 use wingdyn_solver::{solve, Form, Method, Problem, ProblemError, Stepper};
 
 const G: f64 = 9.81;
@@ -456,4 +456,112 @@ fn a_first_step_too_large_is_rejected_and_recovered() {
         "{ls:?} against {gs:?}"
     );
     assert!(large <= 2.0 * guessed, "{large} against {guessed}");
+}
+
+/// The pendulum by ALI3-P at the step `h` over `t_end`: the largest |Phi|,
+/// |Phi_q v| and |Phi_q a - gamma| at the step ends (`gamma = -2 (u^2 + w^2)`), and
+/// the position error at `t_end` against the angle ODE.
+fn ali3p_run(h: f64, t_end: f64) -> [f64; 4] {
+    let mut s = Ali3p::new(h)
+        .init(Pendulum::new(), 0.0, &Pendulum::y0())
+        .expect("init");
+    let (mut position, mut velocity, mut acceleration) = (0.0_f64, 0.0_f64, 0.0_f64);
+    let n = (t_end / h).round() as usize;
+    for k in 1..=n {
+        s.advance_to(k as f64 * h).expect("advance");
+        let (y, yp) = (s.y(), s.yp());
+        position = position.max((y[0] * y[0] + y[1] * y[1] - L * L).abs());
+        velocity = velocity.max((2.0 * (y[0] * y[2] + y[1] * y[3])).abs());
+        let rate = 2.0 * (y[0] * yp[2] + y[1] * yp[3]) + 2.0 * (y[2] * y[2] + y[3] * y[3]);
+        acceleration = acceleration.max(rate.abs());
+    }
+    let exact = reference(&[t_end])[0];
+    let y = s.y();
+    let error = (y[0] - exact[0]).abs().max((y[1] - exact[1]).abs());
+    [position, velocity, acceleration, error]
+}
+
+/// ALI3-P is the trapezoidal rule on the positions (Bayo & Ledesma 1996): second
+/// order, the fitted slope within 0.1 of 2 as asked of generalized-alpha. Its
+/// projections hold all three levels of the constraint at every step: positions to
+/// Newton's tolerance (1e-10 relative on q; bound 1e-9 m^2), velocities and
+/// accelerations to round-off (bounds 1e-9 m^2/s and 1e-7 m^2/s^2, the latter
+/// against accelerations of 10 m/s^2 and a central difference along the motion).
+#[test]
+fn ali3p_is_second_order_with_every_constraint_level_held() {
+    let hs = [0.01, 0.005, 0.0025, 0.00125];
+    let runs: Vec<[f64; 4]> = hs.iter().map(|&h| ali3p_run(h, 2.0)).collect();
+    for (h, r) in hs.iter().zip(&runs) {
+        println!(
+            "ali3p h {h}: |Phi| {:.1e}, |Phi'| {:.1e}, |Phi''| {:.1e}, error {:.2e}",
+            r[0], r[1], r[2], r[3]
+        );
+        assert!(r[0] < 1e-9, "h {h}: |Phi| {}", r[0]);
+        assert!(r[1] < 1e-9, "h {h}: |Phi'| {}", r[1]);
+        assert!(r[2] < 1e-7, "h {h}: |Phi''| {}", r[2]);
+    }
+    let errs: Vec<f64> = runs.iter().map(|r| r[3]).collect();
+    let p = fitted_order(&hs, &errs);
+    println!("ali3p slope {p:.3}");
+    assert!((p - 2.0).abs() < 0.1, "slope {p}, errors {errs:?}");
+}
+
+fn sci(v: &[f64]) -> Vec<String> {
+    v.iter().map(|x| format!("{x:.2e}")).collect()
+}
+
+/// The energy of the undamped pendulum by ALI3-P over 200 s at the step `h`: the
+/// largest energy error / m g l (1 - cos theta0) in each tenth of the run.
+fn ali3p_energy_by_tenth(h: f64) -> Vec<f64> {
+    let mut s = Ali3p::new(h)
+        .init(Pendulum::new(), 0.0, &Pendulum::y0())
+        .expect("init");
+    let e0 = Pendulum::energy(&Pendulum::y0());
+    let scale = M * G * L * (1.0 - THETA0.cos());
+    let n = (200.0 / h).round() as usize;
+    let mut tenths = vec![0.0f64; 10];
+    for k in 1..=n {
+        s.advance_to(k as f64 * h).expect("advance");
+        let de = ((Pendulum::energy(s.y()) - e0) / scale).abs();
+        let tenth = &mut tenths[(k - 1) * 10 / n];
+        *tenth = tenth.max(de);
+    }
+    tenths
+}
+
+/// The trapezoidal rule alone keeps a linear system's energy; ALI3-P's projections
+/// onto the velocity and acceleration constraints, made in the metric of the Newton
+/// matrix rather than the mass matrix, take a little energy out at every step
+/// (Cuadrado et al. 2000 describe the method as slightly dissipative). The loss must
+/// be a consistent one: a steady drift (the error in the last tenth of a 200 s run
+/// minus the first, over 180 s) that falls as h^3, the order of the velocity
+/// violation each projection removes (measured 1.44e-3, 1.70e-4, 2.17e-5 at 10, 5
+/// and 2.5 ms; fitted slope 3.03, bound within 0.3 of 3), and small at 5 ms (under
+/// 3e-4 of the energy in play over 200 s; measured 2.4e-4). A first-order defect in
+/// a projection would give a slope near 1 or 2.
+#[test]
+fn ali3p_loses_energy_only_at_third_order_in_the_step() {
+    let hs = [0.01, 0.005, 0.0025];
+    let drift: Vec<f64> = hs
+        .iter()
+        .map(|&h| {
+            let tenths = ali3p_energy_by_tenth(h);
+            println!("ali3p h {h}: energy error by tenth {:?}", sci(&tenths));
+            tenths[9] - tenths[0]
+        })
+        .collect();
+    let p = fitted_order(&hs, &drift);
+    println!("ali3p energy drift {:?}, slope {p:.3}", sci(&drift));
+    assert!((p - 3.0).abs() < 0.3, "slope {p}, drift {drift:?}");
+    assert!(ali3p_energy_by_tenth(0.005)[9] < 3e-4);
+}
+
+/// ALI3-P takes the index-3 form only; an explicit ODE is refused with the reason.
+#[test]
+fn ali3p_on_an_ode_is_refused() {
+    let err = Ali3p::new(0.01)
+        .init(Angle, 0.0, &[THETA0, 0.0])
+        .err()
+        .expect("refused");
+    assert!(err.to_string().contains("index-3"), "{err}");
 }

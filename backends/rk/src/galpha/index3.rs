@@ -116,22 +116,23 @@ impl Coefficients {
 
 /// The block sizes of `y = [q, v, lambda]`: `n` coordinates, `m` constraints.
 #[derive(Debug, Clone, Copy)]
-struct Blocks {
-    n: usize,
-    m: usize,
+pub(crate) struct Blocks {
+    pub(crate) n: usize,
+    pub(crate) m: usize,
 }
 
 impl Blocks {
     /// The blocks of the mass matrix `diag(I, M_vv, 0)`, with `n` as the problem
     /// declares it ([`Problem::second_order_coordinates`]) or, where it does not, read
     /// from the trailing zero rows of the mass matrix; or why it is not of that form.
-    fn of(
+    pub(crate) fn of(
+        method: &'static str,
         mass: Option<&Mat<f64>>,
         dim: usize,
         declared: Option<usize>,
     ) -> Result<Self, SolverError> {
         let refuse = |why: &str| SolverError::UnsupportedForm {
-            method: "generalized-alpha",
+            method,
             form: "an index-3 DAE".into(),
             hint: format!(
                 "it takes the second-order form y = [q, v, lambda] with mass matrix \
@@ -246,7 +247,12 @@ impl<P: Problem> Index3Stepper<P> {
         }
         let dim = problem.dim();
         check_initial(t0, y0, dim)?;
-        let blocks = Blocks::of(problem.mass(), dim, problem.second_order_coordinates())?;
+        let blocks = Blocks::of(
+            "generalized-alpha",
+            problem.mass(),
+            dim,
+            problem.second_order_coordinates(),
+        )?;
         let n = blocks.n;
         let mass = Mat::from_fn(n, n, |i, j| {
             problem.mass().map_or(0.0, |m| m[(n + i, n + j)])

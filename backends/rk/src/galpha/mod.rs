@@ -18,6 +18,7 @@ use wingdyn_solver::{check_stop, Form, Method, Problem, SolverError, Stats, Step
 
 pub use control::StepSize;
 pub use first_order::FirstOrderStepper;
+pub(crate) use index3::Blocks;
 pub use index3::{Index3Stepper, INDEX3_RHO_MAX};
 
 /// Newton's iterations converge when the weighted RMS of the last update of the

@@ -329,7 +329,10 @@ pub fn set_state_keeps_the_time<M: Method>(s: &Subject<M>) {
             if diff[i] {
                 assert_eq!(a, b, "{form:?}: component {i}");
             } else {
-                assert!((a - b).abs() <= s.error_constant * tol, "{form:?}: {i}");
+                assert!(
+                    (a - b).abs() <= s.error_constant * tol,
+                    "{form:?}: {i}: {a} against {b}"
+                );
             }
         }
         assert_eq!(st.stats().restarts, 1);

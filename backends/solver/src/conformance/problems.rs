@@ -154,6 +154,22 @@ impl Problem for Linear {
     fn mass(&self) -> Option<&DenseMatrix> {
         self.mass.as_ref()
     }
+    /// The index-3 form's constraint p - q = 0 differentiated: u - v, Phi_q = [1, -1].
+    fn velocity_constraints(
+        &mut self,
+        _t: f64,
+        y: &[f64],
+        rates: &mut [f64],
+        phi_q: &mut Vec<(usize, usize, f64)>,
+    ) -> Result<bool, ProblemError> {
+        if self.form.index() != 3 {
+            return Ok(false);
+        }
+        rates[0] = y[2] - y[3];
+        phi_q.clear();
+        phi_q.extend([(0, 0, 1.0), (0, 1, -1.0)]);
+        Ok(true)
+    }
     fn residual_jacobian(
         &mut self,
         _t: f64,

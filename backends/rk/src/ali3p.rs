@@ -1,0 +1,750 @@
+//! The index-3 augmented Lagrangian formulation with mass-orthogonal projections
+//! (ALI3-P: Bayo & Ledesma, "Augmented Lagrangian and mass-orthogonal projection
+//! methods for constrained multibody dynamics", Nonlinear Dyn. 9, 1996; Cuadrado,
+//! Cardenal, Morer & Bayo, Multibody Syst. Dyn. 4, 2000) with the trapezoidal rule,
+//! on the second-order index-3 form `y = [q, v, lambda]`, `q' = v`,
+//! `M v' = f_v(q, v, lambda, t)` (linear in `lambda`: `Q - Phi_q^T lambda`),
+//! `0 = Phi(q, t)`.
+//!
+//! The unknowns of a step `h` are the positions `q` at its end; the trapezoidal rule
+//! gives `v = (2/h)(q - q_n) - v_n` and `a = (4/h^2)(q - q_n) - (4/h) v_n - a_n`.
+//! The constraints enter through a penalty `alpha` and multipliers `lambda*` that a
+//! Newton iteration on
+//!
+//! ```text
+//! r(q) = (h^2/4) [ M a - f_v(q, v, lambda* + alpha Phi(q)) ] = 0,
+//! lambda* <- lambda* + alpha Phi(q)          (each iteration)
+//! N = M - (h/2) J_vv - (h^2/4) J_vq + (h^2/4) alpha Phi_q^T Phi_q
+//! ```
+//!
+//! drives to `Phi = 0` and `lambda*` to the multipliers (`J` the problem's `df/dy`,
+//! evaluated once per step at the predicted end of the step; `N` is the tangent of
+//! `r`, of the
+//! coordinates' order only, symmetric where the forces are conservative, and stays
+//! of order one as `h -> 0`). The velocities and accelerations are then projected
+//! onto the velocity and acceleration constraints with the same matrix:
+//!
+//! ```text
+//! N v <- N v - (h^2/4) alpha Phi_q^T (Phi_q v + Phi_t)
+//! N a <- N a - (h^2/4) alpha Phi_q^T (Phi_q a - gamma)
+//! ```
+//!
+//! so all three levels of the constraints hold at every step; `gamma`'s part
+//! `Phi_q a - gamma = d/dt (Phi_q v + Phi_t)` along `(v, a)` is the central
+//! difference of the velocity constraints, exact for the bilinear constraints of
+//! natural coordinates. The rule is second order and, on a linear system, conserves
+//! energy: the method has no numerical damping.
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use wingdyn_solver::{
+    check_finite, check_in_step, check_initial, check_stop, check_time, replace_state, Form,
+    Method, NewtonLu, Problem, SolverError, Stats, Stepper,
+};
+
+use crate::galpha::Blocks;
+use crate::{hermite, next_fixed_step};
+
+/// Newton converges when the weighted RMS of the update of `q`, with weights
+/// `NEWTON_ATOL + NEWTON_RTOL |q|`, is below 1.
+const NEWTON_RTOL: f64 = 1e-10;
+const NEWTON_ATOL: f64 = 1e-12;
+/// Newton iterations per step before the step fails.
+const NEWTON_MAX: usize = 10;
+/// Solves per projection at most: each takes out most of the violation (on the
+/// paper wing at 1 ms, four leave |Phi_q v| at 1.2e-8, eight at 2.6e-10).
+const PROJECTION_SOLVES: usize = 8;
+/// Iterations of the penalized acceleration solve at a start.
+const START_ITERATIONS: usize = 30;
+/// Round-off of a constraint level, relative to its scale.
+const ROUNDOFF: f64 = 100.0 * f64::EPSILON;
+/// The penalty's weight against the mass matrix in the Newton matrix when not given.
+/// Larger weights hold the constraints no better (the iteration drives them to
+/// Newton's tolerance either way) and make the Newton matrix stiff against the
+/// motion along the constraints: at 1e4 the updates fall below the tolerance before
+/// the tangential residual does, and the pendulum's error at t = 2 s stops
+/// converging (1.5e-5 at both 5 and 2.5 ms, where 10 ... 1e3 give 6.7-7.3e-5 and
+/// 1.8e-5, second order).
+pub const DEFAULT_PENALTY: f64 = 1e2;
+/// The penalty weights [`Ali3p`] accepts: below 10 each Newton iteration leaves more
+/// than a tenth of the violation, above 1e3 the error stops converging (see
+/// [`DEFAULT_PENALTY`]; 1e6 on the pendulum: 2.9e-2 at 5 ms).
+pub const PENALTY_RANGE: (f64, f64) = (1e1, 1e3);
+
+/// ALI3-P with a fixed step `dt` (s), shortened only to land on a stop time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ali3p {
+    /// The step (s).
+    pub dt: f64,
+    /// The penalty `alpha`'s weight against the mass matrix: `alpha (h^2/4)
+    /// max diag(Phi_q^T Phi_q) = penalty * max diag(M)`. Each Newton iteration and
+    /// each projection solve leaves about `1 / penalty` of a constraint violation;
+    /// the Newton matrix's condition number grows with it.
+    pub penalty: f64,
+    /// Largest number of steps before [`SolverError::TooManySteps`].
+    pub max_steps: usize,
+}
+
+impl Ali3p {
+    /// The method with step `dt` and the default penalty, a budget of ten million
+    /// steps.
+    pub fn new(dt: f64) -> Self {
+        Self {
+            dt,
+            penalty: DEFAULT_PENALTY,
+            max_steps: 10_000_000,
+        }
+    }
+
+    /// This method with the penalty weight `penalty`.
+    pub fn with_penalty(mut self, penalty: f64) -> Self {
+        self.penalty = penalty;
+        self
+    }
+
+    fn check_options(&self) -> Result<(), SolverError> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(SolverError::invalid("dt", self.dt, "a finite step > 0 s"));
+        }
+        let (low, high) = PENALTY_RANGE;
+        if !(self.penalty.is_finite() && (low..=high).contains(&self.penalty)) {
+            return Err(SolverError::invalid(
+                "penalty",
+                self.penalty,
+                format!("{low:e} ..= {high:e}"),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl Method for Ali3p {
+    type Stepper<P: Problem> = Ali3pStepper<P>;
+
+    fn name(&self) -> &'static str {
+        "ali3p"
+    }
+
+    fn check_form(&self, form: Form) -> Result<(), SolverError> {
+        match form {
+            Form::Mass { index: 3 } => Ok(()),
+            other => Err(SolverError::UnsupportedForm {
+                method: "ali3p",
+                form: other.describe(),
+                hint: "ALI3-P integrates the index-3 DAE of natural coordinates; use the \
+                       index-3 formulation, or generalized-alpha for the others"
+                    .into(),
+            }),
+        }
+    }
+
+    fn init<P: Problem>(
+        &self,
+        problem: P,
+        t0: f64,
+        y0: &[f64],
+    ) -> Result<Ali3pStepper<P>, SolverError> {
+        self.check_form(problem.form())?;
+        self.check_options()?;
+        Ali3pStepper::new(problem, self, t0, y0)
+    }
+}
+
+/// The state at a step boundary: `y = [q, v, lambda]` and `y' = [v, a, 0]`.
+#[derive(Debug, Clone)]
+struct Point {
+    t: f64,
+    y: Vec<f64>,
+    yp: Vec<f64>,
+}
+
+/// A converged step's end: `y = [q, v, lambda]` and the accelerations.
+type EndOfStep = (Vec<f64>, Vec<f64>);
+
+/// A running ALI3-P integration.
+pub struct Ali3pStepper<P> {
+    problem: P,
+    dt: f64,
+    max_steps: usize,
+    penalty: f64,
+    blocks: Blocks,
+    now: Point,
+    prev: Point,
+    /// `M_vv` and its nonzeros `(i, j, M_ij)`.
+    mass: Mat<f64>,
+    mass_entries: Vec<(usize, usize, f64)>,
+    /// The penalty `alpha` for the step the Newton matrix was built for.
+    alpha: f64,
+    /// `df/dy` and the factorized Newton matrix of the current step.
+    jac: Mat<f64>,
+    lu: Option<NewtonLu>,
+    /// +1 where the multipliers enter the forces as `-Phi_q^T lambda`, -1 where as
+    /// `+Phi_q^T lambda` (read from the Jacobian at the start): the sign of the
+    /// multiplier update that makes the penalty restore the constraints.
+    multiplier_sign: f64,
+    /// The nonzeros of `Phi_q` at the last call of the velocity constraints.
+    phi_q: Vec<(usize, usize, f64)>,
+    stats: Stats,
+}
+
+/// The largest absolute value of `v`.
+fn largest(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |a, x| a.max(x.abs()))
+}
+
+impl<P: Problem> Ali3pStepper<P> {
+    fn new(problem: P, method: &Ali3p, t0: f64, y0: &[f64]) -> Result<Self, SolverError> {
+        let dim = problem.dim();
+        check_initial(t0, y0, dim)?;
+        let blocks = Blocks::of(
+            "ali3p",
+            problem.mass(),
+            dim,
+            problem.second_order_coordinates(),
+        )?;
+        let n = blocks.n;
+        let mass = Mat::from_fn(n, n, |i, j| {
+            problem.mass().map_or(0.0, |m| m[(n + i, n + j)])
+        });
+        let point = Point {
+            t: t0,
+            y: y0.to_vec(),
+            yp: vec![0.0; dim],
+        };
+        let mut stepper = Self {
+            problem,
+            dt: method.dt,
+            max_steps: method.max_steps,
+            penalty: method.penalty,
+            blocks,
+            prev: point.clone(),
+            now: point,
+            mass_entries: (0..n)
+                .flat_map(|i| (0..n).map(move |j| (i, j)))
+                .filter(|&(i, j)| mass[(i, j)] != 0.0)
+                .map(|(i, j)| (i, j, mass[(i, j)]))
+                .collect(),
+            mass,
+            alpha: 0.0,
+            jac: Mat::zeros(dim, dim),
+            lu: None,
+            multiplier_sign: 1.0,
+            phi_q: Vec::new(),
+            stats: Stats::default(),
+        };
+        let mut rates = vec![0.0; blocks.m];
+        if !stepper.velocity_constraints(t0, y0, &mut rates)? {
+            return Err(SolverError::UnsupportedForm {
+                method: "ali3p",
+                form: "an index-3 DAE without its velocity constraints".into(),
+                hint: "the projections need Phi_q v + Phi_t (Problem::velocity_constraints)".into(),
+            });
+        }
+        stepper.start()?;
+        stepper.stats.restarts = 0;
+        Ok(stepper)
+    }
+
+    /// `f(t, y)`, counted.
+    fn evaluate(&mut self, t: f64, y: &[f64]) -> Result<Vec<f64>, SolverError> {
+        let mut f = vec![0.0; y.len()];
+        self.stats.rhs_evals += 1;
+        self.problem
+            .rhs(t, y, &mut f)
+            .map_err(|source| SolverError::Problem { t, source })?;
+        Ok(f)
+    }
+
+    /// The velocity constraints at `(t, y)` into `rates`, `Phi_q` into `phi_q`;
+    /// whether the problem gives them.
+    fn velocity_constraints(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        rates: &mut [f64],
+    ) -> Result<bool, SolverError> {
+        self.problem
+            .velocity_constraints(t, y, rates, &mut self.phi_q)
+            .map_err(|source| SolverError::Problem { t, source })
+    }
+
+    /// `Phi_q^T c` from the nonzeros of `Phi_q`.
+    fn phi_q_t(&self, c: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.blocks.n];
+        for &(r, j, v) in &self.phi_q {
+            out[j] += v * c[r];
+        }
+        out
+    }
+
+    fn refresh_jacobian(&mut self) -> Result<(), SolverError> {
+        let t = self.now.t;
+        self.problem
+            .rhs_jacobian(t, &self.now.y, &mut self.jac)
+            .map_err(|source| SolverError::Problem { t, source })?;
+        self.stats.jacobian_evals += 1;
+        Ok(())
+    }
+
+    /// The sign of `-sum_k sum_i (df_v/dlambda)_ik (Phi_q)_ki` in the Jacobian, +1 for
+    /// forces `-Phi_q^T lambda` (the multipliers' columns against the constraint
+    /// rows).
+    fn read_multiplier_sign(&self) -> f64 {
+        let Blocks { n, m } = self.blocks;
+        let j = &self.jac;
+        let dot: f64 = (0..m)
+            .flat_map(|k| (0..n).map(move |i| (k, i)))
+            .map(|(k, i)| j[(n + i, 2 * n + k)] * j[(2 * n + k, i)])
+            .sum();
+        if dot > 0.0 {
+            -1.0
+        } else {
+            1.0
+        }
+    }
+
+    /// `Phi_q^T Phi_q` from the Jacobian's constraint rows.
+    fn gram(&self) -> Mat<f64> {
+        let Blocks { n, m } = self.blocks;
+        let j = &self.jac;
+        let mut gram = Mat::<f64>::zeros(n, n);
+        for k in 0..m {
+            let row: Vec<(usize, f64)> = (0..n)
+                .map(|c| (c, j[(2 * n + k, c)]))
+                .filter(|&(_, v)| v != 0.0)
+                .collect();
+            for &(a, va) in &row {
+                for &(b, vb) in &row {
+                    gram[(a, b)] += va * vb;
+                }
+            }
+        }
+        gram
+    }
+
+    /// The penalty `alpha` for the step `h`: `alpha (h^2/4) max diag(Phi_q^T Phi_q)
+    /// = penalty * max diag(M)`.
+    fn alpha_for(&self, h: f64, gram: &Mat<f64>) -> f64 {
+        let n = self.blocks.n;
+        let mass_scale = (0..n).fold(0.0f64, |a, i| a.max(self.mass[(i, i)]));
+        let gram_scale = (0..n).fold(0.0f64, |a, i| a.max(gram[(i, i)]));
+        if gram_scale > 0.0 {
+            self.penalty * mass_scale.max(f64::MIN_POSITIVE) / (0.25 * h * h * gram_scale)
+        } else {
+            0.0
+        }
+    }
+
+    /// The factorized Newton matrix `N` for the step `h` (module docs), with the
+    /// penalty `alpha` for it.
+    fn newton_matrix(&mut self, h: f64) {
+        let n = self.blocks.n;
+        let gram = self.gram();
+        // The nominal step's penalty, also on a step shortened to land on a stop: one
+        // for the step taken would grow as 1 / h^2, and with it the multipliers'
+        // round-off alpha Phi (on a step of 1e-9 s, by 1e12).
+        self.alpha = self.alpha_for(self.dt, &gram);
+        let (c2, c1, alpha) = (0.25 * h * h, 0.5 * h, self.alpha);
+        let (j, mass) = (&self.jac, &self.mass);
+        let matrix = Mat::from_fn(n, n, |r, c| {
+            mass[(r, c)] - c1 * j[(n + r, n + c)] - c2 * j[(n + r, c)] + c2 * alpha * gram[(r, c)]
+        });
+        self.lu = Some(NewtonLu::factor(matrix.as_ref(), self.lu.take()));
+    }
+
+    /// Solve `N x = b` in place.
+    fn solve(&mut self, b: &mut [f64]) {
+        let Some(lu) = self.lu.as_mut() else {
+            return;
+        };
+        let mut x = Mat::from_fn(b.len(), 1, |i, _| b[i]);
+        lu.solve(x.as_mut());
+        self.stats.linear_solves += 1;
+        for (bi, xi) in b.iter_mut().zip(x.col(0).iter()) {
+            *bi = *xi;
+        }
+    }
+
+    /// Accelerations and multipliers at the current state, from the index-1 system
+    /// by the augmented Lagrangian
+    /// `(M + beta Phi_q^T Phi_q) da = -[M a - f_v(q, v, lambda*) + beta Phi_q^T e]`,
+    /// `lambda* <- lambda* + beta e` with `e = Phi_q a - gamma` and
+    /// `beta = (h^2/4) alpha` (the penalty weight against the mass matrix), until the
+    /// accelerations stop changing: then `M a = f_v(q, v, lambda*)` and
+    /// `Phi_q a = gamma`. Unlike `M^-1 f_v` it holds where `M` is singular (massless
+    /// coordinates fixed by constraints).
+    fn start(&mut self) -> Result<(), SolverError> {
+        let Blocks { n, m } = self.blocks;
+        let t = self.now.t;
+        self.refresh_jacobian()?;
+        self.multiplier_sign = self.read_multiplier_sign();
+        let gram = self.gram();
+        let beta = 0.25 * self.dt * self.dt * self.alpha_for(self.dt, &gram);
+        let mass = &self.mass;
+        let matrix = Mat::from_fn(n, n, |r, c| mass[(r, c)] + beta * gram[(r, c)]);
+        let mut lu = NewtonLu::factor(matrix.as_ref(), None);
+        let mut acc = vec![0.0; n];
+        let mut y = self.now.y.clone();
+        for _ in 0..START_ITERATIONS {
+            let f = self.evaluate(t, &y)?;
+            let excess = self.acceleration_violation(t, &y, &acc)?;
+            let push = self.phi_q_t(&excess);
+            let mut mv = vec![0.0; n];
+            for &(i, j, mij) in &self.mass_entries {
+                mv[i] += mij * acc[j];
+            }
+            let mut da = Mat::from_fn(n, 1, |i, _| -(mv[i] - f[n + i] + beta * push[i]));
+            lu.solve(da.as_mut());
+            self.stats.linear_solves += 1;
+            for (a, d) in acc.iter_mut().zip(da.col(0).iter()) {
+                *a += d;
+            }
+            for k in 0..m {
+                y[2 * n + k] += self.multiplier_sign * beta * excess[k];
+            }
+            let change = largest(&da.col(0).iter().copied().collect::<Vec<_>>());
+            if change <= 1e-12 * largest(&acc).max(f64::MIN_POSITIVE) {
+                break;
+            }
+        }
+        check_finite(t, &acc)?;
+        check_finite(t, &y)?;
+        self.now.y = y;
+        let now = &mut self.now;
+        now.yp.fill(0.0);
+        now.yp[..n].copy_from_slice(&now.y[n..2 * n]);
+        now.yp[n..2 * n].copy_from_slice(&acc);
+        self.stats.restarts += 1;
+        self.prev = self.now.clone();
+        Ok(())
+    }
+
+    /// `Phi_q a - gamma` at `(t, y)` for the accelerations `a`: the time derivative
+    /// of the velocity constraints along `(q', v') = (v, a)`, by central differences
+    /// (exact for constraints bilinear in `q`, whatever the step, but for `Phi_t`).
+    fn acceleration_violation(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        acc: &[f64],
+    ) -> Result<Vec<f64>, SolverError> {
+        let Blocks { n, m } = self.blocks;
+        let size = largest(&y[..n]).max(1.0);
+        let speed = largest(&y[n..2 * n]);
+        let s = 1e-3 * (size / speed.max(f64::MIN_POSITIVE)).min(1.0);
+        let mut d = vec![0.0; m];
+        for sign in [1.0, -1.0] {
+            let mut shifted = y.to_vec();
+            for i in 0..n {
+                shifted[i] += sign * s * y[n + i];
+                shifted[n + i] += sign * s * acc[i];
+            }
+            let mut c = vec![0.0; m];
+            self.velocity_constraints(t + sign * s, &shifted, &mut c)?;
+            for k in 0..m {
+                d[k] += sign * c[k];
+            }
+        }
+        // The calls above leave `phi_q` at the shifted positions: restore it.
+        let mut c = vec![0.0; m];
+        self.velocity_constraints(t, y, &mut c)?;
+        Ok(d.into_iter().map(|v| v / (2.0 * s)).collect())
+    }
+
+    /// Newton's iteration for `(q, lambda*)` at the end of a step `h`, in the
+    /// accelerations `a` (`q = q_n + h v_n + (h^2/4)(a_n + a)`, `v = v_n + (h/2)(a_n +
+    /// a)`): the update of `a` solves `N da = -(M a - f_v)`, the same matrix as for
+    /// `q` (module docs) without the round-off that `(4/h^2)(q - q_n)` takes on a
+    /// short step landing on a stop. The end state and its accelerations; `Ok(None)`
+    /// when it does not converge.
+    fn solve_step(&mut self, h: f64) -> Result<Option<EndOfStep>, SolverError> {
+        let Blocks { n, .. } = self.blocks;
+        let (c2, c1, ts) = (0.25 * h * h, 0.5 * h, self.now.t + h);
+        let (qn, vn, an) = (
+            self.now.y[..n].to_vec(),
+            self.now.y[n..2 * n].to_vec(),
+            self.now.yp[n..2 * n].to_vec(),
+        );
+        let mut acc = an.clone();
+        let mut stage = self.now.y.clone();
+        let place = |stage: &mut [f64], acc: &[f64]| {
+            for i in 0..n {
+                stage[i] = qn[i] + h * vn[i] + c2 * (an[i] + acc[i]);
+                stage[n + i] = vn[i] + c1 * (an[i] + acc[i]);
+            }
+        };
+        place(&mut stage, &acc);
+        let mut multipliers = self.now.y[2 * n..].to_vec();
+        // The Newton matrix at the predicted end of the step: its penalty term
+        // alpha Phi_q^T Phi_q outweighs the mass by `penalty` along the constraint
+        // normals, so a Phi_q from the step's start, turned by omega h, would feed the
+        // motion along the constraints a penalty force of order penalty * omega h
+        // and Newton would diverge (on the pendulum at 10 ms, from t = 0.11 s).
+        self.problem
+            .rhs_jacobian(ts, &stage, &mut self.jac)
+            .map_err(|source| SolverError::Problem { t: ts, source })?;
+        self.stats.jacobian_evals += 1;
+        self.newton_matrix(h);
+        for it in 0..NEWTON_MAX {
+            // lambda* <- lambda* + alpha Phi(q_i) after each Newton update (not before
+            // the first: Newton's step already answers the penalty force of the
+            // violation it starts from), and the force takes lambda* + alpha Phi.
+            stage[2 * n..].copy_from_slice(&multipliers);
+            let phi = self.evaluate(ts, &stage)?;
+            for k in 0..self.blocks.m {
+                let pushed = self.multiplier_sign * self.alpha * phi[2 * n + k];
+                if it > 0 {
+                    multipliers[k] += pushed;
+                }
+                stage[2 * n + k] = multipliers[k] + pushed;
+            }
+            let f = self.evaluate(ts, &stage)?;
+            let mut r = vec![0.0; n];
+            for &(i, j, mij) in &self.mass_entries {
+                r[i] += mij * acc[j];
+            }
+            for i in 0..n {
+                r[i] = f[n + i] - r[i];
+            }
+            self.solve(&mut r);
+            self.stats.nonlinear_iterations += 1;
+            for (a, d) in acc.iter_mut().zip(&r) {
+                *a += d;
+            }
+            place(&mut stage, &acc);
+            let sum: f64 = (0..n)
+                .map(|i| (c2 * r[i] / (NEWTON_ATOL + NEWTON_RTOL * stage[i].abs())).powi(2))
+                .sum();
+            let norm = (sum / n.max(1) as f64).sqrt();
+            if !norm.is_finite() {
+                return Ok(None);
+            }
+            if norm <= 1.0 {
+                return Ok(Some((stage, acc)));
+            }
+        }
+        Ok(None)
+    }
+
+    /// Project the velocities, then the accelerations, of the state `y` at `t`
+    /// (module docs); `acc` holds the trapezoidal accelerations on entry.
+    fn project(
+        &mut self,
+        t: f64,
+        y: &mut [f64],
+        acc: &mut [f64],
+        h: f64,
+    ) -> Result<(), SolverError> {
+        let Blocks { n, m } = self.blocks;
+        let weight = 0.25 * h * h * self.alpha;
+        let mut c = vec![0.0; m];
+        let mut last = f64::INFINITY;
+        for _ in 0..PROJECTION_SOLVES {
+            self.velocity_constraints(t, y, &mut c)?;
+            let gradient = largest(&self.phi_q.iter().map(|e| e.2).collect::<Vec<_>>());
+            let size = largest(&c);
+            if size <= ROUNDOFF * gradient * largest(&y[n..2 * n]) || size >= last {
+                break;
+            }
+            last = size;
+            let mut dv: Vec<f64> = self.phi_q_t(&c).iter().map(|v| -weight * v).collect();
+            self.solve(&mut dv);
+            for i in 0..n {
+                y[n + i] += dv[i];
+            }
+        }
+        let mut last = f64::INFINITY;
+        for _ in 0..PROJECTION_SOLVES {
+            let e = self.acceleration_violation(t, y, acc)?;
+            let gradient = largest(&self.phi_q.iter().map(|e| e.2).collect::<Vec<_>>());
+            let size = largest(&e);
+            if size <= ROUNDOFF * gradient * largest(acc).max(f64::MIN_POSITIVE) || size >= last {
+                break;
+            }
+            last = size;
+            let mut da: Vec<f64> = self.phi_q_t(&e).iter().map(|v| -weight * v).collect();
+            self.solve(&mut da);
+            for (a, d) in acc.iter_mut().zip(&da) {
+                *a += d;
+            }
+        }
+        check_finite(t, y)?;
+        check_finite(t, acc)
+    }
+
+    /// One step towards `t_limit`.
+    fn take_step(&mut self, t_limit: f64) -> Result<f64, SolverError> {
+        let t = self.now.t;
+        check_stop(t, t_limit)?;
+        if self.stats.steps >= self.max_steps {
+            return Err(SolverError::TooManySteps {
+                t,
+                max_steps: self.max_steps,
+            });
+        }
+        let Some((h, last)) = next_fixed_step(t, t_limit, self.dt) else {
+            return Ok(t);
+        };
+        // A failure inside the step reports the time reached, the step's start.
+        let at_start = |e: SolverError| match e {
+            SolverError::Problem { source, .. } => SolverError::Problem { t, source },
+            other => other,
+        };
+        let solved = self.solve_step(h).map_err(at_start)?.ok_or_else(|| {
+            SolverError::NonlinearConvergence {
+                t,
+                detail: format!(
+                    "ali3p: Newton did not converge in {NEWTON_MAX} iterations (step {h:e} s)"
+                ),
+            }
+        })?;
+        let t_new = if last { t_limit } else { t + h };
+        self.accept(h, t_new, solved).map_err(at_start)?;
+        self.stats.steps += 1;
+        Ok(t_new)
+    }
+
+    /// The multipliers that the projected accelerations `acc` call for at `(t, y)`:
+    /// the least-squares solution of `sign Phi_q^T lambda = f_v(lambda = 0) - M a`.
+    /// The Newton iteration's `lambda*` is the position problem's multiplier, a mean
+    /// over the step, first order in `h` (on the conformance oscillator 1e-3 of the
+    /// multiplier at h = 1e-4 s); these are the instantaneous ones.
+    fn consistent_multipliers(
+        &mut self,
+        t: f64,
+        y: &mut [f64],
+        acc: &[f64],
+    ) -> Result<(), SolverError> {
+        let Blocks { n, m } = self.blocks;
+        let mut free = y.to_vec();
+        free[2 * n..].fill(0.0);
+        let f = self.evaluate(t, &free)?;
+        let mut c = vec![0.0; m];
+        self.velocity_constraints(t, y, &mut c)?;
+        let mut residual: Vec<f64> = (0..n).map(|i| f[n + i]).collect();
+        for &(i, j, mij) in &self.mass_entries {
+            residual[i] -= mij * acc[j];
+        }
+        let mut gram = Mat::<f64>::zeros(m, m);
+        let mut rhs = Mat::<f64>::zeros(m, 1);
+        for &(r, j, v) in &self.phi_q {
+            rhs[(r, 0)] += v * residual[j];
+        }
+        let mut by_column: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+        for &(r, j, v) in &self.phi_q {
+            by_column[j].push((r, v));
+        }
+        for column in &by_column {
+            for &(r1, v1) in column {
+                for &(r2, v2) in column {
+                    gram[(r1, r2)] += v1 * v2;
+                }
+            }
+        }
+        gram.partial_piv_lu().solve_in_place(rhs.as_mut());
+        for k in 0..m {
+            y[2 * n + k] = self.multiplier_sign * rhs[(k, 0)];
+        }
+        check_finite(t, y)
+    }
+
+    /// Take the converged step's end `y` and its accelerations, projected.
+    fn accept(
+        &mut self,
+        h: f64,
+        t_new: f64,
+        (mut y, mut acc): EndOfStep,
+    ) -> Result<(), SolverError> {
+        let n = self.blocks.n;
+        self.project(t_new, &mut y, &mut acc, h)?;
+        self.consistent_multipliers(t_new, &mut y, &acc)?;
+        std::mem::swap(&mut self.prev, &mut self.now);
+        let now = &mut self.now;
+        now.t = t_new;
+        now.yp.fill(0.0);
+        now.yp[..n].copy_from_slice(&y[n..2 * n]);
+        now.yp[n..2 * n].copy_from_slice(&acc);
+        now.y = y;
+        Ok(())
+    }
+}
+
+impl<P: Problem> Stepper<P> for Ali3pStepper<P> {
+    fn t(&self) -> f64 {
+        self.now.t
+    }
+    fn y(&self) -> &[f64] {
+        &self.now.y
+    }
+    fn yp(&self) -> &[f64] {
+        &self.now.yp
+    }
+
+    fn step(&mut self, t_limit: f64) -> Result<f64, SolverError> {
+        self.take_step(t_limit)
+    }
+
+    fn advance_to(&mut self, t_stop: f64) -> Result<(), SolverError> {
+        check_stop(self.now.t, t_stop)?;
+        while self.now.t < t_stop {
+            let before = self.now.t;
+            self.step(t_stop)?;
+            if self.now.t == before {
+                self.now.t = t_stop;
+            }
+        }
+        Ok(())
+    }
+
+    /// Cubic Hermite in `q` (with `v`) and in `v` (with `a`), linear in `lambda`.
+    fn interpolate(&self, t: f64, y: &mut [f64]) -> Result<(), SolverError> {
+        let (p, c) = (&self.prev, &self.now);
+        check_in_step(p.t, c.t, t)?;
+        let n2 = 2 * self.blocks.n;
+        hermite(
+            p.t,
+            c.t,
+            &p.y[..n2],
+            &p.yp[..n2],
+            &c.y[..n2],
+            &c.yp[..n2],
+            t,
+            &mut y[..n2],
+        );
+        let s = if c.t > p.t {
+            (t - p.t) / (c.t - p.t)
+        } else {
+            1.0
+        };
+        for ((out, a), b) in y[n2..].iter_mut().zip(&p.y[n2..]).zip(&c.y[n2..]) {
+            *out = a + s * (b - a);
+        }
+        Ok(())
+    }
+
+    /// The accelerations and multipliers start again from the equations at the
+    /// current state.
+    fn restart(&mut self) -> Result<(), SolverError> {
+        self.start()
+    }
+
+    fn set_state(&mut self, y: &[f64]) -> Result<(), SolverError> {
+        replace_state(self.now.t, &mut self.now.y, y)?;
+        self.restart()
+    }
+
+    fn reset(&mut self, t: f64, y: &[f64]) -> Result<(), SolverError> {
+        check_time("t", t)?;
+        self.now.t = t;
+        self.set_state(y)
+    }
+
+    fn stats(&self) -> Stats {
+        self.stats
+    }
+    fn problem(&self) -> &P {
+        &self.problem
+    }
+    fn problem_mut(&mut self) -> &mut P {
+        &mut self.problem
+    }
+}
