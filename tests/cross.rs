@@ -485,7 +485,7 @@ fn generalized_alpha_on_natural_coordinates_is_second_order() {
 /// projection solve takes out most of a violation, and the solves stop at round-off,
 /// when they stop gaining or after eight). Measured: relative errors 3.50e-3,
 /// 8.76e-4, 2.18e-4 (slope 2.002; generalized-alpha 0.95 3.51e-3, 8.79e-4,
-/// 2.19e-4); |Phi| <= 2.3e-11, |Phi_q q'| <= 2.6e-10, |Phi_q q'' - gamma| <= 5.1e-7.
+/// 2.19e-4); |Phi| <= 4.3e-10, |Phi_q q'| <= 2.5e-10, |Phi_q q'' - gamma| <= 5.1e-7.
 #[test]
 fn ali3p_on_natural_coordinates_is_second_order_with_every_level_held() {
     let base = case("paper-wing.toml", 1.0, 0.01);

@@ -139,6 +139,21 @@ impl Problem for Index3 {
             .for_phi_q(&y[..n], |r, j, v| phi_q.push((r, j, v)));
         Ok(true)
     }
+
+    fn acceleration_constraints(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        acc: &[f64],
+        out: &mut [f64],
+    ) -> Result<bool, ProblemError> {
+        let n = self.model.nq();
+        self.model.gamma(&y[..n], &y[n..2 * n], t, out);
+        out.iter_mut().for_each(|g| *g = -*g);
+        self.model
+            .for_phi_q(&y[..n], |r, j, v| out[r] += v * acc[j]);
+        Ok(true)
+    }
 }
 
 impl Structural for Index3 {

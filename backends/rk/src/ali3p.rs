@@ -41,13 +41,11 @@ use wingdyn_solver::{
     Method, NewtonLu, Problem, SolverError, Stats, Stepper,
 };
 
-use crate::galpha::Blocks;
+// Newton converges when the weighted RMS of the update of `q`, with generalized-
+// alpha's weights `NEWTON_ATOL + NEWTON_RTOL |q|`, is below 1.
+use crate::galpha::{Blocks, NEWTON_ATOL, NEWTON_RTOL};
 use crate::{hermite, next_fixed_step};
 
-/// Newton converges when the weighted RMS of the update of `q`, with weights
-/// `NEWTON_ATOL + NEWTON_RTOL |q|`, is below 1.
-const NEWTON_RTOL: f64 = 1e-10;
-const NEWTON_ATOL: f64 = 1e-12;
 /// Newton iterations per step before the step fails.
 const NEWTON_MAX: usize = 10;
 /// Solves per projection at most: each takes out most of the violation (on the
@@ -177,6 +175,13 @@ pub struct Ali3pStepper<P> {
     /// `df/dy` and the factorized Newton matrix of the current step.
     jac: Mat<f64>,
     lu: Option<NewtonLu>,
+    /// The last step's Newton multipliers `lambda*` (module docs), the start of the
+    /// next step's: they are the position problem's, a mean over the step, and
+    /// differ from the instantaneous multipliers in the state by O(h), which the
+    /// penalty iteration would take several more iterations to make up.
+    step_multipliers: Vec<f64>,
+    /// The step's before that (equal to the last after a start).
+    earlier_multipliers: Vec<f64>,
     /// +1 where the multipliers enter the forces as `-Phi_q^T lambda`, -1 where as
     /// `+Phi_q^T lambda` (read from the Jacobian at the start): the sign of the
     /// multiplier update that makes the penalty restore the constraints.
@@ -228,6 +233,8 @@ impl<P: Problem> Ali3pStepper<P> {
             jac: Mat::zeros(dim, dim),
             lu: None,
             multiplier_sign: 1.0,
+            step_multipliers: Vec::new(),
+            earlier_multipliers: Vec::new(),
             phi_q: Vec::new(),
             stats: Stats::default(),
         };
@@ -414,13 +421,16 @@ impl<P: Problem> Ali3pStepper<P> {
         now.yp[..n].copy_from_slice(&now.y[n..2 * n]);
         now.yp[n..2 * n].copy_from_slice(&acc);
         self.stats.restarts += 1;
+        self.step_multipliers = self.now.y[2 * n..].to_vec();
+        self.earlier_multipliers = self.step_multipliers.clone();
         self.prev = self.now.clone();
         Ok(())
     }
 
-    /// `Phi_q a - gamma` at `(t, y)` for the accelerations `a`: the time derivative
-    /// of the velocity constraints along `(q', v') = (v, a)`, by central differences
-    /// (exact for constraints bilinear in `q`, whatever the step, but for `Phi_t`).
+    /// `Phi_q a - gamma` at `(t, y)` for the accelerations `a`: as the problem gives
+    /// it ([`Problem::acceleration_constraints`]), or else the time derivative of the
+    /// velocity constraints along `(q', v') = (v, a)` by central differences (exact
+    /// for constraints bilinear in `q`, whatever the step, but for `Phi_t`).
     fn acceleration_violation(
         &mut self,
         t: f64,
@@ -428,6 +438,14 @@ impl<P: Problem> Ali3pStepper<P> {
         acc: &[f64],
     ) -> Result<Vec<f64>, SolverError> {
         let Blocks { n, m } = self.blocks;
+        let mut given = vec![0.0; m];
+        if self
+            .problem
+            .acceleration_constraints(t, y, acc, &mut given)
+            .map_err(|source| SolverError::Problem { t, source })?
+        {
+            return Ok(given);
+        }
         let size = largest(&y[..n]).max(1.0);
         let speed = largest(&y[n..2 * n]);
         let s = 1e-3 * (size / speed.max(f64::MIN_POSITIVE)).min(1.0);
@@ -473,7 +491,14 @@ impl<P: Problem> Ali3pStepper<P> {
             }
         };
         place(&mut stage, &acc);
-        let mut multipliers = self.now.y[2 * n..].to_vec();
+        // The last two steps' multipliers extrapolated: a start O(h^2) from the
+        // answer, where the last step's alone is O(h).
+        let mut multipliers: Vec<f64> = self
+            .step_multipliers
+            .iter()
+            .zip(&self.earlier_multipliers)
+            .map(|(last, earlier)| 2.0 * last - earlier)
+            .collect();
         // The Newton matrix at the predicted end of the step: its penalty term
         // alpha Phi_q^T Phi_q outweighs the mass by `penalty` along the constraint
         // normals, so a Phi_q from the step's start, turned by omega h, would feed the
@@ -484,20 +509,32 @@ impl<P: Problem> Ali3pStepper<P> {
             .map_err(|source| SolverError::Problem { t: ts, source })?;
         self.stats.jacobian_evals += 1;
         self.newton_matrix(h);
+        // The forces are linear in the multipliers: `df_v/dlambda` (`-Phi_q^T` at the
+        // predicted end, where the Newton updates have moved `q` by far less than the
+        // step) carries one evaluation's forces to the pushed multipliers.
+        let coupling: Vec<(usize, usize, f64)> = (0..self.blocks.m)
+            .flat_map(|k| (0..n).map(move |i| (i, k)))
+            .map(|(i, k)| (i, k, self.jac[(n + i, 2 * n + k)]))
+            .filter(|e| e.2 != 0.0)
+            .collect();
         for it in 0..NEWTON_MAX {
             // lambda* <- lambda* + alpha Phi(q_i) after each Newton update (not before
             // the first: Newton's step already answers the penalty force of the
             // violation it starts from), and the force takes lambda* + alpha Phi.
             stage[2 * n..].copy_from_slice(&multipliers);
-            let phi = self.evaluate(ts, &stage)?;
+            let mut f = self.evaluate(ts, &stage)?;
+            let mut shift = vec![0.0; self.blocks.m];
             for k in 0..self.blocks.m {
-                let pushed = self.multiplier_sign * self.alpha * phi[2 * n + k];
+                let pushed = self.multiplier_sign * self.alpha * f[2 * n + k];
                 if it > 0 {
                     multipliers[k] += pushed;
                 }
+                shift[k] = multipliers[k] + pushed - stage[2 * n + k];
                 stage[2 * n + k] = multipliers[k] + pushed;
             }
-            let f = self.evaluate(ts, &stage)?;
+            for &(i, k, v) in &coupling {
+                f[n + i] += v * shift[k];
+            }
             let mut r = vec![0.0; n];
             for &(i, j, mij) in &self.mass_entries {
                 r[i] += mij * acc[j];
@@ -519,6 +556,8 @@ impl<P: Problem> Ali3pStepper<P> {
                 return Ok(None);
             }
             if norm <= 1.0 {
+                self.earlier_multipliers =
+                    std::mem::replace(&mut self.step_multipliers, multipliers);
                 return Ok(Some((stage, acc)));
             }
         }
@@ -538,9 +577,13 @@ impl<P: Problem> Ali3pStepper<P> {
         let weight = 0.25 * h * h * self.alpha;
         let mut c = vec![0.0; m];
         let mut last = f64::INFINITY;
-        for _ in 0..PROJECTION_SOLVES {
+        // `Phi_q` depends on the positions alone, which the projections keep.
+        let mut gradient = 0.0f64;
+        for k in 0..PROJECTION_SOLVES {
             self.velocity_constraints(t, y, &mut c)?;
-            let gradient = largest(&self.phi_q.iter().map(|e| e.2).collect::<Vec<_>>());
+            if k == 0 {
+                gradient = self.phi_q.iter().fold(0.0, |a, e| a.max(e.2.abs()));
+            }
             let size = largest(&c);
             if size <= ROUNDOFF * gradient * largest(&y[n..2 * n]) || size >= last {
                 break;
@@ -555,7 +598,6 @@ impl<P: Problem> Ali3pStepper<P> {
         let mut last = f64::INFINITY;
         for _ in 0..PROJECTION_SOLVES {
             let e = self.acceleration_violation(t, y, acc)?;
-            let gradient = largest(&self.phi_q.iter().map(|e| e.2).collect::<Vec<_>>());
             let size = largest(&e);
             if size <= ROUNDOFF * gradient * largest(acc).max(f64::MIN_POSITIVE) || size >= last {
                 break;

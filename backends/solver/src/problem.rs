@@ -173,6 +173,22 @@ pub trait Problem {
         Ok(false)
     }
 
+    /// For a second-order index-3 form, the acceleration constraints' violation
+    /// `Phi_q a - gamma` at `(t, y)` for the accelerations `acc` into `out` (one row
+    /// per constraint, `gamma` the part of the constraints' second derivative
+    /// without `a`). `Ok(false)` (the default): the problem does not give it, and a
+    /// method needing it differentiates [`Problem::velocity_constraints`].
+    fn acceleration_constraints(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        acc: &[f64],
+        out: &mut [f64],
+    ) -> Result<bool, ProblemError> {
+        let _ = (t, y, acc, out);
+        Ok(false)
+    }
+
     /// For an index-2/3 form, the power `p` of the step size that scales each
     /// component's error weight in the implicit backends (IDA weighs component `i`
     /// by `h^p_i / (rtol |y_i| + atol)`), for components whose Newton corrections
@@ -252,5 +268,14 @@ impl<P: Problem + ?Sized> Problem for Box<P> {
         phi_q: &mut Vec<(usize, usize, f64)>,
     ) -> Result<bool, ProblemError> {
         (**self).velocity_constraints(t, y, rates, phi_q)
+    }
+    fn acceleration_constraints(
+        &mut self,
+        t: f64,
+        y: &[f64],
+        acc: &[f64],
+        out: &mut [f64],
+    ) -> Result<bool, ProblemError> {
+        (**self).acceleration_constraints(t, y, acc, out)
     }
 }

@@ -24,8 +24,8 @@ pub use index3::{Index3Stepper, INDEX3_RHO_MAX};
 /// Newton's iterations converge when the weighted RMS of the last update of the
 /// state, with weights `NEWTON_ATOL + NEWTON_RTOL |y|`, is below 1: far below the
 /// method's own truncation error at the steps it is used with.
-const NEWTON_RTOL: f64 = 1e-9;
-const NEWTON_ATOL: f64 = 1e-10;
+pub(crate) const NEWTON_RTOL: f64 = 1e-9;
+pub(crate) const NEWTON_ATOL: f64 = 1e-10;
 /// Newton iterations per attempt before the Jacobian is refreshed and the step tried
 /// again.
 const NEWTON_MAX: usize = 8;
