@@ -481,11 +481,11 @@ fn generalized_alpha_on_natural_coordinates_is_second_order() {
 /// the trapezoidal rule that ALI3-P is), and every level of the constraints
 /// held at every output, where generalized-alpha holds the positions only: |Phi|
 /// below 1e-9 (Newton's tolerance), |Phi_q q' + Phi_t| below 1e-9 and
-/// |Phi_q q'' - gamma| below 1e-5 against accelerations of order 1e3 m/s^2 (each
-/// projection solve takes out most of a violation, and the solves stop at round-off,
-/// when they stop gaining or after eight). Measured: relative errors 3.50e-3,
-/// 8.76e-4, 2.18e-4 (slope 2.002; generalized-alpha 0.95 3.51e-3, 8.79e-4,
-/// 2.19e-4); |Phi| <= 4.3e-10, |Phi_q q'| <= 2.5e-10, |Phi_q q'' - gamma| <= 5.1e-7.
+/// |Phi_q q'' - gamma| below 1e-8 against accelerations of order 1e3 m/s^2 (each
+/// projection solve takes out all but about 1e-3 of a violation, and the solves stop
+/// at round-off, when they stop gaining or after five). Measured: relative errors
+/// 3.50e-3, 8.76e-4, 2.18e-4 (slope 2.002; generalized-alpha 0.95 3.51e-3, 8.79e-4,
+/// 2.19e-4); |Phi| <= 2.6e-12, |Phi_q q'| <= 1.5e-13, |Phi_q q'' - gamma| <= 3.1e-10.
 #[test]
 fn ali3p_on_natural_coordinates_is_second_order_with_every_level_held() {
     let base = case("paper-wing.toml", 1.0, 0.01);
@@ -520,7 +520,7 @@ fn ali3p_on_natural_coordinates_is_second_order_with_every_level_held() {
              {phi:.1e}, |Phi'| {phid:.1e}, |Phi''| {phidd:.1e}"
         );
         assert!(
-            phi < 1e-9 && phid < 1e-9 && phidd < 1e-5,
+            phi < 1e-9 && phid < 1e-9 && phidd < 1e-8,
             "dt {dt}: {phi:e} {phid:e} {phidd:e}"
         );
         assert!(

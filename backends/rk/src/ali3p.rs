@@ -6,34 +6,36 @@
 //! `M v' = f_v(q, v, lambda, t)` (linear in `lambda`: `Q - Phi_q^T lambda`),
 //! `0 = Phi(q, t)`.
 //!
-//! The unknowns of a step `h` are the positions `q` at its end; the trapezoidal rule
-//! gives `v = (2/h)(q - q_n) - v_n` and `a = (4/h^2)(q - q_n) - (4/h) v_n - a_n`.
-//! The constraints enter through a penalty `alpha` and multipliers `lambda*` that a
-//! Newton iteration on
+//! The trapezoidal rule gives the end of a step `h` from its accelerations `a`:
+//! `q = q_n + h v_n + (h^2/4)(a_n + a)`, `v = v_n + (h/2)(a_n + a)`. The
+//! constraints enter through a penalty `A = diag(alpha_k)` and multipliers
+//! `lambda*` that a Newton iteration on
 //!
 //! ```text
-//! r(q) = (h^2/4) [ M a - f_v(q, v, lambda* + alpha Phi(q)) ] = 0,
-//! lambda* <- lambda* + alpha Phi(q)          (each iteration)
-//! N = M - (h/2) J_vv - (h^2/4) J_vq + (h^2/4) alpha Phi_q^T Phi_q
+//! r(a) = M a - f_v(q, v, lambda* + A Phi(q)) = 0,
+//! lambda* <- lambda* + A Phi(q)          (each iteration)
+//! N = M - (h/2) J_vv - (h^2/4) J_vq + (h^2/4) Phi_q^T A Phi_q
 //! ```
 //!
 //! drives to `Phi = 0` and `lambda*` to the multipliers (`J` the problem's `df/dy`,
 //! evaluated once per step at the predicted end of the step; `N` is the tangent of
-//! `r`, of the
-//! coordinates' order only, symmetric where the forces are conservative, and stays
-//! of order one as `h -> 0`). The velocities and accelerations are then projected
+//! `r` times `h^2/4` in the positions, of the coordinates' order only, symmetric
+//! where the forces are conservative, and of order one as `h -> 0`). Each
+//! constraint's `alpha_k` makes its term weigh `penalty` times the mass, whatever
+//! the size of its gradient. The velocities and accelerations are then projected
 //! onto the velocity and acceleration constraints with the same matrix:
 //!
 //! ```text
-//! N v <- N v - (h^2/4) alpha Phi_q^T (Phi_q v + Phi_t)
-//! N a <- N a - (h^2/4) alpha Phi_q^T (Phi_q a - gamma)
+//! N dv = -(h^2/4) Phi_q^T A (Phi_q v + Phi_t)
+//! N da = -(h^2/4) Phi_q^T A (Phi_q a - gamma)
 //! ```
 //!
-//! so all three levels of the constraints hold at every step; `gamma`'s part
-//! `Phi_q a - gamma = d/dt (Phi_q v + Phi_t)` along `(v, a)` is the central
-//! difference of the velocity constraints, exact for the bilinear constraints of
-//! natural coordinates. The rule is second order and, on a linear system, conserves
-//! energy: the method has no numerical damping.
+//! a few times each, and the multipliers are then the ones the projected
+//! accelerations call for, so all three levels of the constraints hold at every step
+//! (`Phi_q a - gamma` as the problem gives it, or the central difference of the
+//! velocity constraints along `(v, a)`). The rule is second order; it keeps a
+//! linear system's energy, and the projections take a little out, at third order
+//! in the step.
 use faer::linalg::solvers::Solve;
 use faer::Mat;
 use wingdyn_solver::{
@@ -48,9 +50,10 @@ use crate::{hermite, next_fixed_step};
 
 /// Newton iterations per step before the step fails.
 const NEWTON_MAX: usize = 10;
-/// Solves per projection at most: each takes out most of the violation (on the
-/// paper wing at 1 ms, four leave |Phi_q v| at 1.2e-8, eight at 2.6e-10).
-const PROJECTION_SOLVES: usize = 8;
+/// Solves per projection at most: each takes out all but about 1e-3 of the violation
+/// (on the paper wing at 1 ms, three leave |Phi_q q'' - gamma| at 2.1e-7, five at
+/// 3.1e-10 against accelerations of 1e3 m/s^2).
+const PROJECTION_SOLVES: usize = 5;
 /// Iterations of the penalized acceleration solve at a start.
 const START_ITERATIONS: usize = 30;
 /// Round-off of a constraint level, relative to its scale.
@@ -170,8 +173,8 @@ pub struct Ali3pStepper<P> {
     /// `M_vv` and its nonzeros `(i, j, M_ij)`.
     mass: Mat<f64>,
     mass_entries: Vec<(usize, usize, f64)>,
-    /// The penalty `alpha` for the step the Newton matrix was built for.
-    alpha: f64,
+    /// The penalty `alpha_k` of each constraint for the Newton matrix.
+    alphas: Vec<f64>,
     /// `df/dy` and the factorized Newton matrix of the current step.
     jac: Mat<f64>,
     lu: Option<NewtonLu>,
@@ -229,7 +232,7 @@ impl<P: Problem> Ali3pStepper<P> {
                 .map(|(i, j)| (i, j, mass[(i, j)]))
                 .collect(),
             mass,
-            alpha: 0.0,
+            alphas: Vec::new(),
             jac: Mat::zeros(dim, dim),
             lu: None,
             multiplier_sign: 1.0,
@@ -309,51 +312,70 @@ impl<P: Problem> Ali3pStepper<P> {
         }
     }
 
-    /// `Phi_q^T Phi_q` from the Jacobian's constraint rows.
-    fn gram(&self) -> Mat<f64> {
+    /// The constraint rows of the Jacobian, each as its nonzeros `(column, value)`.
+    fn constraint_rows(&self) -> Vec<Vec<(usize, f64)>> {
         let Blocks { n, m } = self.blocks;
         let j = &self.jac;
+        (0..m)
+            .map(|k| {
+                (0..n)
+                    .map(|c| (c, j[(2 * n + k, c)]))
+                    .filter(|&(_, v)| v != 0.0)
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The penalty of each constraint for the step `h`: `alpha_k (h^2/4) |Phi_q,k|^2
+    /// = penalty * max diag(M)`, so that every constraint, whatever the size of its
+    /// gradient, weighs `penalty` times the mass (a single `alpha` would leave the
+    /// constraints with small gradients weakly held, and the projections would
+    /// converge slowly on them).
+    fn penalties(&self, h: f64, rows: &[Vec<(usize, f64)>]) -> Vec<f64> {
+        let n = self.blocks.n;
+        let mass_scale = (0..n)
+            .fold(0.0f64, |a, i| a.max(self.mass[(i, i)]))
+            .max(f64::MIN_POSITIVE);
+        rows.iter()
+            .map(|row| {
+                let size: f64 = row.iter().map(|e| e.1 * e.1).sum();
+                if size > 0.0 {
+                    self.penalty * mass_scale / (0.25 * h * h * size)
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+
+    /// `Phi_q^T diag(alphas) Phi_q` from the constraint rows.
+    fn weighted_gram(&self, rows: &[Vec<(usize, f64)>], alphas: &[f64]) -> Mat<f64> {
+        let n = self.blocks.n;
         let mut gram = Mat::<f64>::zeros(n, n);
-        for k in 0..m {
-            let row: Vec<(usize, f64)> = (0..n)
-                .map(|c| (c, j[(2 * n + k, c)]))
-                .filter(|&(_, v)| v != 0.0)
-                .collect();
-            for &(a, va) in &row {
-                for &(b, vb) in &row {
-                    gram[(a, b)] += va * vb;
+        for (row, &alpha) in rows.iter().zip(alphas) {
+            for &(a, va) in row {
+                for &(b, vb) in row {
+                    gram[(a, b)] += alpha * va * vb;
                 }
             }
         }
         gram
     }
 
-    /// The penalty `alpha` for the step `h`: `alpha (h^2/4) max diag(Phi_q^T Phi_q)
-    /// = penalty * max diag(M)`.
-    fn alpha_for(&self, h: f64, gram: &Mat<f64>) -> f64 {
-        let n = self.blocks.n;
-        let mass_scale = (0..n).fold(0.0f64, |a, i| a.max(self.mass[(i, i)]));
-        let gram_scale = (0..n).fold(0.0f64, |a, i| a.max(gram[(i, i)]));
-        if gram_scale > 0.0 {
-            self.penalty * mass_scale.max(f64::MIN_POSITIVE) / (0.25 * h * h * gram_scale)
-        } else {
-            0.0
-        }
-    }
-
     /// The factorized Newton matrix `N` for the step `h` (module docs), with the
     /// penalty `alpha` for it.
     fn newton_matrix(&mut self, h: f64) {
         let n = self.blocks.n;
-        let gram = self.gram();
+        let rows = self.constraint_rows();
         // The nominal step's penalty, also on a step shortened to land on a stop: one
         // for the step taken would grow as 1 / h^2, and with it the multipliers'
         // round-off alpha Phi (on a step of 1e-9 s, by 1e12).
-        self.alpha = self.alpha_for(self.dt, &gram);
-        let (c2, c1, alpha) = (0.25 * h * h, 0.5 * h, self.alpha);
+        self.alphas = self.penalties(self.dt, &rows);
+        let gram = self.weighted_gram(&rows, &self.alphas);
+        let (c2, c1) = (0.25 * h * h, 0.5 * h);
         let (j, mass) = (&self.jac, &self.mass);
         let matrix = Mat::from_fn(n, n, |r, c| {
-            mass[(r, c)] - c1 * j[(n + r, n + c)] - c2 * j[(n + r, c)] + c2 * alpha * gram[(r, c)]
+            mass[(r, c)] - c1 * j[(n + r, n + c)] - c2 * j[(n + r, c)] + c2 * gram[(r, c)]
         });
         self.lu = Some(NewtonLu::factor(matrix.as_ref(), self.lu.take()));
     }
@@ -384,29 +406,36 @@ impl<P: Problem> Ali3pStepper<P> {
         let t = self.now.t;
         self.refresh_jacobian()?;
         self.multiplier_sign = self.read_multiplier_sign();
-        let gram = self.gram();
-        let beta = 0.25 * self.dt * self.dt * self.alpha_for(self.dt, &gram);
+        let rows = self.constraint_rows();
+        let c2 = 0.25 * self.dt * self.dt;
+        let betas: Vec<f64> = self
+            .penalties(self.dt, &rows)
+            .iter()
+            .map(|a| c2 * a)
+            .collect();
+        let gram = self.weighted_gram(&rows, &betas);
         let mass = &self.mass;
-        let matrix = Mat::from_fn(n, n, |r, c| mass[(r, c)] + beta * gram[(r, c)]);
+        let matrix = Mat::from_fn(n, n, |r, c| mass[(r, c)] + gram[(r, c)]);
         let mut lu = NewtonLu::factor(matrix.as_ref(), None);
         let mut acc = vec![0.0; n];
         let mut y = self.now.y.clone();
         for _ in 0..START_ITERATIONS {
             let f = self.evaluate(t, &y)?;
             let excess = self.acceleration_violation(t, &y, &acc)?;
-            let push = self.phi_q_t(&excess);
+            let weighted: Vec<f64> = excess.iter().zip(&betas).map(|(e, b)| e * b).collect();
+            let push = self.phi_q_t(&weighted);
             let mut mv = vec![0.0; n];
             for &(i, j, mij) in &self.mass_entries {
                 mv[i] += mij * acc[j];
             }
-            let mut da = Mat::from_fn(n, 1, |i, _| -(mv[i] - f[n + i] + beta * push[i]));
+            let mut da = Mat::from_fn(n, 1, |i, _| -(mv[i] - f[n + i] + push[i]));
             lu.solve(da.as_mut());
             self.stats.linear_solves += 1;
             for (a, d) in acc.iter_mut().zip(da.col(0).iter()) {
                 *a += d;
             }
             for k in 0..m {
-                y[2 * n + k] += self.multiplier_sign * beta * excess[k];
+                y[2 * n + k] += self.multiplier_sign * weighted[k];
             }
             let change = largest(&da.col(0).iter().copied().collect::<Vec<_>>());
             if change <= 1e-12 * largest(&acc).max(f64::MIN_POSITIVE) {
@@ -525,7 +554,7 @@ impl<P: Problem> Ali3pStepper<P> {
             let mut f = self.evaluate(ts, &stage)?;
             let mut shift = vec![0.0; self.blocks.m];
             for k in 0..self.blocks.m {
-                let pushed = self.multiplier_sign * self.alpha * f[2 * n + k];
+                let pushed = self.multiplier_sign * self.alphas[k] * f[2 * n + k];
                 if it > 0 {
                     multipliers[k] += pushed;
                 }
@@ -574,7 +603,9 @@ impl<P: Problem> Ali3pStepper<P> {
         h: f64,
     ) -> Result<(), SolverError> {
         let Blocks { n, m } = self.blocks;
-        let weight = 0.25 * h * h * self.alpha;
+        let weights: Vec<f64> = self.alphas.iter().map(|a| 0.25 * h * h * a).collect();
+        let weighted =
+            |c: &[f64]| -> Vec<f64> { c.iter().zip(&weights).map(|(c, w)| c * w).collect() };
         let mut c = vec![0.0; m];
         let mut last = f64::INFINITY;
         // `Phi_q` depends on the positions alone, which the projections keep.
@@ -589,7 +620,7 @@ impl<P: Problem> Ali3pStepper<P> {
                 break;
             }
             last = size;
-            let mut dv: Vec<f64> = self.phi_q_t(&c).iter().map(|v| -weight * v).collect();
+            let mut dv: Vec<f64> = self.phi_q_t(&weighted(&c)).iter().map(|v| -v).collect();
             self.solve(&mut dv);
             for i in 0..n {
                 y[n + i] += dv[i];
@@ -603,7 +634,7 @@ impl<P: Problem> Ali3pStepper<P> {
                 break;
             }
             last = size;
-            let mut da: Vec<f64> = self.phi_q_t(&e).iter().map(|v| -weight * v).collect();
+            let mut da: Vec<f64> = self.phi_q_t(&weighted(&e)).iter().map(|v| -v).collect();
             self.solve(&mut da);
             for (a, d) in acc.iter_mut().zip(&da) {
                 *a += d;

@@ -484,7 +484,8 @@ fn ali3p_run(h: f64, t_end: f64) -> [f64; 4] {
 /// ALI3-P is the trapezoidal rule on the positions (Bayo & Ledesma 1996): second
 /// order, the fitted slope within 0.1 of 2 as asked of generalized-alpha. Its
 /// projections hold all three levels of the constraint at every step: positions to
-/// Newton's tolerance (1e-10 relative on q; bound 1e-9 m^2), velocities and
+/// Newton's tolerance (1e-9 relative on q, so |Phi| = |x^2 + z^2 - l^2| up to about
+/// 2e-9 m^2; bound 5e-9, measured up to 7.5e-10), velocities and
 /// accelerations to round-off (bounds 1e-9 m^2/s and 1e-7 m^2/s^2, the latter
 /// against accelerations of 10 m/s^2 and a central difference along the motion).
 #[test]
@@ -496,7 +497,7 @@ fn ali3p_is_second_order_with_every_constraint_level_held() {
             "ali3p h {h}: |Phi| {:.1e}, |Phi'| {:.1e}, |Phi''| {:.1e}, error {:.2e}",
             r[0], r[1], r[2], r[3]
         );
-        assert!(r[0] < 1e-9, "h {h}: |Phi| {}", r[0]);
+        assert!(r[0] < 5e-9, "h {h}: |Phi| {}", r[0]);
         assert!(r[1] < 1e-9, "h {h}: |Phi'| {}", r[1]);
         assert!(r[2] < 1e-7, "h {h}: |Phi''| {}", r[2]);
     }
@@ -535,8 +536,8 @@ fn ali3p_energy_by_tenth(h: f64) -> Vec<f64> {
 /// (Cuadrado et al. 2000 describe the method as slightly dissipative). The loss must
 /// be a consistent one: a steady drift (the error in the last tenth of a 200 s run
 /// minus the first, over 180 s) that falls as h^3, the order of the velocity
-/// violation each projection removes (measured 1.44e-3, 1.70e-4, 2.17e-5 at 10, 5
-/// and 2.5 ms; fitted slope 3.03, bound within 0.3 of 3), and small at 5 ms (under
+/// violation each projection removes (measured 1.38e-3, 1.67e-4, 2.13e-5 at 10, 5
+/// and 2.5 ms; fitted slope 3.01, bound within 0.3 of 3), and small at 5 ms (under
 /// 3e-4 of the energy in play over 200 s; measured 2.4e-4). A first-order defect in
 /// a projection would give a slope near 1 or 2.
 #[test]
