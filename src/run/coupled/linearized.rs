@@ -4,7 +4,7 @@
 //! linearized about, further Newton steps where one is not enough, and the secant
 //! update that keeps the Jacobian between refreshes.
 
-use faer::linalg::solvers::Solve;
+use faer::linalg::solvers::{PartialPivLu, Solve};
 use faer::Mat;
 use wingdyn_aero::summation::Summation;
 use wingdyn_solver::Stepper;
@@ -20,6 +20,9 @@ pub(super) struct LoadJacobian {
     natural: Mat<f64>,
     reduced: Mat<f64>,
     response: StructureResponse,
+    /// The factorized interface matrix `I - J_r P / 2`, which every Newton step of
+    /// a linearized step solves with: formed again only when `J_r` changes.
+    interface: PartialPivLu<f64>,
     age: usize,
     /// The last step's unexplained share of the change of the loads.
     pub(super) drift: f64,
@@ -357,6 +360,7 @@ impl<P: Structural, S: Stepper<P>> CoupledStep<'_, P, S> {
                 jac.reduced[(i, j)] += ri * w;
             }
         }
+        jac.interface = interface_matrix(&jac.reduced, &jac.response);
         Ok(())
     }
 
@@ -387,10 +391,12 @@ impl<P: Structural, S: Stepper<P>> CoupledStep<'_, P, S> {
         let natural = natural?;
         let reduced = self.reduce(t, y, &natural)?;
         let response = StructureResponse::new(self.stepper.problem_mut(), t, y, t_next - t)?;
+        let interface = interface_matrix(&reduced, &response);
         Ok(LoadJacobian {
             natural,
             reduced,
             response,
+            interface,
             age: 0,
             drift: 0.0,
         })
@@ -427,18 +433,23 @@ impl<P: Structural, S: Stepper<P>> CoupledStep<'_, P, S> {
     }
 }
 
-/// `(I - J_r P / 2) x = rhs`: the interface's Newton matrix in linearized coupling
+/// The interface's Newton matrix in linearized coupling, `I - J_r P / 2`
 /// (`J_r = R^T J` the reduced loads' Jacobian, `P` the structure's response to a held
-/// reduced load).
-fn interface_solve(jac: &LoadJacobian, rhs: &[f64]) -> Vec<f64> {
-    let d = rhs.len();
-    let jr_p = &jac.reduced * &jac.response.load;
-    let lhs = Mat::from_fn(d, d, |i, j| {
+/// reduced load), factorized.
+fn interface_matrix(reduced: &Mat<f64>, response: &StructureResponse) -> PartialPivLu<f64> {
+    let jr_p = reduced * &response.load;
+    let d = jr_p.nrows();
+    Mat::from_fn(d, d, |i, j| {
         f64::from(u8::from(i == j)) - 0.5 * jr_p[(i, j)]
-    });
-    let mut x = Mat::from_fn(d, 1, |i, _| rhs[i]);
-    lhs.partial_piv_lu().solve_in_place(x.as_mut());
-    (0..d).map(|i| x[(i, 0)]).collect()
+    })
+    .partial_piv_lu()
+}
+
+/// `(I - J_r P / 2) x = rhs` with the kept factorization.
+fn interface_solve(jac: &LoadJacobian, rhs: &[f64]) -> Vec<f64> {
+    let mut x = Mat::from_fn(rhs.len(), 1, |i, _| rhs[i]);
+    jac.interface.solve_in_place(x.as_mut());
+    (0..rhs.len()).map(|i| x[(i, 0)]).collect()
 }
 
 /// A linearized coupling hold, or the coupling error at `t` if it is not finite.
