@@ -44,9 +44,9 @@ What it does, in order:
    at a fixed 1 ms step in two formulations (redundant coordinates; kinematic tree),
    each with Exudyn's default compiled module and with exudynCPPfast; wingdyn with
    joint coordinates + generalized-alpha 1 ms (its default rho_inf 0.5, and 0.9 as
-   Exudyn's), index-3 natural coordinates + generalized-alpha 1 ms (0.5 and 0.9), joint coordinates
-   + Dopri5 rtol 1e-6, 1e-3 and 1e-2 (the last two for the comparison at matched
-   accuracy), all with --quiet. Exudyn's solver time is also taken in the
+   Exudyn's), index-3 natural coordinates + generalized-alpha 1 ms (0.5 and 0.9) and
+   ALI3-P 1 ms, joint coordinates + Dopri5 rtol 1e-6, 1e-3 and 1e-2 (the last two
+   for the comparison at matched accuracy), all with --quiet. Exudyn's solver time is also taken in the
    process (time.process_time and perf_counter around SolveDynamic only); its whole
    process includes starting Python, importing Exudyn and numpy and building the
    model. wingdyn's in-process wall time is its /diagnostics/wall_time at the end.
@@ -149,6 +149,13 @@ WINGDYN_RUNS = [
         "dt 1e-3",
         {"formulation": {"kind": "index-3"},
          "backend": {"kind": "generalized-alpha", "dt": GA_DT, "rho_inf": 0.9}},
+    ),
+    (
+        "natural coordinates, index-3",
+        "ALI3-P (every constraint level held)",
+        "dt 1e-3",
+        {"formulation": {"kind": "index-3"},
+         "backend": {"kind": "ali3p", "dt": GA_DT}},
     ),
     (
         "joint coordinates",
