@@ -11,7 +11,7 @@ use super::expansion::{Expansion, Scratch};
 use super::{add_expansion_evaluations, TreeParams};
 
 /// Segments per leaf cluster.
-const LEAF: usize = 16;
+const LEAF: usize = 32;
 /// Target points per batch.
 const BATCH: usize = 64;
 /// Below this many batch x segment pairs the batches run on the calling thread.
