@@ -52,8 +52,36 @@ const BLOCK: usize = 128;
 const PAR_THRESHOLD: usize = 1 << 15;
 
 /// Add the velocity of segments `range` of `seg` at the points (px, py, pz) to `out`
-/// (the summed kernel on one block; no counting).
+/// (the summed kernel on one block, to double precision; no counting).
 pub(crate) fn sum_block(
+    core: Core,
+    seg: &Segments,
+    range: Range<usize>,
+    px: &[f64],
+    py: &[f64],
+    pz: &[f64],
+    out: Out,
+) {
+    sum_block_to::<true>(core, seg, range, px, py, pz, out)
+}
+
+/// [`sum_block`] for a treecode's near field, whose error bound is at least 1e-6: the
+/// AVX-512 loop refines its reciprocal square roots once instead of twice (a relative
+/// error of about 2e-8 per evaluation), saving 9 of its 60-odd vector operations; the
+/// AVX2 and portable loops are the same as [`sum_block`]'s.
+pub(crate) fn sum_block_near(
+    core: Core,
+    seg: &Segments,
+    range: Range<usize>,
+    px: &[f64],
+    py: &[f64],
+    pz: &[f64],
+    out: Out,
+) {
+    sum_block_to::<false>(core, seg, range, px, py, pz, out)
+}
+
+fn sum_block_to<const FULL: bool>(
     core: Core,
     seg: &Segments,
     range: Range<usize>,
@@ -66,7 +94,7 @@ pub(crate) fn sum_block(
         #[cfg(target_arch = "x86_64")]
         Isa::Avx512 => {
             // SAFETY: the CPU supports AVX-512F (checked by `isa`).
-            unsafe { x86::sum_block_avx512(core, seg, range, px, py, pz, out) };
+            unsafe { x86::sum_block_avx512::<FULL>(core, seg, range, px, py, pz, out) };
             return;
         }
         #[cfg(target_arch = "x86_64")]
@@ -262,4 +290,82 @@ pub fn segment_velocity(core: Core, a: [f64; 3], b: [f64; 3], gamma: f64, p: [f6
         &mut w,
     );
     [u[0], v[0], w[0]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The near-field loop against the double-precision one on a cloud of segments
+    /// and points (some on or beside the segments, 77 points for a masked last
+    /// group): one Newton step on `vrsqrt14pd`'s 14 bits leaves 6e-9 per root, three
+    /// roots per evaluation; bound 1e-7 of the largest velocity (measured on an
+    /// AVX-512 machine: 4.2e-9 of 4.1, i.e. 1.0e-9; elsewhere the two loops are the
+    /// same and agree exactly).
+    #[test]
+    fn near_field_loop_is_within_its_precision_of_the_full_one() {
+        let mut seg = Segments::default();
+        for k in 0..40 {
+            let f = k as f64;
+            seg.push(
+                [0.1 * f, (0.7 * f).sin(), 0.2 * (0.3 * f).cos()],
+                [0.1 * f + 0.3, (0.7 * f).sin() + 0.25, 0.1],
+                (0.37 * f).cos(),
+            );
+        }
+        let (mut px, mut py, mut pz) = (vec![], vec![], vec![]);
+        for k in 0..77 {
+            let f = k as f64;
+            px.push(0.05 * f);
+            py.push((0.013 * f).cos());
+            pz.push(0.3 * (0.11 * f).sin());
+        }
+        px[0] = seg.ax[0];
+        py[0] = seg.ay[0];
+        pz[0] = seg.az[0];
+        let n = px.len();
+        let core = Core::Vatistas { rc4: 1e-8 };
+        let (mut full, mut near) = (Velocities::zeros(n), Velocities::zeros(n));
+        let all = 0..seg.len();
+        sum_block(
+            core,
+            &seg,
+            all.clone(),
+            &px,
+            &py,
+            &pz,
+            (&mut full.u, &mut full.v, &mut full.w),
+        );
+        sum_block_near(
+            core,
+            &seg,
+            all,
+            &px,
+            &py,
+            &pz,
+            (&mut near.u, &mut near.v, &mut near.w),
+        );
+        let largest = full
+            .u
+            .iter()
+            .chain(&full.v)
+            .chain(&full.w)
+            .fold(0.0f64, |a, x| a.max(x.abs()));
+        let worst = (0..n)
+            .map(|i| {
+                (full.u[i] - near.u[i])
+                    .abs()
+                    .max((full.v[i] - near.v[i]).abs())
+                    .max((full.w[i] - near.w[i]).abs())
+            })
+            .fold(0.0f64, f64::max);
+        println!(
+            "near-field loop: largest difference {:.2e} of {largest:.2e}",
+            worst
+        );
+        assert!(
+            worst.is_finite() && worst <= 1e-7 * largest,
+            "{worst:e} of {largest:e}"
+        );
+    }
 }

@@ -163,13 +163,31 @@ fn seg_block_avx2(
     }
 }
 
-/// AVX-512 version of [`seg_block_avx2`]: eight lanes, `vrsqrt14pd` (14 bits) refined by
-/// two Newton steps (28 -> 56 bits, i.e. full double precision), 32 vector registers,
+/// `1 / sqrt(x)` from `vrsqrt14pd` (14 bits) refined by two Newton steps (28 -> 56
+/// bits, full double precision) where `FULL`, by one (28 bits: a relative error of
+/// about 6e-9) where not.
+#[inline]
+#[target_feature(enable = "avx512f")]
+fn rsqrt_avx512<const FULL: bool>(x: std::arch::x86_64::__m512d) -> std::arch::x86_64::__m512d {
+    use std::arch::x86_64::*;
+    let y0 = _mm512_rsqrt14_pd(x);
+    let hx = _mm512_mul_pd(_mm512_set1_pd(0.5), x);
+    let th = _mm512_set1_pd(1.5);
+    let y1 = _mm512_mul_pd(y0, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y0, y0), th));
+    if FULL {
+        _mm512_mul_pd(y1, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y1, y1), th))
+    } else {
+        y1
+    }
+}
+
+/// AVX-512 version of [`seg_block_avx2`]: eight lanes, [`rsqrt_avx512`] (full double
+/// precision where `FULL`, 28 bits for a treecode's near field), 32 vector registers,
 /// the last partial group masked. The tree's near field calls it on batches of 20-64
 /// points, where a scalar remainder loop would cost as much as the vector groups.
 #[target_feature(enable = "avx512f")]
 #[allow(clippy::too_many_arguments)]
-fn seg_block_avx512(
+fn seg_block_avx512<const FULL: bool>(
     core: Core,
     a: [f64; 3],
     b: [f64; 3],
@@ -199,15 +217,7 @@ fn seg_block_avx512(
             return;
         }
     };
-    #[inline]
-    #[target_feature(enable = "avx512f")]
-    fn rsqrt(x: __m512d) -> __m512d {
-        let y0 = _mm512_rsqrt14_pd(x);
-        let hx = _mm512_mul_pd(_mm512_set1_pd(0.5), x);
-        let th = _mm512_set1_pd(1.5);
-        let y1 = _mm512_mul_pd(y0, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y0, y0), th));
-        _mm512_mul_pd(y1, _mm512_fnmadd_pd(hx, _mm512_mul_pd(y1, y1), th))
-    }
+    let rsqrt = |x| rsqrt_avx512::<FULL>(x);
     let floor = _mm512_set1_pd(1e-30);
     let (ax, ay, az) = (
         _mm512_set1_pd(a[0]),
@@ -313,8 +323,9 @@ pub(super) fn matrix_col_avx2(core: Core, a: [f64; 3], b: [f64; 3], pts: &Points
     seg_block_avx2(core, a, b, FOUR_PI_INV, &pts.x, &pts.y, &pts.z, u, v, w);
 }
 
+/// The summed AVX-512 loop over segments `range`; `FULL` as for [`seg_block_avx512`].
 #[target_feature(enable = "avx512f")]
-pub(super) fn sum_block_avx512(
+pub(super) fn sum_block_avx512<const FULL: bool>(
     core: Core,
     seg: &Segments,
     range: Range<usize>,
@@ -326,12 +337,12 @@ pub(super) fn sum_block_avx512(
     let (u, v, w) = out;
     for s in range {
         let (a, b) = seg_of(seg, s);
-        seg_block_avx512(core, a, b, seg.gamma[s] * FOUR_PI_INV, px, py, pz, u, v, w);
+        seg_block_avx512::<FULL>(core, a, b, seg.gamma[s] * FOUR_PI_INV, px, py, pz, u, v, w);
     }
 }
 
 #[target_feature(enable = "avx512f")]
 pub(super) fn matrix_col_avx512(core: Core, a: [f64; 3], b: [f64; 3], pts: &Points, out: Out) {
     let (u, v, w) = out;
-    seg_block_avx512(core, a, b, FOUR_PI_INV, &pts.x, &pts.y, &pts.z, u, v, w);
+    seg_block_avx512::<true>(core, a, b, FOUR_PI_INV, &pts.x, &pts.y, &pts.z, u, v, w);
 }

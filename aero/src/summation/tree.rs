@@ -5,7 +5,7 @@
 
 use rayon::prelude::*;
 
-use crate::kernels::{add_evaluations, sum_block, Core, Points, Segments, Velocities};
+use crate::kernels::{add_evaluations, sum_block_near, Core, Points, Segments, Velocities};
 
 use super::expansion::{Expansion, Scratch};
 use super::{add_expansion_evaluations, TreeParams};
@@ -210,7 +210,7 @@ impl<'a> SegmentTree<'a> {
                 stack.push(c1);
                 stack.push(c0);
             } else {
-                sum_block(self.core, &self.segs, c.start..c.end, px, py, pz, out3);
+                sum_block_near(self.core, &self.segs, c.start..c.end, px, py, pz, out3);
                 direct += (n * count) as u64;
             }
         }
