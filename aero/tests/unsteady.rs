@@ -8,7 +8,7 @@ use common::{harmonic_fit, rect, steady};
 use wingdyn_aero::theory::{kussner, theodorsen_heave, wagner};
 use wingdyn_aero::{
     build_mesh, run_prescribed, GroundConfig, GustConfig, MotionConfig, SolverSettings,
-    SurfaceDims, UvlmSolver, WakeConfig,
+    SummationConfig, SurfaceDims, UvlmSolver, WakeConfig,
 };
 
 const U: f64 = 10.0;
@@ -305,10 +305,12 @@ fn far_wake_freezing_and_truncation() {
 #[test]
 fn age_cache_equals_direct_evaluation() {
     // The age cache must reproduce the direct Biot-Savart sums to round-off (1e-10
-    // relative): same physics, different summation order.
+    // relative): same physics, different summation order. Direct sums, not the
+    // treecode's (whose direct fallback runs at its near field's 28 bits).
     let cfg = {
         let mut c = rect(4.0, 4, 8, 5.0);
         c.ground = Some(GroundConfig { height: 0.5 });
+        c.summation = SummationConfig::Direct {};
         c
     };
     let mesh = build_mesh(&cfg).unwrap();

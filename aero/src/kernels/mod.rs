@@ -51,24 +51,10 @@ const BLOCK: usize = 128;
 /// Below this many segment-point pairs the kernels run on the calling thread.
 const PAR_THRESHOLD: usize = 1 << 15;
 
-/// Add the velocity of segments `range` of `seg` at the points (px, py, pz) to `out`
-/// (the summed kernel on one block, to double precision; no counting).
-pub(crate) fn sum_block(
-    core: Core,
-    seg: &Segments,
-    range: Range<usize>,
-    px: &[f64],
-    py: &[f64],
-    pz: &[f64],
-    out: Out,
-) {
-    sum_block_to::<true>(core, seg, range, px, py, pz, out)
-}
-
-/// [`sum_block`] for a treecode's near field, whose error bound is at least 1e-6: the
-/// AVX-512 loop refines its reciprocal square roots once instead of twice (a relative
-/// error of about 2e-8 per evaluation), saving 9 of its 60-odd vector operations; the
-/// AVX2 and portable loops are the same as [`sum_block`]'s.
+/// [`sum_block_to`] for a treecode's near field, whose error bound is at least 1e-6:
+/// the AVX-512 loop refines its reciprocal square roots once instead of twice (a
+/// relative error of about 2e-8 per evaluation), saving 9 of its 60-odd vector
+/// operations; the AVX2 and portable loops are the same at both precisions.
 pub(crate) fn sum_block_near(
     core: Core,
     seg: &Segments,
@@ -81,6 +67,8 @@ pub(crate) fn sum_block_near(
     sum_block_to::<false>(core, seg, range, px, py, pz, out)
 }
 
+/// Add the velocity of segments `range` of `seg` at the points (px, py, pz) to `out`
+/// (the summed kernel on one block, to double precision where `FULL`; no counting).
 fn sum_block_to<const FULL: bool>(
     core: Core,
     seg: &Segments,
@@ -112,13 +100,18 @@ fn sum_block_to<const FULL: bool>(
     }
 }
 
-fn velocity_sum_core(core: Core, seg: &Segments, pts: &Points, out: &mut Velocities) {
+fn velocity_sum_core<const FULL: bool>(
+    core: Core,
+    seg: &Segments,
+    pts: &Points,
+    out: &mut Velocities,
+) {
     let n = pts.len();
     let work = n.saturating_mul(seg.len());
     let (u, v, w) = (&mut out.u[..n], &mut out.v[..n], &mut out.w[..n]);
     let run = |k: usize, (u, v, w): Out| {
         let r = k * BLOCK..(k * BLOCK + u.len());
-        sum_block(
+        sum_block_to::<FULL>(
             core,
             seg,
             0..seg.len(),
@@ -157,7 +150,7 @@ fn count(seg: &Segments, pts: &Points) {
 }
 
 /// Count `n` segment-point kernel evaluations on this thread (for the callers that
-/// run [`sum_block`] themselves).
+/// run [`sum_block_near`] themselves).
 pub(crate) fn add_evaluations(n: u64) {
     EVALUATIONS.with(|c| c.set(c.get() + n));
 }
@@ -176,7 +169,18 @@ pub fn velocity_sum(core: Core, seg: &Segments, pts: &Points, out: &mut Velociti
         return;
     }
     count(seg, pts);
-    velocity_sum_core(core, seg, pts, out);
+    velocity_sum_core::<true>(core, seg, pts, out);
+}
+
+/// [`velocity_sum`] with the precision of a treecode's near field
+/// ([`sum_block_near`]): for the sums a treecode leaves direct because they are too
+/// small to gain from it.
+pub(crate) fn velocity_sum_near(core: Core, seg: &Segments, pts: &Points, out: &mut Velocities) {
+    if seg.is_empty() || pts.is_empty() {
+        return;
+    }
+    count(seg, pts);
+    velocity_sum_core::<false>(core, seg, pts, out);
 }
 
 /// Add segment s's unit-strength velocity at every point to `out` (which the caller
@@ -327,7 +331,7 @@ mod tests {
         let core = Core::Vatistas { rc4: 1e-8 };
         let (mut full, mut near) = (Velocities::zeros(n), Velocities::zeros(n));
         let all = 0..seg.len();
-        sum_block(
+        sum_block_to::<true>(
             core,
             &seg,
             all.clone(),

@@ -21,7 +21,9 @@ use std::cell::Cell;
 
 #[cfg(doc)]
 use crate::config::SummationConfig;
-use crate::kernels::{velocity_sum as direct_sum, Core, Points, Segments, Velocities};
+use crate::kernels::{
+    velocity_sum as direct_sum, velocity_sum_near, Core, Points, Segments, Velocities,
+};
 
 pub use indices::MAX_ORDER;
 
@@ -121,6 +123,8 @@ pub fn velocity_sum_mirrored(
             let expansion = expansion::Expansion::new(params.order);
             tree::SegmentTree::new(core, params, &expansion, seg).velocity(pts, copies, out);
         }
-        _ => direct_sum(core, seg, pts, out),
+        // Too small to gain from the tree: summed directly, to the tree's precision.
+        Summation::Tree(_) => velocity_sum_near(core, seg, pts, out),
+        Summation::Direct => direct_sum(core, seg, pts, out),
     }
 }
