@@ -39,14 +39,14 @@
 use faer::linalg::solvers::Solve;
 use faer::Mat;
 use wingdyn_solver::{
-    check_finite, check_in_step, check_initial, check_stop, check_time, replace_state, Form,
-    Method, NewtonLu, Problem, SolverError, Stats, Stepper,
+    check_finite, check_initial, check_stop, check_time, replace_state, Form, Method, NewtonLu,
+    Problem, SolverError, Stats, Stepper,
 };
 
 // Newton converges when the weighted RMS of the update of `q`, with generalized-
 // alpha's weights `NEWTON_ATOL + NEWTON_RTOL |q|`, is below 1.
 use crate::galpha::{Blocks, NEWTON_ATOL, NEWTON_RTOL};
-use crate::{hermite, next_fixed_step};
+use crate::{interpolate_index3, next_fixed_step};
 
 /// Newton iterations per step before the step fails.
 const NEWTON_MAX: usize = 10;
@@ -771,27 +771,7 @@ impl<P: Problem> Stepper<P> for Ali3pStepper<P> {
     /// Cubic Hermite in `q` (with `v`) and in `v` (with `a`), linear in `lambda`.
     fn interpolate(&self, t: f64, y: &mut [f64]) -> Result<(), SolverError> {
         let (p, c) = (&self.prev, &self.now);
-        check_in_step(p.t, c.t, t)?;
-        let n2 = 2 * self.blocks.n;
-        hermite(
-            p.t,
-            c.t,
-            &p.y[..n2],
-            &p.yp[..n2],
-            &c.y[..n2],
-            &c.yp[..n2],
-            t,
-            &mut y[..n2],
-        );
-        let s = if c.t > p.t {
-            (t - p.t) / (c.t - p.t)
-        } else {
-            1.0
-        };
-        for ((out, a), b) in y[n2..].iter_mut().zip(&p.y[n2..]).zip(&c.y[n2..]) {
-            *out = a + s * (b - a);
-        }
-        Ok(())
+        interpolate_index3((p.t, &p.y, &p.yp), (c.t, &c.y, &c.yp), self.blocks.n, t, y)
     }
 
     /// The accelerations and multipliers start again from the equations at the

@@ -46,7 +46,7 @@ pub use dopri5::{Dopri5, Dopri5Stepper};
 pub use galpha::{GeneralizedAlpha, GeneralizedAlphaStepper, INDEX3_RHO_MAX};
 pub use rk4::{Rk4, Rk4Stepper};
 
-use wingdyn_solver::{Form, SolverError};
+use wingdyn_solver::{check_in_step, Form, SolverError};
 
 /// Explicit methods integrate explicit ODEs only.
 fn check_explicit(method: &'static str, form: Form) -> Result<(), SolverError> {
@@ -101,4 +101,37 @@ fn hermite(
     for i in 0..y.len() {
         y[i] = h00 * y0[i] + h10 * h * f0[i] + h01 * y1[i] + h11 * h * f1[i];
     }
+}
+
+/// One end of a step of a second-order index-3 state: `(t, y, y')` with
+/// `y = [q, v, lambda]`.
+type StepEnd<'a> = (f64, &'a [f64], &'a [f64]);
+
+/// The interpolant of a second-order index-3 state between two step ends at `t`:
+/// cubic Hermite in the `2 n` coordinates and velocities (with their rates), linear
+/// in the multipliers; `t` must lie in the step.
+fn interpolate_index3(
+    (t0, y0, yp0): StepEnd<'_>,
+    (t1, y1, yp1): StepEnd<'_>,
+    n: usize,
+    t: f64,
+    y: &mut [f64],
+) -> Result<(), SolverError> {
+    check_in_step(t0, t1, t)?;
+    let n2 = 2 * n;
+    hermite(
+        t0,
+        t1,
+        &y0[..n2],
+        &yp0[..n2],
+        &y1[..n2],
+        &yp1[..n2],
+        t,
+        &mut y[..n2],
+    );
+    let s = if t1 > t0 { (t - t0) / (t1 - t0) } else { 1.0 };
+    for ((out, a), b) in y[n2..].iter_mut().zip(&y0[n2..]).zip(&y1[n2..]) {
+        *out = a + s * (b - a);
+    }
+    Ok(())
 }

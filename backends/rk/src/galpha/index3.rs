@@ -35,8 +35,8 @@
 use faer::linalg::solvers::Solve;
 use faer::Mat;
 use wingdyn_solver::{
-    check_finite, check_in_step, check_initial, check_stop, check_time, replace_state, Form,
-    NewtonLu, Problem, SolverError, Stats, Stepper,
+    check_finite, check_initial, check_stop, check_time, replace_state, Form, NewtonLu, Problem,
+    SolverError, Stats, Stepper,
 };
 
 use super::control::StepControl;
@@ -44,7 +44,7 @@ use super::{
     matrix_serves, take_step, GeneralizedAlpha, StepParts, NEWTON_ATOL, NEWTON_MAX, NEWTON_RTOL,
     SLOW_RATE,
 };
-use crate::hermite;
+use crate::interpolate_index3;
 
 /// The largest `rho_inf` on an index-3 DAE. The errors of the accelerations and
 /// multipliers are multiplied by `-rho_inf` per step (the algebraic part of the
@@ -786,27 +786,7 @@ impl<P: Problem> Stepper<P> for Index3Stepper<P> {
     /// Cubic Hermite in `q` (with `v`) and in `v` (with `vd`), linear in `lambda`.
     fn interpolate(&self, t: f64, y: &mut [f64]) -> Result<(), SolverError> {
         let (p, c) = (&self.prev, &self.now);
-        check_in_step(p.t, c.t, t)?;
-        let n2 = 2 * self.blocks.n;
-        hermite(
-            p.t,
-            c.t,
-            &p.y[..n2],
-            &p.yp[..n2],
-            &c.y[..n2],
-            &c.yp[..n2],
-            t,
-            &mut y[..n2],
-        );
-        let s = if c.t > p.t {
-            (t - p.t) / (c.t - p.t)
-        } else {
-            1.0
-        };
-        for ((out, a), b) in y[n2..].iter_mut().zip(&p.y[n2..]).zip(&c.y[n2..]) {
-            *out = a + s * (b - a);
-        }
-        Ok(())
+        interpolate_index3((p.t, &p.y, &p.yp), (c.t, &c.y, &c.yp), self.blocks.n, t, y)
     }
 
     /// The accelerations restart from the equations at the current state; the
