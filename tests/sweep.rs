@@ -216,7 +216,7 @@ fn sigint_stops_the_points_and_a_rerun_finishes_them() {
         "sweep".to_string(),
         case,
         "--set".into(),
-        "solver.t_end=4,3.9,3.8".into(),
+        "solver.t_end=12,11.9,11.8".into(),
         "-o".into(),
         s(&sweep_dir),
         "--jobs".into(),
@@ -235,7 +235,9 @@ fn sigint_stops_the_points_and_a_rerun_finishes_them() {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     // The files exist before the 40 spin-up steps are done; the first record follows
-    // (about 0.3 s on an idle machine, more under load). A run takes over 2 s.
+    // (about 0.3 s on an idle machine, more under load). A run of 12 s takes about
+    // 3.7 s (4 s took 0.7 s, short enough for both points to finish before the
+    // interrupt on a fast machine).
     std::thread::sleep(std::time::Duration::from_millis(800));
     let kill = Command::new("kill")
         .args(["-INT", &child.id().to_string()])

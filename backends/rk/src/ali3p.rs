@@ -326,12 +326,15 @@ impl<P: Problem> Ali3pStepper<P> {
             .collect()
     }
 
-    /// The penalty of each constraint for the step `h`: `alpha_k (h^2/4) |Phi_q,k|^2
-    /// = penalty * max diag(M)`, so that every constraint, whatever the size of its
-    /// gradient, weighs `penalty` times the mass (a single `alpha` would leave the
-    /// constraints with small gradients weakly held, and the projections would
-    /// converge slowly on them).
-    fn penalties(&self, h: f64, rows: &[Vec<(usize, f64)>]) -> Vec<f64> {
+    /// The penalty of each constraint: `alpha_k (dt^2/4) |Phi_q,k|^2 = penalty * max
+    /// diag(M)` with the nominal step `dt`, so that every constraint, whatever the
+    /// size of its gradient, weighs `penalty` times the mass (a single `alpha` would
+    /// leave the constraints with small gradients weakly held, and the projections
+    /// would converge slowly on them). A step shortened to land on a stop keeps
+    /// them: penalties for the step taken would grow as 1 / h^2, and with them the
+    /// multipliers' round-off alpha Phi (on a step of 1e-9 s, by 1e12).
+    fn penalties(&self, rows: &[Vec<(usize, f64)>]) -> Vec<f64> {
+        let h = self.dt;
         let n = self.blocks.n;
         let mass_scale = (0..n)
             .fold(0.0f64, |a, i| a.max(self.mass[(i, i)]))
@@ -363,14 +366,11 @@ impl<P: Problem> Ali3pStepper<P> {
     }
 
     /// The factorized Newton matrix `N` for the step `h` (module docs), with the
-    /// penalty `alpha` for it.
+    /// constraints' penalties.
     fn newton_matrix(&mut self, h: f64) {
         let n = self.blocks.n;
         let rows = self.constraint_rows();
-        // The nominal step's penalty, also on a step shortened to land on a stop: one
-        // for the step taken would grow as 1 / h^2, and with it the multipliers'
-        // round-off alpha Phi (on a step of 1e-9 s, by 1e12).
-        self.alphas = self.penalties(self.dt, &rows);
+        self.alphas = self.penalties(&rows);
         let gram = self.weighted_gram(&rows, &self.alphas);
         let (c2, c1) = (0.25 * h * h, 0.5 * h);
         let (j, mass) = (&self.jac, &self.mass);
@@ -395,30 +395,31 @@ impl<P: Problem> Ali3pStepper<P> {
 
     /// Accelerations and multipliers at the current state, from the index-1 system
     /// by the augmented Lagrangian
-    /// `(M + beta Phi_q^T Phi_q) da = -[M a - f_v(q, v, lambda*) + beta Phi_q^T e]`,
-    /// `lambda* <- lambda* + beta e` with `e = Phi_q a - gamma` and
-    /// `beta = (h^2/4) alpha` (the penalty weight against the mass matrix), until the
+    /// `(M + Phi_q^T B Phi_q) da = -[M a - f_v(q, v, lambda*) + Phi_q^T B e]`,
+    /// `lambda* <- lambda* + B e` with `e = Phi_q a - gamma` and
+    /// `B = (dt^2/4) diag(alpha_k)` (the penalties against the mass matrix), until the
     /// accelerations stop changing: then `M a = f_v(q, v, lambda*)` and
     /// `Phi_q a = gamma`. Unlike `M^-1 f_v` it holds where `M` is singular (massless
     /// coordinates fixed by constraints).
     fn start(&mut self) -> Result<(), SolverError> {
         let Blocks { n, m } = self.blocks;
         let t = self.now.t;
+        // `Phi_q` at these positions for the pushes below (a new state may have
+        // moved them; the problem's acceleration constraints do not give it).
+        let y = self.now.y.clone();
+        let mut rates = vec![0.0; m];
+        self.velocity_constraints(t, &y, &mut rates)?;
         self.refresh_jacobian()?;
         self.multiplier_sign = self.read_multiplier_sign();
         let rows = self.constraint_rows();
         let c2 = 0.25 * self.dt * self.dt;
-        let betas: Vec<f64> = self
-            .penalties(self.dt, &rows)
-            .iter()
-            .map(|a| c2 * a)
-            .collect();
+        let betas: Vec<f64> = self.penalties(&rows).iter().map(|a| c2 * a).collect();
         let gram = self.weighted_gram(&rows, &betas);
         let mass = &self.mass;
         let matrix = Mat::from_fn(n, n, |r, c| mass[(r, c)] + gram[(r, c)]);
         let mut lu = NewtonLu::factor(matrix.as_ref(), None);
         let mut acc = vec![0.0; n];
-        let mut y = self.now.y.clone();
+        let mut y = y;
         for _ in 0..START_ITERATIONS {
             let f = self.evaluate(t, &y)?;
             let excess = self.acceleration_violation(t, &y, &acc)?;
@@ -691,8 +692,7 @@ impl<P: Problem> Ali3pStepper<P> {
         let mut free = y.to_vec();
         free[2 * n..].fill(0.0);
         let f = self.evaluate(t, &free)?;
-        let mut c = vec![0.0; m];
-        self.velocity_constraints(t, y, &mut c)?;
+        // `phi_q` is at these positions: the projections, which keep them, left it.
         let mut residual: Vec<f64> = (0..n).map(|i| f[n + i]).collect();
         for &(i, j, mij) in &self.mass_entries {
             residual[i] -= mij * acc[j];

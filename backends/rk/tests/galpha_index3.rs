@@ -70,6 +70,17 @@ impl Problem for Pendulum {
         *phi_q = vec![(0, 0, 2.0 * y[0]), (0, 1, 2.0 * y[1])];
         Ok(true)
     }
+    /// `Phi_q a - gamma = 2 (x a_x + z a_z) + 2 (u^2 + w^2)`.
+    fn acceleration_constraints(
+        &mut self,
+        _t: f64,
+        y: &[f64],
+        acc: &[f64],
+        out: &mut [f64],
+    ) -> Result<bool, ProblemError> {
+        out[0] = 2.0 * (y[0] * acc[0] + y[1] * acc[1]) + 2.0 * (y[2] * y[2] + y[3] * y[3]);
+        Ok(true)
+    }
 }
 
 /// The angle's ODE, for the reference.
@@ -487,7 +498,7 @@ fn ali3p_run(h: f64, t_end: f64) -> [f64; 4] {
 /// Newton's tolerance (1e-9 relative on q, so |Phi| = |x^2 + z^2 - l^2| up to about
 /// 2e-9 m^2; bound 5e-9, measured up to 7.5e-10), velocities and
 /// accelerations to round-off (bounds 1e-9 m^2/s and 1e-7 m^2/s^2, the latter
-/// against accelerations of 10 m/s^2 and a central difference along the motion).
+/// against accelerations of 10 m/s^2; measured 1.3e-13 and 2.6e-11).
 #[test]
 fn ali3p_is_second_order_with_every_constraint_level_held() {
     let hs = [0.01, 0.005, 0.0025, 0.00125];
@@ -565,4 +576,29 @@ fn ali3p_on_an_ode_is_refused() {
         .err()
         .expect("refused");
     assert!(err.to_string().contains("index-3"), "{err}");
+}
+
+/// `reset` on the pendulum from a state whose constraint gradient differs from the
+/// one the run had reached (the pendulum has swung through 0.7 s) must start again
+/// from the equations at the new positions: the run then repeats a fresh one to
+/// round-off (bound 1e-12 m; a start with the old `Phi_q` gives wrong accelerations
+/// and multipliers and departs at once).
+#[test]
+fn ali3p_reset_repeats_a_fresh_run() {
+    let fresh = {
+        let mut s = Ali3p::new(0.005)
+            .init(Pendulum::new(), 0.0, &Pendulum::y0())
+            .expect("init");
+        s.advance_to(1.0).expect("advance");
+        s.y().to_vec()
+    };
+    let mut s = Ali3p::new(0.005)
+        .init(Pendulum::new(), 0.0, &Pendulum::y0())
+        .expect("init");
+    s.advance_to(0.7).expect("advance");
+    s.reset(0.0, &Pendulum::y0()).expect("reset");
+    s.advance_to(1.0).expect("advance");
+    let gap = (s.y()[0] - fresh[0]).abs().max((s.y()[1] - fresh[1]).abs());
+    println!("ali3p reset: {gap:.1e} m from a fresh run");
+    assert!(gap < 1e-12, "{gap:e}");
 }
