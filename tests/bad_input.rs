@@ -559,12 +559,12 @@ fn ali3p_options() {
     let t = with("backend = { kind = \"ali3p\" }", index3);
     assert_mentions(&error_of(&t), &["solver.backend.dt", "absent", "aero step"]);
     let t = with(
-        "backend = { kind = \"ali3p\", dt = 1e-3, penalty = 1e4 }",
+        "backend = { kind = \"ali3p\", dt = 1e-3, penalty = 1e7 }",
         index3,
     );
     assert_mentions(
         &error_of(&t),
-        &["solver.backend.penalty", "10000", "1e1 ..= 1e3"],
+        &["solver.backend.penalty", "10000000", "1e1 ..= 1e4"],
     );
 }
 

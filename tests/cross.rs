@@ -497,7 +497,7 @@ fn ali3p_on_natural_coordinates_is_second_order_with_every_level_held() {
         c.solver.formulation = FormulationKind::Index3;
         c.solver.backend = BackendConfig::Ali3p {
             dt: Some(dt),
-            penalty: wingdyn_rk::DEFAULT_PENALTY,
+            penalty: None,
         };
         let recs = run(&c).unwrap_or_else(|e| panic!("ali3p dt {dt}: {e}"));
         let largest = |f: &dyn Fn(&Record) -> f64| recs.iter().map(f).fold(0.0, f64::max);
@@ -532,6 +532,67 @@ fn ali3p_on_natural_coordinates_is_second_order_with_every_level_held() {
     let slope = fitted_slope(&steps, &errs);
     println!("ali3p: slope {slope:.3}");
     assert!((slope - 2.0).abs() < 0.1, "slope {slope}, errors {errs:?}");
+}
+
+/// ALI3-P on the bundled 24-body cantilever, 0.2 s at 1 ms from the released tip
+/// load. Its constraint Gram matrix has a smallest eigenvalue that falls with the
+/// chain's length, so the weight that is ample on the paper wing (100) leaves much
+/// of a violation at each iteration here and a step fails (measured: at t = 0.017
+/// s). The automatic weight is raised tenfold there and the run goes on, with the
+/// error within a factor 2 of generalized-alpha's at rho_inf 0.95 against the
+/// joint-coordinate reference (measured 8.02e-4 against 7.89e-4). The positions
+/// hold to Newton's tolerance (1e-9 relative on coordinates up to 10 m; bound
+/// 2e-8, measured 3.5e-9); the five projection solves, each leaving a larger share
+/// of the violation on this chain than on the paper wing, hold the velocities and
+/// accelerations to about 3e-8 of velocities of order 1 m/s and 4e-5 of
+/// accelerations of order 10 m/s^2 (bounds 1e-7 and 1e-4), not to round-off.
+#[test]
+fn ali3p_chooses_a_penalty_that_converges_on_a_long_chain() {
+    let base = case("cantilever.toml", 0.2, 0.01);
+    let refs = reference_run(&base);
+    let mut c = base.clone();
+    c.solver.formulation = FormulationKind::Index3;
+    c.solver.backend = BackendConfig::Ali3p {
+        dt: Some(1e-3),
+        penalty: Some(wingdyn_rk::DEFAULT_PENALTY),
+    };
+    let err = run(&c)
+        .err()
+        .unwrap_or_else(|| panic!("the fixed default weight on 24 bodies converged"));
+    println!("ali3p, penalty 100: {err}");
+    assert!(err.contains("did not converge"), "{err}");
+    c.solver.backend = BackendConfig::Ali3p {
+        dt: Some(1e-3),
+        penalty: None,
+    };
+    let recs = run(&c).unwrap_or_else(|e| panic!("ali3p, automatic penalty: {e}"));
+    let largest = |f: &dyn Fn(&Record) -> f64| recs.iter().map(f).fold(0.0, f64::max);
+    let (phi, phid, phidd) = (
+        largest(&|r| r.phi_norm),
+        largest(&|r| r.phid_norm),
+        largest(&|r| r.phidd_norm),
+    );
+    let error = relative_error(&recs, &refs);
+    c.solver.backend = BackendConfig::GeneralizedAlpha {
+        dt: Some(1e-3),
+        rho_inf: wingdyn_rk::INDEX3_RHO_MAX,
+        rtol: None,
+        atol: None,
+        project_velocities: false,
+    };
+    let galpha = relative_error(&run(&c).expect("generalized-alpha"), &refs);
+    println!(
+        "ali3p, automatic penalty: error {error:.3e} (generalized-alpha 0.95: {galpha:.3e}), \
+         |Phi| {phi:.1e}, |Phi'| {phid:.1e}, |Phi''| {phidd:.1e}"
+    );
+    assert!(
+        phi < 2e-8 && phid < 1e-7 && phidd < 1e-4,
+        "{phi:e} {phid:e} {phidd:e}"
+    );
+    assert!(
+        (0.5..=2.0).contains(&(error / galpha)),
+        "{error:e} against {galpha:e}"
+    );
 }
 
 /// Least-squares slope of log(err) against log(h).

@@ -185,7 +185,10 @@ fn stop_reasons_are_typed() {
 /// tip load, with Dopri5 at rtol 1e-2 passes 5 % by t = 1.2 s and 50 % by t = 1.79 s;
 /// at the bundled rtol 1e-8 it completes without a warning. Index-3 with IDA at rtol
 /// 1e-4 on the same chain (its velocities outside IDA's error test) passes 50 % by
-/// t = 2.39 s, and the error names the formulations that control the velocities.
+/// t = 0.81 s, and the error names the formulations that control the velocities
+/// (when is a matter of round-off: with the start's multipliers from a pivoted LU,
+/// which agrees with the reduced `L D L^T` to 3e-13 on such chains, it was t = 2.39
+/// s).
 #[test]
 fn energy_created_by_the_integration_is_flagged() {
     let text = std::fs::read_to_string(concat!(
@@ -224,7 +227,7 @@ fn energy_created_by_the_integration_is_flagged() {
             ended.summary.warnings
         );
         assert!(ended.summary.warnings[0].contains("energy balance grew"));
-        assert!(records > 100, "{solver}: {records} records kept");
+        assert!(records > 50, "{solver}: {records} records kept");
     };
     fails(
         "formulation = { kind = \"joint-coordinates\" }\nbackend = { kind = \"dopri5\", rtol = 1e-2, atol = 1e-4 }\nt_end = 2.0",

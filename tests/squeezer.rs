@@ -212,16 +212,26 @@ fn ida_reaches_seven_digits() {
 }
 
 /// The index-3 form with IDA leaves the velocities out of the error test
-/// (backends/ida): at rtol 1e-12 it keeps about six digits (measured 6.59), the
-/// reason docs/backends.md prefers GGL or index-1 where accuracy matters.
+/// (backends/ida): at rtol 1e-12 it keeps five to six digits, the reason
+/// docs/backends.md prefers GGL or index-1 where accuracy matters. How many is a
+/// matter of round-off: over atol = 0.8, 0.9, 1, 1.1 and 1.25e-12 it kept 5.65,
+/// 6.16, 5.27, 5.89 and 5.67 digits (and 6.59 at 1e-12 with the start's
+/// multipliers from a pivoted LU instead of the reduced `L D L^T`), so the test
+/// takes the worst of the five, bound 5.
 #[cfg(feature = "ida")]
 #[test]
-fn index3_ida_keeps_six_digits() {
-    let backend = BackendConfig::Ida {
-        rtol: 1e-12,
-        atol: 1e-12,
-        max_order: 5,
-    };
-    let (scd, _) = digits("index-3 / ida 1e-12", FormulationKind::Index3, backend);
-    assert!(scd > 6.0, "{scd}");
+fn index3_ida_keeps_five_digits() {
+    let worst = [0.8e-12, 0.9e-12, 1e-12, 1.1e-12, 1.25e-12]
+        .iter()
+        .map(|&atol| {
+            let backend = BackendConfig::Ida {
+                rtol: 1e-12,
+                atol,
+                max_order: 5,
+            };
+            let name = format!("index-3 / ida 1e-12, atol {atol:e}");
+            digits(&name, FormulationKind::Index3, backend).0
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(worst > 5.0, "{worst}");
 }

@@ -81,14 +81,11 @@ pub enum BackendConfig {
         /// Fixed step (s); absent: the aero step of a coupled case.
         #[serde(default)]
         dt: Option<f64>,
-        /// The penalty's weight against the mass matrix ([`wingdyn_rk::PENALTY_RANGE`]).
-        #[serde(default = "default_penalty")]
-        penalty: f64,
+        /// The penalty's weight against the mass matrix ([`wingdyn_rk::PENALTY_RANGE`]);
+        /// absent: chosen for the model at each start ([`wingdyn_rk::Ali3p::penalty`]).
+        #[serde(default)]
+        penalty: Option<f64>,
     },
-}
-
-fn default_penalty() -> f64 {
-    wingdyn_rk::DEFAULT_PENALTY
 }
 
 fn five() -> u8 {
@@ -154,7 +151,7 @@ impl BackendConfig {
             },
             "ali3p" => Self::Ali3p {
                 dt: None,
-                penalty: default_penalty(),
+                penalty: None,
             },
             other => {
                 return Err(ModelError::invalid(
@@ -297,10 +294,12 @@ impl BackendConfig {
             Self::Ali3p { dt: Some(dt), .. } if !(dt.is_finite() && dt > 0.0) => Err(
                 ModelError::invalid("solver.backend.dt", dt, "a finite number > 0 s"),
             ),
-            Self::Ali3p { penalty, .. }
-                if !(penalty.is_finite()
-                    && (wingdyn_rk::PENALTY_RANGE.0..=wingdyn_rk::PENALTY_RANGE.1)
-                        .contains(&penalty)) =>
+            Self::Ali3p {
+                penalty: Some(penalty),
+                ..
+            } if !(penalty.is_finite()
+                && (wingdyn_rk::PENALTY_RANGE.0..=wingdyn_rk::PENALTY_RANGE.1)
+                    .contains(&penalty)) =>
             {
                 let (low, high) = wingdyn_rk::PENALTY_RANGE;
                 Err(ModelError::invalid(
@@ -363,7 +362,10 @@ impl BackendConfig {
             Self::Ali3p {
                 dt: Some(dt),
                 penalty,
-            } => job.with(&Ali3p::new(dt).with_penalty(penalty)),
+            } => job.with(&Ali3p {
+                penalty,
+                ..Ali3p::new(dt)
+            }),
             // The plan sets the step of a coupled case; a structural one must give it.
             Self::GeneralizedAlpha { dt: None, .. } | Self::Ali3p { dt: None, .. } => {
                 job.without(SolverError::invalid(

@@ -2,6 +2,7 @@ use faer::linalg::solvers::Solve;
 use faer::{Mat, MatMut, Side};
 use wingdyn_solver::{fd_jacobian, Form, Problem, ProblemError, SparseLu};
 
+use super::kkt::ReducedKkt;
 use super::{add_matvec_t, matvec, Structural};
 use crate::model::{Model, ModelError};
 
@@ -11,11 +12,12 @@ use crate::model::{Model, ModelError};
 /// after every output step by projecting `q` and `q'` back onto the constraints.
 ///
 /// The augmented matrix is sparse with a pattern that does not depend on `q`
-/// ([`Model::for_phi_q`]): its compressed columns and a symbolic LU (faer, COLAMD
-/// column order) are built once, and every evaluation refills the values in place and
-/// refactors numerically, with partial pivoting on rows (the matrix is symmetric
-/// indefinite, and `M` is singular on massless prescribed slots). If faer's symbolic
-/// analysis cannot be set up (out of memory), a dense LU does the same.
+/// ([`Model::for_phi_q`]). Where the coordinates the constraints leave free carry a
+/// positive definite mass (every model whose massless slots are prescribed), it is
+/// solved by a sparse `L D L^T` of the reduced system without pivoting, in an order
+/// fixed once (`formulation/kkt.rs`). Otherwise a sparse LU (faer, COLAMD column order,
+/// partial pivoting on rows) does it, and a dense LU if faer cannot allocate either.
+/// Each evaluation refills the values in place and refactors numerically.
 pub struct Index1 {
     model: Model,
     /// Baumgarte velocity gain (1/s).
@@ -41,6 +43,7 @@ pub struct Index1 {
 
 /// How the augmented system is factored.
 enum Solver {
+    Reduced(Box<ReducedKkt>),
     Sparse(Box<Sparse>),
     Dense(Mat<f64>),
 }
@@ -147,9 +150,12 @@ impl Index1 {
     /// The formulation with Baumgarte gains `alpha`, `beta` (0 for none).
     pub fn new(model: Model, alpha: f64, beta: f64, projection: bool) -> Self {
         let (n, m) = (model.nq(), model.nc());
-        let solver = match Sparse::new(&model, 2 * n) {
-            Some(s) => Solver::Sparse(Box::new(s)),
-            None => Solver::Dense(Mat::zeros(n + m, n + m)),
+        let solver = if let Some(r) = ReducedKkt::new(&model, 2 * n) {
+            Solver::Reduced(Box::new(r))
+        } else if let Some(s) = Sparse::new(&model, 2 * n) {
+            Solver::Sparse(Box::new(s))
+        } else {
+            Solver::Dense(Mat::zeros(n + m, n + m))
         };
         Self {
             solver,
@@ -224,6 +230,7 @@ impl Index1 {
     fn factor(&mut self, q: &[f64], qd: Option<&[f64]>) -> bool {
         self.rate.fill(0.0);
         match &mut self.solver {
+            Solver::Reduced(r) => r.factor(&self.model, q, qd.map(|qd| (qd, &mut self.rate[..]))),
             Solver::Sparse(s) => s.factor(&self.model, q, qd.map(|qd| (qd, &mut self.rate[..]))),
             Solver::Dense(aug) => {
                 fill_dense(&self.model, q, aug);
@@ -260,6 +267,7 @@ impl Index1 {
     /// Solve with the last factorization, in place.
     fn solve(&mut self, rhs: MatMut<'_, f64>) {
         match &mut self.solver {
+            Solver::Reduced(r) => r.solve(rhs),
             Solver::Sparse(s) => s.solve(rhs),
             Solver::Dense(aug) => aug.partial_piv_lu().solve_in_place(rhs),
         }
@@ -672,9 +680,18 @@ mod tests {
                 let abs_inv = Mat::from_fn(dim, dim, |i, j| inv[(i, j)].abs());
                 let abs_a = Mat::from_fn(dim, dim, |i, j| aug[(i, j)].abs());
                 let skeel = &abs_inv * &abs_a;
-                for (alpha, beta) in [(0.0, 0.0), (5.0, 10.0)] {
+                for (alpha, beta, lu) in [
+                    (0.0, 0.0, false),
+                    (5.0, 10.0, false),
+                    (0.0, 0.0, true),
+                    (5.0, 10.0, true),
+                ] {
                     let mut sparse = Index1::new(model.clone(), alpha, beta, false);
-                    assert!(matches!(sparse.solver, Solver::Sparse(_)), "{name}");
+                    assert!(matches!(sparse.solver, Solver::Reduced(_)), "{name}");
+                    if lu {
+                        let s = Sparse::new(&model, 2 * n).expect("sparse LU");
+                        sparse.solver = Solver::Sparse(Box::new(s));
+                    }
                     let mut dense = Index1::new(model.clone(), alpha, beta, false);
                     dense.solver = Solver::Dense(Mat::zeros(dim, dim));
                     sparse.accelerations(t, q, qd).expect("sparse");
@@ -690,8 +707,8 @@ mod tests {
                         let cond = norm(&w[range]) / scale;
                         let bound = 2.0 * 3.0 * dim as f64 * f64::EPSILON * cond;
                         eprintln!(
-                            "{name} t = {t} alpha = {alpha} {what}: difference {rel:.2e}, \
-                             cond(A, x) {cond:.2e}, twice the bound {bound:.2e}"
+                            "{name} t = {t} alpha = {alpha} lu {lu} {what}: difference \
+                             {rel:.2e}, cond(A, x) {cond:.2e}, twice the bound {bound:.2e}"
                         );
                         assert!(bound < 1e-11, "{name} {what}: bound {bound:.2e}");
                         assert!(rel < 1e-10, "{name} {what}: {rel:.2e}");
@@ -701,5 +718,36 @@ mod tests {
             }
         }
         eprintln!("largest relative difference {worst:.2e}");
+    }
+
+    /// The analytic Jacobian solves `2 nq` right-hand sides at once: the reduced
+    /// `L D L^T` gives the LU's to the same 1e-10 (relative to the largest entry of
+    /// each), on every chain of [`models`] off the constraints.
+    #[test]
+    fn reduced_jacobian_matches_the_lu() {
+        for (name, model) in models() {
+            let n = model.nq();
+            let y: Vec<f64> = model
+                .q_ref
+                .iter()
+                .zip(noise(7, n))
+                .map(|(x, d)| x + 0.03 * d)
+                .chain(noise(8, n))
+                .collect();
+            let mut reduced = Index1::new(model.clone(), 0.0, 0.0, false);
+            let mut lu = Index1::new(model.clone(), 0.0, 0.0, false);
+            lu.solver = Solver::Sparse(Box::new(Sparse::new(&model, 2 * n).expect("LU")));
+            let (mut a, mut b) = (Mat::zeros(2 * n, 2 * n), Mat::zeros(2 * n, 2 * n));
+            reduced.rhs_jacobian(0.2, &y, &mut a).expect("reduced");
+            lu.rhs_jacobian(0.2, &y, &mut b).expect("lu");
+            let scale = (0..2 * n)
+                .flat_map(|j| (0..2 * n).map(move |i| (i, j)))
+                .fold(0.0f64, |s, (i, j)| s.max(b[(i, j)].abs()));
+            let diff = (0..2 * n)
+                .flat_map(|j| (0..2 * n).map(move |i| (i, j)))
+                .fold(0.0f64, |s, (i, j)| s.max((a[(i, j)] - b[(i, j)]).abs()));
+            eprintln!("{name}: Jacobian difference {:.2e}", diff / scale);
+            assert!(diff <= 1e-10 * scale, "{name}: {diff:e} of {scale:e}");
+        }
     }
 }

@@ -12,6 +12,7 @@ mod dae;
 mod index1;
 mod joint;
 pub mod kinematics;
+mod kkt;
 pub mod modes;
 pub mod statics;
 

@@ -58,18 +58,21 @@ const PROJECTION_SOLVES: usize = 5;
 const START_ITERATIONS: usize = 30;
 /// Round-off of a constraint level, relative to its scale.
 const ROUNDOFF: f64 = 100.0 * f64::EPSILON;
-/// The penalty's weight against the mass matrix in the Newton matrix when not given.
-/// Larger weights hold the constraints no better (the iteration drives them to
-/// Newton's tolerance either way) and make the Newton matrix stiff against the
-/// motion along the constraints: at 1e4 the updates fall below the tolerance before
-/// the tangential residual does, and the pendulum's error at t = 2 s stops
-/// converging (1.5e-5 at both 5 and 2.5 ms, where 10 ... 1e3 give 6.7-7.3e-5 and
-/// 1.8e-5, second order).
+/// The penalty weight an automatic choice starts from. Larger weights hold the
+/// constraints no better (the iteration drives them to Newton's tolerance either
+/// way), but the iteration needs them on long chains: the smallest eigenvalue of
+/// the constraints' Gram matrix `Phi_q M^-1 Phi_q^T` falls with the chain's length,
+/// and with it the share of a violation each iteration takes out along it (the
+/// 24-body cantilever at 1 ms fails with 1e2 at t = 0.017 s and runs with 1e3 at
+/// four right-hand sides a step).
 pub const DEFAULT_PENALTY: f64 = 1e2;
 /// The penalty weights [`Ali3p`] accepts: below 10 each Newton iteration leaves more
-/// than a tenth of the violation, above 1e3 the error stops converging (see
-/// [`DEFAULT_PENALTY`]; 1e6 on the pendulum: 2.9e-2 at 5 ms).
-pub const PENALTY_RANGE: (f64, f64) = (1e1, 1e3);
+/// than a tenth of the violation even on a single body; above 1e4 the Newton matrix,
+/// which holds `Phi_q` from the predicted end of the step, feeds the motion along the
+/// constraints a penalty force of order `penalty` times the turn of `Phi_q` over
+/// Newton's updates, and the error stops converging (the pendulum at 10 ms: 2.9e-4
+/// with 1e2, 3.6e-4 with 1e4, 1.3e-2 with 1e5; at 1e6 Newton fails).
+pub const PENALTY_RANGE: (f64, f64) = (1e1, 1e4);
 
 /// ALI3-P with a fixed step `dt` (s), shortened only to land on a stop time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -77,28 +80,30 @@ pub struct Ali3p {
     /// The step (s).
     pub dt: f64,
     /// The penalty `alpha`'s weight against the mass matrix: `alpha (h^2/4)
-    /// max diag(Phi_q^T Phi_q) = penalty * max diag(M)`. Each Newton iteration and
-    /// each projection solve leaves about `1 / penalty` of a constraint violation;
-    /// the Newton matrix's condition number grows with it.
-    pub penalty: f64,
+    /// |Phi_q,k|^2 = penalty * max diag(M)` for each constraint `k`. `None`:
+    /// automatic, [`DEFAULT_PENALTY`] raised tenfold (up to the top of
+    /// [`PENALTY_RANGE`]) at a step whose Newton iteration fails, which is then
+    /// taken again, and kept for the rest of the run. A given weight is kept as
+    /// given.
+    pub penalty: Option<f64>,
     /// Largest number of steps before [`SolverError::TooManySteps`].
     pub max_steps: usize,
 }
 
 impl Ali3p {
-    /// The method with step `dt` and the default penalty, a budget of ten million
+    /// The method with step `dt` and the automatic penalty, a budget of ten million
     /// steps.
     pub fn new(dt: f64) -> Self {
         Self {
             dt,
-            penalty: DEFAULT_PENALTY,
+            penalty: None,
             max_steps: 10_000_000,
         }
     }
 
     /// This method with the penalty weight `penalty`.
     pub fn with_penalty(mut self, penalty: f64) -> Self {
-        self.penalty = penalty;
+        self.penalty = Some(penalty);
         self
     }
 
@@ -107,14 +112,14 @@ impl Ali3p {
             return Err(SolverError::invalid("dt", self.dt, "a finite step > 0 s"));
         }
         let (low, high) = PENALTY_RANGE;
-        if !(self.penalty.is_finite() && (low..=high).contains(&self.penalty)) {
-            return Err(SolverError::invalid(
+        match self.penalty {
+            Some(p) if !(p.is_finite() && (low..=high).contains(&p)) => Err(SolverError::invalid(
                 "penalty",
-                self.penalty,
+                p,
                 format!("{low:e} ..= {high:e}"),
-            ));
+            )),
+            _ => Ok(()),
         }
-        Ok(())
     }
 }
 
@@ -166,7 +171,9 @@ pub struct Ali3pStepper<P> {
     problem: P,
     dt: f64,
     max_steps: usize,
+    /// The penalty weight in use, and the one given (`None`: automatic).
     penalty: f64,
+    given_penalty: Option<f64>,
     blocks: Blocks,
     now: Point,
     prev: Point,
@@ -222,7 +229,8 @@ impl<P: Problem> Ali3pStepper<P> {
             problem,
             dt: method.dt,
             max_steps: method.max_steps,
-            penalty: method.penalty,
+            penalty: method.penalty.unwrap_or(DEFAULT_PENALTY),
+            given_penalty: method.penalty,
             blocks,
             prev: point.clone(),
             now: point,
@@ -252,6 +260,12 @@ impl<P: Problem> Ali3pStepper<P> {
         stepper.start()?;
         stepper.stats.restarts = 0;
         Ok(stepper)
+    }
+
+    /// The penalty weight in use: the given one, or the automatic one as far as the
+    /// steps so far have raised it.
+    pub fn penalty(&self) -> f64 {
+        self.penalty
     }
 
     /// `f(t, y)`, counted.
@@ -393,6 +407,18 @@ impl<P: Problem> Ali3pStepper<P> {
         }
     }
 
+    /// The weights `B = (dt^2/4) diag(alpha_k)` at the current penalty and the
+    /// factorized `M + Phi_q^T B Phi_q` (the Newton matrix as `h -> 0`).
+    fn start_matrix(&self, rows: &[Vec<(usize, f64)>]) -> (Vec<f64>, NewtonLu) {
+        let n = self.blocks.n;
+        let c2 = 0.25 * self.dt * self.dt;
+        let betas: Vec<f64> = self.penalties(rows).iter().map(|a| c2 * a).collect();
+        let gram = self.weighted_gram(rows, &betas);
+        let mass = &self.mass;
+        let matrix = Mat::from_fn(n, n, |r, c| mass[(r, c)] + gram[(r, c)]);
+        (betas, NewtonLu::factor(matrix.as_ref(), None))
+    }
+
     /// Accelerations and multipliers at the current state, from the index-1 system
     /// by the augmented Lagrangian
     /// `(M + Phi_q^T B Phi_q) da = -[M a - f_v(q, v, lambda*) + Phi_q^T B e]`,
@@ -412,12 +438,7 @@ impl<P: Problem> Ali3pStepper<P> {
         self.refresh_jacobian()?;
         self.multiplier_sign = self.read_multiplier_sign();
         let rows = self.constraint_rows();
-        let c2 = 0.25 * self.dt * self.dt;
-        let betas: Vec<f64> = self.penalties(&rows).iter().map(|a| c2 * a).collect();
-        let gram = self.weighted_gram(&rows, &betas);
-        let mass = &self.mass;
-        let matrix = Mat::from_fn(n, n, |r, c| mass[(r, c)] + gram[(r, c)]);
-        let mut lu = NewtonLu::factor(matrix.as_ref(), None);
+        let (betas, mut lu) = self.start_matrix(&rows);
         let mut acc = vec![0.0; n];
         let mut y = y;
         for _ in 0..START_ITERATIONS {
@@ -663,14 +684,33 @@ impl<P: Problem> Ali3pStepper<P> {
             SolverError::Problem { source, .. } => SolverError::Problem { t, source },
             other => other,
         };
-        let solved = self.solve_step(h).map_err(at_start)?.ok_or_else(|| {
-            SolverError::NonlinearConvergence {
-                t,
-                detail: format!(
-                    "ali3p: Newton did not converge in {NEWTON_MAX} iterations (step {h:e} s)"
-                ),
+        let solved = loop {
+            match self.solve_step(h).map_err(at_start)? {
+                Some(end) => break end,
+                // The automatic weight fell short here (the chain turned to where
+                // its slowest mode contracts less): ten times more, and again.
+                None if self.given_penalty.is_none() && self.penalty < PENALTY_RANGE.1 => {
+                    self.penalty = (10.0 * self.penalty).min(PENALTY_RANGE.1);
+                    self.stats.nonlinear_failures += 1;
+                }
+                None => {
+                    let hint = match self.given_penalty {
+                        Some(_) => {
+                            "; a larger penalty, or none for the automatic one, may converge"
+                        }
+                        None => "",
+                    };
+                    return Err(SolverError::NonlinearConvergence {
+                        t,
+                        detail: format!(
+                            "ali3p: Newton did not converge in {NEWTON_MAX} iterations (step \
+                             {h:e} s, penalty {:e}){hint}",
+                            self.penalty
+                        ),
+                    });
+                }
             }
-        })?;
+        };
         let t_new = if last { t_limit } else { t + h };
         self.accept(h, t_new, solved).map_err(at_start)?;
         self.stats.steps += 1;
