@@ -493,32 +493,8 @@ fn ali3p_on_natural_coordinates_is_second_order_with_every_level_held() {
     let steps = [1e-3, 5e-4, 2.5e-4];
     let mut errs = vec![];
     for &dt in &steps {
-        let mut c = base.clone();
-        c.solver.formulation = FormulationKind::Index3;
-        c.solver.backend = BackendConfig::Ali3p {
-            dt: Some(dt),
-            penalty: None,
-        };
-        let recs = run(&c).unwrap_or_else(|e| panic!("ali3p dt {dt}: {e}"));
-        let largest = |f: &dyn Fn(&Record) -> f64| recs.iter().map(f).fold(0.0, f64::max);
-        let (phi, phid, phidd) = (
-            largest(&|r| r.phi_norm),
-            largest(&|r| r.phid_norm),
-            largest(&|r| r.phidd_norm),
-        );
-        let err = relative_error(&recs, &refs);
-        c.solver.backend = BackendConfig::GeneralizedAlpha {
-            dt: Some(dt),
-            rho_inf: wingdyn_rk::INDEX3_RHO_MAX,
-            rtol: None,
-            atol: None,
-            project_velocities: false,
-        };
-        let galpha = relative_error(&run(&c).expect("generalized-alpha"), &refs);
-        println!(
-            "ali3p dt {dt:e}: error {err:.3e} (generalized-alpha 0.95: {galpha:.3e}), |Phi| \
-             {phi:.1e}, |Phi'| {phid:.1e}, |Phi''| {phidd:.1e}"
-        );
+        let (err, galpha, [phi, phid, phidd]) = ali3p_against_galpha(&base, dt, None, &refs)
+            .unwrap_or_else(|e| panic!("ali3p dt {dt}: {e}"));
         assert!(
             phi < 1e-9 && phid < 1e-9 && phidd < 1e-8,
             "dt {dt}: {phi:e} {phid:e} {phidd:e}"
@@ -550,41 +526,14 @@ fn ali3p_on_natural_coordinates_is_second_order_with_every_level_held() {
 fn ali3p_chooses_a_penalty_that_converges_on_a_long_chain() {
     let base = case("cantilever.toml", 0.2, 0.01);
     let refs = reference_run(&base);
-    let mut c = base.clone();
-    c.solver.formulation = FormulationKind::Index3;
-    c.solver.backend = BackendConfig::Ali3p {
-        dt: Some(1e-3),
-        penalty: Some(wingdyn_rk::DEFAULT_PENALTY),
-    };
-    let err = run(&c)
+    let given = Some(wingdyn_rk::DEFAULT_PENALTY);
+    let err = ali3p_against_galpha(&base, 1e-3, given, &refs)
         .err()
         .unwrap_or_else(|| panic!("the fixed default weight on 24 bodies converged"));
     println!("ali3p, penalty 100: {err}");
     assert!(err.contains("did not converge"), "{err}");
-    c.solver.backend = BackendConfig::Ali3p {
-        dt: Some(1e-3),
-        penalty: None,
-    };
-    let recs = run(&c).unwrap_or_else(|e| panic!("ali3p, automatic penalty: {e}"));
-    let largest = |f: &dyn Fn(&Record) -> f64| recs.iter().map(f).fold(0.0, f64::max);
-    let (phi, phid, phidd) = (
-        largest(&|r| r.phi_norm),
-        largest(&|r| r.phid_norm),
-        largest(&|r| r.phidd_norm),
-    );
-    let error = relative_error(&recs, &refs);
-    c.solver.backend = BackendConfig::GeneralizedAlpha {
-        dt: Some(1e-3),
-        rho_inf: wingdyn_rk::INDEX3_RHO_MAX,
-        rtol: None,
-        atol: None,
-        project_velocities: false,
-    };
-    let galpha = relative_error(&run(&c).expect("generalized-alpha"), &refs);
-    println!(
-        "ali3p, automatic penalty: error {error:.3e} (generalized-alpha 0.95: {galpha:.3e}), \
-         |Phi| {phi:.1e}, |Phi'| {phid:.1e}, |Phi''| {phidd:.1e}"
-    );
+    let (error, galpha, [phi, phid, phidd]) = ali3p_against_galpha(&base, 1e-3, None, &refs)
+        .unwrap_or_else(|e| panic!("ali3p, automatic penalty: {e}"));
     assert!(
         phi < 2e-8 && phid < 1e-7 && phidd < 1e-4,
         "{phi:e} {phid:e} {phidd:e}"
@@ -593,6 +542,46 @@ fn ali3p_chooses_a_penalty_that_converges_on_a_long_chain() {
         (0.5..=2.0).contains(&(error / galpha)),
         "{error:e} against {galpha:e}"
     );
+}
+
+/// ALI3-P on `c` (index 3) at the step `dt` (`penalty` as given) and generalized-
+/// alpha at rho_inf 0.95 at the same step, each against `refs`: ALI3-P's relative
+/// error, generalized-alpha's, and ALI3-P's largest |Phi|, |Phi_q q' + Phi_t| and
+/// |Phi_q q'' - gamma| over the records.
+fn ali3p_against_galpha(
+    c: &Case,
+    dt: f64,
+    penalty: Option<f64>,
+    refs: &[Record],
+) -> Result<(f64, f64, [f64; 3]), String> {
+    let mut c = c.clone();
+    c.solver.formulation = FormulationKind::Index3;
+    c.solver.backend = BackendConfig::Ali3p {
+        dt: Some(dt),
+        penalty,
+    };
+    let recs = run(&c)?;
+    let largest = |f: &dyn Fn(&Record) -> f64| recs.iter().map(f).fold(0.0, f64::max);
+    let levels = [
+        largest(&|r| r.phi_norm),
+        largest(&|r| r.phid_norm),
+        largest(&|r| r.phidd_norm),
+    ];
+    let err = relative_error(&recs, refs);
+    c.solver.backend = BackendConfig::GeneralizedAlpha {
+        dt: Some(dt),
+        rho_inf: wingdyn_rk::INDEX3_RHO_MAX,
+        rtol: None,
+        atol: None,
+        project_velocities: false,
+    };
+    let galpha = relative_error(&run(&c).expect("generalized-alpha"), refs);
+    println!(
+        "ali3p dt {dt:e}: error {err:.3e} (generalized-alpha 0.95: {galpha:.3e}), |Phi| \
+         {:.1e}, |Phi'| {:.1e}, |Phi''| {:.1e}",
+        levels[0], levels[1], levels[2]
+    );
+    Ok((err, galpha, levels))
 }
 
 /// Least-squares slope of log(err) against log(h).

@@ -172,23 +172,8 @@ impl ReducedKkt {
             .map(|&(i, j, v)| (coordinate[i], coordinate[j], v))
             .collect();
         let weights = Self::weights(&rows, &row, &coordinate, free, &free_mass)?;
-        // The kept rows' terms on free coordinates, each row's last coordinate.
-        let mut pattern: Vec<(usize, usize)> = free_mass.iter().map(|e| (e.0, e.1)).collect();
-        let mut row_coordinates = vec![Vec::new(); rows.len()];
-        for (r, cols) in rows.iter().enumerate().filter(|(r, _)| row[*r] != NONE) {
-            let free_cols: Vec<usize> = cols
-                .iter()
-                .map(|e| coordinate[e.0])
-                .filter(|&c| c != NONE)
-                .collect();
-            for &a in &free_cols {
-                pattern.push((row[r], a));
-                if weights[r] != 0.0 {
-                    pattern.extend(free_cols.iter().map(|&b| (a, b)));
-                }
-            }
-            row_coordinates[r] = free_cols;
-        }
+        let (pattern, row_coordinates) =
+            Self::pattern(&rows, &row, &coordinate, &weights, &free_mass);
         let coordinates = minimum_degree(free, dim, &pattern)?;
         let order = elimination_order(&coordinates, &row, &row_coordinates)?;
         let ldlt = SparseLdlt::new(dim, &pattern, &order, max_rhs)?;
@@ -229,6 +214,36 @@ impl ReducedKkt {
             fixed_rhs: Mat::zeros(fixing_pairs.len(), max_rhs.max(1)),
         };
         kkt.factor(model, &model.q_ref, None).then_some(kkt)
+    }
+
+    /// The reduced matrix's pattern (the mass, the kept rows' entries on free
+    /// coordinates and, on weighted rows, their products) and each kept row's free
+    /// coordinates in reduced indices.
+    #[allow(clippy::type_complexity)]
+    fn pattern(
+        rows: &[Vec<(usize, f64)>],
+        row: &[usize],
+        coordinate: &[usize],
+        weights: &[f64],
+        free_mass: &[(usize, usize, f64)],
+    ) -> (Vec<(usize, usize)>, Vec<Vec<usize>>) {
+        let mut pattern: Vec<(usize, usize)> = free_mass.iter().map(|e| (e.0, e.1)).collect();
+        let mut row_coordinates = vec![Vec::new(); rows.len()];
+        for (r, cols) in rows.iter().enumerate().filter(|(r, _)| row[*r] != NONE) {
+            let free_cols: Vec<usize> = cols
+                .iter()
+                .map(|e| coordinate[e.0])
+                .filter(|&c| c != NONE)
+                .collect();
+            for &a in &free_cols {
+                pattern.push((row[r], a));
+                if weights[r] != 0.0 {
+                    pattern.extend(free_cols.iter().map(|&b| (a, b)));
+                }
+            }
+            row_coordinates[r] = free_cols;
+        }
+        (pattern, row_coordinates)
     }
 
     /// The `(row, column)` of every entry [`Model::for_phi_q`] gives, in its order.
