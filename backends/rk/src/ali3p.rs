@@ -262,12 +262,6 @@ impl<P: Problem> Ali3pStepper<P> {
         Ok(stepper)
     }
 
-    /// The penalty weight in use: the given one, or the automatic one as far as the
-    /// steps so far have raised it.
-    pub fn penalty(&self) -> f64 {
-        self.penalty
-    }
-
     /// `f(t, y)`, counted.
     fn evaluate(&mut self, t: f64, y: &[f64]) -> Result<Vec<f64>, SolverError> {
         let mut f = vec![0.0; y.len()];

@@ -112,11 +112,6 @@ impl SparseLdlt {
         self.values.len()
     }
 
-    /// The number of values of the factor `L` (with `D`): the fill the order gives.
-    pub fn factor_len(&self) -> usize {
-        self.factor.len()
-    }
-
     /// Whether the pattern is empty.
     pub fn is_empty(&self) -> bool {
         self.values.is_empty()
