@@ -510,38 +510,43 @@ fn ali3p_on_natural_coordinates_is_second_order_with_every_level_held() {
     assert!((slope - 2.0).abs() < 0.1, "slope {slope}, errors {errs:?}");
 }
 
-/// ALI3-P on the bundled 24-body cantilever, 0.2 s at 1 ms from the released tip
-/// load. Its constraint Gram matrix has a smallest eigenvalue that falls with the
-/// chain's length, so the weight that is ample on the paper wing (100) leaves much
-/// of a violation at each iteration here and a step fails (measured: at t = 0.017
-/// s). The automatic weight is raised tenfold there and the run goes on, with the
-/// error within a factor 2 of generalized-alpha's at rho_inf 0.95 against the
-/// joint-coordinate reference (measured 8.02e-4 against 7.89e-4). The positions
-/// hold to Newton's tolerance (1e-9 relative on coordinates up to 10 m; bound
-/// 2e-8, measured 3.5e-9); the five projection solves, each leaving a larger share
-/// of the violation on this chain than on the paper wing, hold the velocities and
-/// accelerations to about 3e-8 of velocities of order 1 m/s and 4e-5 of
-/// accelerations of order 10 m/s^2 (bounds 1e-7 and 1e-4), not to round-off.
+/// ALI3-P on the bundled 24-body cantilever, 0.2 s from the released tip load.
+/// Its constraint Gram matrix has a smallest eigenvalue that falls with the chain's
+/// length, so each Newton iteration takes out less of a violation along it than on
+/// the paper wing. At 3 ms the weight that is ample there (100) fails (measured: at
+/// t = 0.026 s); the automatic weight is raised tenfold at that step and the run
+/// goes on. At 1 ms 100 converges, with the projections by conjugate gradients
+/// (with five fixed-point solves instead, their violation left over fed the next
+/// step, and Newton failed at t = 0.017 s). Each run's error is within a factor 2
+/// of generalized-alpha's at rho_inf 0.95 at the same step, against the
+/// joint-coordinate reference (measured 1.74e-3 against 1.76e-3 at 3 ms, 8.02e-4
+/// against 7.89e-4 at 1 ms). The positions hold to Newton's tolerance (1e-9
+/// relative on coordinates up to 10 m; bound 2e-8, measured 4.4e-9 and 6.4e-9),
+/// the velocities and accelerations to round-off (measured up to 5.8e-14 of
+/// velocities of order 1 m/s and 8.2e-12 of accelerations of order 10 m/s^2; bounds
+/// 1e-12 and 1e-10; the fixed-point solves left 2.9e-8 and 3.8e-5).
 #[test]
 fn ali3p_chooses_a_penalty_that_converges_on_a_long_chain() {
     let base = case("cantilever.toml", 0.2, 0.01);
     let refs = reference_run(&base);
     let given = Some(wingdyn_rk::DEFAULT_PENALTY);
-    let err = ali3p_against_galpha(&base, 1e-3, given, &refs)
+    let err = ali3p_against_galpha(&base, 3e-3, given, &refs)
         .err()
-        .unwrap_or_else(|| panic!("the fixed default weight on 24 bodies converged"));
-    println!("ali3p, penalty 100: {err}");
+        .unwrap_or_else(|| panic!("the fixed default weight on 24 bodies at 3 ms converged"));
+    println!("ali3p, penalty 100, 3 ms: {err}");
     assert!(err.contains("did not converge"), "{err}");
-    let (error, galpha, [phi, phid, phidd]) = ali3p_against_galpha(&base, 1e-3, None, &refs)
-        .unwrap_or_else(|e| panic!("ali3p, automatic penalty: {e}"));
-    assert!(
-        phi < 2e-8 && phid < 1e-7 && phidd < 1e-4,
-        "{phi:e} {phid:e} {phidd:e}"
-    );
-    assert!(
-        (0.5..=2.0).contains(&(error / galpha)),
-        "{error:e} against {galpha:e}"
-    );
+    for (dt, penalty) in [(3e-3, None), (1e-3, given)] {
+        let (error, galpha, [phi, phid, phidd]) = ali3p_against_galpha(&base, dt, penalty, &refs)
+            .unwrap_or_else(|e| panic!("ali3p at {dt} s, penalty {penalty:?}: {e}"));
+        assert!(
+            phi < 2e-8 && phid < 1e-12 && phidd < 1e-10,
+            "{dt} s: {phi:e} {phid:e} {phidd:e}"
+        );
+        assert!(
+            (0.5..=2.0).contains(&(error / galpha)),
+            "{dt} s: {error:e} against {galpha:e}"
+        );
+    }
 }
 
 /// ALI3-P on `c` (index 3) at the step `dt` (`penalty` as given) and generalized-

@@ -473,9 +473,8 @@ impl ReducedKkt {
         for (r, &rr) in self.row.iter().enumerate().filter(|e| *e.1 != NONE) {
             rhs[(n + r, col)] = work[rr];
         }
-        let mut residual: Vec<f64> = (0..self.fixing.len())
-            .map(|k| self.fixed_rhs[(k, col)])
-            .collect();
+        // The fixed coordinates' right-hand sides become their residuals in place.
+        let mut residual = self.fixed_rhs.col_mut(col);
         for &(i, j, v) in &self.mass_of_fixed {
             residual[self.fixed_index[i]] -= v * rhs[(j, col)];
         }

@@ -2,7 +2,7 @@
 //!
 //! * [`DiffsolBdf`]: diffsol's variable-order (1 to 5) BDF method in the
 //!   fixed-leading-coefficient form of Shampine & Reichelt's ode15s / Byrne &
-//!   Hindmarsh, with a Newton iteration on a dense faer LU;
+//!   Hindmarsh, with a Newton iteration on a dense faer LU (partial pivoting);
 //! * [`DiffsolSdirk`]: diffsol's singly diagonally implicit Runge-Kutta methods
 //!   with an embedded error estimate, the third-order ESDIRK3(4) of Jorgensen,
 //!   Kristensen & Thomsen (2018) or TR-BDF2 (Bank et al. 1985; Hosea & Shampine
@@ -57,6 +57,7 @@
 //! ```
 #![warn(missing_docs)]
 
+mod lu;
 mod shared;
 mod stepper;
 

@@ -71,8 +71,7 @@ impl<P: Problem> Shared<P> {
         self.call(y, "rhs", |p, out| p.rhs(t, x, out));
     }
 
-    /// `y = J(t, x) v`, evaluating the Jacobian once per `(t, x)`: diffsol assembles
-    /// the dense Jacobian column by column with unit vectors `v`.
+    /// `y = J(t, x) v`, evaluating the Jacobian once per `(t, x)`.
     pub(crate) fn jac_mul(&self, t: f64, x: &[f64], v: &[f64], y: &mut [f64]) {
         if self.failed() {
             y.fill(f64::NAN);
@@ -112,13 +111,15 @@ impl<P: Problem> Shared<P> {
             c.y.copy_from_slice(x);
             c.valid = true;
         }
-        let n = self.n;
-        for (i, yi) in y.iter_mut().enumerate().take(n) {
-            let mut s = 0.0;
-            for (j, vj) in v.iter().enumerate().take(n) {
-                s += c.m[(i, j)] * vj;
+        // Column by column, skipping the zero entries of `v`: diffsol assembles a
+        // dense Jacobian from n unit vectors, so each product costs n, not n^2.
+        y.fill(0.0);
+        for (j, &vj) in v.iter().enumerate().take(self.n) {
+            if vj != 0.0 {
+                for (yi, mij) in y.iter_mut().zip(c.m.col_as_slice(j)) {
+                    *yi += mij * vj;
+                }
             }
-            *yi = s;
         }
     }
 

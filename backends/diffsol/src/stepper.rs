@@ -13,9 +13,8 @@ use std::ptr::NonNull;
 
 use diffsol::error::{DiffsolError, OdeSolverError};
 use diffsol::{
-    Bdf, Closure, ConstantClosure, FaerLU, FaerMat, FaerVec, LinearClosure, OdeBuilder,
-    OdeSolverEquations, OdeSolverMethod, OdeSolverProblem, OdeSolverStopReason, Sdirk,
-    UnitCallable, Vector,
+    Bdf, Closure, ConstantClosure, FaerMat, FaerVec, LinearClosure, OdeBuilder, OdeSolverEquations,
+    OdeSolverMethod, OdeSolverProblem, OdeSolverStopReason, Sdirk, UnitCallable, Vector,
 };
 use wingdyn_solver::{
     check_finite, check_in_step, check_initial, check_state_len, check_stop, check_time,
@@ -27,7 +26,7 @@ use crate::{Kind, Options, SdirkTableau};
 
 type Mt = FaerMat<f64>;
 type Vt = FaerVec<f64>;
-type Ls = FaerLU<f64>;
+type Ls = crate::lu::PartialPivotLu;
 type InitFn = Box<dyn Fn(&[f64], f64, &mut [f64])>;
 type Eqn = OdeSolverEquations<
     Mt,

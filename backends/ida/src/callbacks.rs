@@ -235,12 +235,19 @@ pub(crate) unsafe extern "C" fn error_weights_cb<P: Problem>(
     };
     // SAFETY: serial vectors of length n, distinct.
     let (y, w) = unsafe { (ffi::slice(y, n), ffi::slice_mut(ewt, n)) };
+    // The powers are the index less one at most: a table instead of powi per unknown.
+    let h_to = [1.0, h, h * h, h * h * h];
     for i in 0..n {
         let tol = ud.rtol * y[i].abs() + ud.atol;
         if !(tol.is_finite() && tol > 0.0) {
             return -1;
         }
-        w[i] = h.powi(ud.h_power[i] as i32) / tol;
+        let p = ud.h_power[i];
+        let scale = h_to
+            .get(usize::from(p))
+            .copied()
+            .unwrap_or_else(|| h.powi(i32::from(p)));
+        w[i] = scale / tol;
     }
     0
 }

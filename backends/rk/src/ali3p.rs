@@ -30,10 +30,12 @@
 //! N da = -(h^2/4) Phi_q^T A (Phi_q a - gamma)
 //! ```
 //!
-//! a few times each, and the multipliers are then the ones the projected
-//! accelerations call for, so all three levels of the constraints hold at every step
-//! (`Phi_q a - gamma` as the problem gives it, or the central difference of the
-//! velocity constraints along `(v, a)`). The rule is second order; it keeps a
+//! Repeated, these are a fixed-point iteration of the projection; here they are
+//! the first direction of a conjugate-gradient solve of it, which goes on until the
+//! violation is at round-off. The multipliers are then the ones the projected
+//! accelerations call for, so all three levels of the constraints hold at every
+//! step (`Phi_q a - gamma` as the problem gives it, or the central difference of
+//! the velocity constraints along `(v, a)`). The rule is second order; it keeps a
 //! linear system's energy, and the projections take a little out, at third order
 //! in the step.
 use faer::linalg::solvers::Solve;
@@ -50,10 +52,11 @@ use crate::{interpolate_index3, next_fixed_step};
 
 /// Newton iterations per step before the step fails.
 const NEWTON_MAX: usize = 10;
-/// Solves per projection at most: each takes out all but about 1e-3 of the violation
-/// (on the paper wing at 1 ms, three leave |Phi_q q'' - gamma| at 2.1e-7, five at
-/// 3.1e-10 against accelerations of 1e3 m/s^2).
-const PROJECTION_SOLVES: usize = 5;
+/// Conjugate-gradient iterations (one solve each) per projection at most. To
+/// round-off, measured at 1 ms: about 4 per level on the paper wing (five
+/// fixed-point solves left |Phi_q q'' - gamma| at 3.1e-10 against accelerations of
+/// 1e3 m/s^2), 8 to 9 on the 24-body cantilever.
+const PROJECTION_SOLVES: usize = 30;
 /// Iterations of the penalized acceleration solve at a start.
 const START_ITERATIONS: usize = 30;
 /// Round-off of a constraint level, relative to its scale.
@@ -63,8 +66,8 @@ const ROUNDOFF: f64 = 100.0 * f64::EPSILON;
 /// way), but the iteration needs them on long chains: the smallest eigenvalue of
 /// the constraints' Gram matrix `Phi_q M^-1 Phi_q^T` falls with the chain's length,
 /// and with it the share of a violation each iteration takes out along it (the
-/// 24-body cantilever at 1 ms fails with 1e2 at t = 0.017 s and runs with 1e3 at
-/// four right-hand sides a step).
+/// 24-body cantilever runs with 1e2 at 1 ms, at 4.7 Newton iterations a step, and
+/// fails with it at 3 ms, at t = 0.026 s).
 pub const DEFAULT_PENALTY: f64 = 1e2;
 /// The penalty weights [`Ali3p`] accepts: below 10 each Newton iteration leaves more
 /// than a tenth of the violation even on a single body; above 1e4 the Newton matrix,
@@ -201,6 +204,19 @@ pub struct Ali3pStepper<P> {
     stats: Stats,
 }
 
+/// A constraint level that the projections hold.
+#[derive(Clone, Copy)]
+enum Level {
+    /// `Phi_q q' + Phi_t = 0`, in the velocities.
+    Velocity,
+    /// `Phi_q q'' - gamma = 0`, in the accelerations.
+    Acceleration,
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
+}
+
 /// The largest absolute value of `v`.
 fn largest(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |a, x| a.max(x.abs()))
@@ -290,6 +306,15 @@ impl<P: Problem> Ali3pStepper<P> {
         let mut out = vec![0.0; self.blocks.n];
         for &(r, j, v) in &self.phi_q {
             out[j] += v * c[r];
+        }
+        out
+    }
+
+    /// `Phi_q x` from the nonzeros of `Phi_q`.
+    fn phi_q_times(&self, x: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.blocks.m];
+        for &(r, j, v) in &self.phi_q {
+            out[r] += v * x[j];
         }
         out
     }
@@ -618,46 +643,104 @@ impl<P: Problem> Ali3pStepper<P> {
         acc: &mut [f64],
         h: f64,
     ) -> Result<(), SolverError> {
-        let Blocks { n, m } = self.blocks;
         let weights: Vec<f64> = self.alphas.iter().map(|a| 0.25 * h * h * a).collect();
-        let weighted =
-            |c: &[f64]| -> Vec<f64> { c.iter().zip(&weights).map(|(c, w)| c * w).collect() };
-        let mut c = vec![0.0; m];
-        let mut last = f64::INFINITY;
-        // `Phi_q` depends on the positions alone, which the projections keep.
-        let mut gradient = 0.0f64;
-        for k in 0..PROJECTION_SOLVES {
-            self.velocity_constraints(t, y, &mut c)?;
-            if k == 0 {
-                gradient = self.phi_q.iter().fold(0.0, |a, e| a.max(e.2.abs()));
-            }
-            let size = largest(&c);
-            if size <= ROUNDOFF * gradient * largest(&y[n..2 * n]) || size >= last {
-                break;
-            }
-            last = size;
-            let mut dv: Vec<f64> = self.phi_q_t(&weighted(&c)).iter().map(|v| -v).collect();
-            self.solve(&mut dv);
-            for i in 0..n {
-                y[n + i] += dv[i];
-            }
-        }
-        let mut last = f64::INFINITY;
-        for _ in 0..PROJECTION_SOLVES {
-            let e = self.acceleration_violation(t, y, acc)?;
-            let size = largest(&e);
-            if size <= ROUNDOFF * gradient * largest(acc).max(f64::MIN_POSITIVE) || size >= last {
-                break;
-            }
-            last = size;
-            let mut da: Vec<f64> = self.phi_q_t(&weighted(&e)).iter().map(|v| -v).collect();
-            self.solve(&mut da);
-            for (a, d) in acc.iter_mut().zip(&da) {
-                *a += d;
-            }
-        }
+        self.project_level(Level::Velocity, t, y, acc, &weights)?;
+        self.project_level(Level::Acceleration, t, y, acc, &weights)?;
         check_finite(t, y)?;
         check_finite(t, acc)
+    }
+
+    /// The violation of one level at `(t, y)` with the accelerations `acc`; the
+    /// velocity level also refreshes `phi_q` (which the positions alone decide, and
+    /// the projections keep).
+    fn violation(
+        &mut self,
+        level: Level,
+        t: f64,
+        y: &[f64],
+        acc: &[f64],
+    ) -> Result<Vec<f64>, SolverError> {
+        match level {
+            Level::Velocity => {
+                let mut c = vec![0.0; self.blocks.m];
+                self.velocity_constraints(t, y, &mut c)?;
+                Ok(c)
+            }
+            Level::Acceleration => self.acceleration_violation(t, y, acc),
+        }
+    }
+
+    /// Project one level: the correction `x = N^-1 Phi_q^T mu` that puts its
+    /// violation `c` to zero, `S mu = -c` with `S = Phi_q N^-1 Phi_q^T`, by
+    /// conjugate gradients preconditioned by the weights `B` (the module docs'
+    /// iteration is the same with a unit step along each residual). Each
+    /// preconditioned iteration leaves `1 / (1 + x)` of a violation along the
+    /// eigenvalue `x` of `Phi_q M^-1 Phi_q^T B`, which falls with the length of a
+    /// chain: on the 24-body cantilever five such solves left |Phi_q q'| at 2.9e-8
+    /// and |Phi_q q'' - gamma| at 3.8e-5, where conjugate gradients reach round-off.
+    /// `N` is symmetric where the forces are conservative; elsewhere the best
+    /// iterate is kept, so the projection never leaves more than it found.
+    fn project_level(
+        &mut self,
+        level: Level,
+        t: f64,
+        y: &mut [f64],
+        acc: &mut [f64],
+        weights: &[f64],
+    ) -> Result<(), SolverError> {
+        let n = self.blocks.n;
+        let unknowns = |y: &mut [f64], acc: &mut [f64]| -> Vec<f64> {
+            match level {
+                Level::Velocity => y[n..2 * n].to_vec(),
+                Level::Acceleration => acc.to_vec(),
+            }
+        };
+        let store = |x: &[f64], y: &mut [f64], acc: &mut [f64]| match level {
+            Level::Velocity => y[n..2 * n].copy_from_slice(x),
+            Level::Acceleration => acc.copy_from_slice(x),
+        };
+        let c = self.violation(level, t, y, acc)?;
+        let gradient = self.phi_q.iter().fold(0.0f64, |a, e| a.max(e.2.abs()));
+        let mut x = unknowns(y, acc);
+        let floor = ROUNDOFF * gradient * largest(&x).max(f64::MIN_POSITIVE);
+        let (mut best, mut best_size) = (x.clone(), largest(&c));
+        let mut r: Vec<f64> = c.iter().map(|v| -v).collect();
+        let mut z: Vec<f64> = r.iter().zip(weights).map(|(r, w)| r * w).collect();
+        let mut p = z.clone();
+        let mut rz = dot(&r, &z);
+        for _ in 0..PROJECTION_SOLVES {
+            if best_size <= floor {
+                break;
+            }
+            let mut u = self.phi_q_t(&p);
+            self.solve(&mut u);
+            let sp = self.phi_q_times(&u);
+            let curvature = dot(&p, &sp);
+            if !(curvature > 0.0 && curvature.is_finite()) {
+                break;
+            }
+            let step = rz / curvature;
+            for (xi, ui) in x.iter_mut().zip(&u) {
+                *xi += step * ui;
+            }
+            store(&x, y, acc);
+            // The true violation, not the recursive one: it decides the stop.
+            let c = self.violation(level, t, y, acc)?;
+            let size = largest(&c);
+            if size < best_size {
+                (best, best_size) = (x.clone(), size);
+            }
+            r = c.iter().map(|v| -v).collect();
+            z = r.iter().zip(weights).map(|(r, w)| r * w).collect();
+            let rz_next = dot(&r, &z);
+            let ratio = rz_next / rz;
+            for (pi, zi) in p.iter_mut().zip(&z) {
+                *pi = zi + ratio * *pi;
+            }
+            rz = rz_next;
+        }
+        store(&best, y, acc);
+        Ok(())
     }
 
     /// One step towards `t_limit`.

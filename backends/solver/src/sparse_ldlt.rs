@@ -29,6 +29,8 @@ pub struct SparseLdlt {
     /// Right-hand sides in the elimination order, and their residuals.
     permuted: Mat<f64>,
     residual: Mat<f64>,
+    /// Scratch for the backward error's denominator `|A| |x| + |b|`.
+    scale: Vec<f64>,
     pattern: SymbolicSparseColMat<usize>,
     symbolic: SymbolicCholesky<usize>,
     values: Vec<f64>,
@@ -89,6 +91,7 @@ impl SparseLdlt {
             inverse,
             permuted: Mat::zeros(dim, max_rhs.max(1)),
             residual: Mat::zeros(dim, max_rhs.max(1)),
+            scale: vec![0.0; dim],
             values: vec![0.0; pattern.row_idx().len()],
             factor: vec![0.0; symbolic.len_val()],
             pattern,
@@ -180,7 +183,10 @@ impl SparseLdlt {
         let dim = self.inverse.len();
         let mut worst = 0.0f64;
         for c in 0..cols {
-            let mut scale: Vec<f64> = (0..dim).map(|i| self.residual[(i, c)].abs()).collect();
+            let scale = &mut self.scale;
+            for (i, s) in scale.iter_mut().enumerate() {
+                *s = self.residual[(i, c)].abs();
+            }
             for j in 0..dim {
                 let range = col_ptr[j]..col_ptr[j + 1];
                 for (&i, &v) in row_idx[range.clone()].iter().zip(&self.values[range]) {
