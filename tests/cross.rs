@@ -480,12 +480,12 @@ fn generalized_alpha_on_natural_coordinates_is_second_order() {
 /// generalized-alpha's at rho_inf 0.95 (its least damped setting on index 3, close to
 /// the trapezoidal rule that ALI3-P is), and every level of the constraints
 /// held at every output, where generalized-alpha holds the positions only: |Phi|
-/// below 1e-9 (Newton's tolerance), |Phi_q q' + Phi_t| below 1e-9 and
-/// |Phi_q q'' - gamma| below 1e-8 against accelerations of order 1e3 m/s^2 (each
-/// projection solve takes out all but about 1e-3 of a violation, and the solves stop
-/// at round-off, when they stop gaining or after five). Measured: relative errors
-/// 3.50e-3, 8.76e-4, 2.18e-4 (slope 2.002; generalized-alpha 0.95 3.51e-3, 8.79e-4,
-/// 2.19e-4); |Phi| <= 2.6e-12, |Phi_q q'| <= 1.5e-13, |Phi_q q'' - gamma| <= 3.1e-10.
+/// below 1e-9 (Newton's tolerance), |Phi_q q' + Phi_t| below 1e-12 and
+/// |Phi_q q'' - gamma| below 1e-10 against velocities of order 1 m/s and
+/// accelerations of order 1e3 m/s^2 (the projections' conjugate gradients stop at
+/// round-off). Measured: relative errors 3.50e-3, 8.76e-4, 2.18e-4 (slope 2.002;
+/// generalized-alpha 0.95 3.51e-3, 8.79e-4, 2.19e-4); |Phi| <= 2.6e-12,
+/// |Phi_q q'| <= 9.5e-14, |Phi_q q'' - gamma| <= 2.2e-12.
 #[test]
 fn ali3p_on_natural_coordinates_is_second_order_with_every_level_held() {
     let base = case("paper-wing.toml", 1.0, 0.01);
@@ -493,17 +493,7 @@ fn ali3p_on_natural_coordinates_is_second_order_with_every_level_held() {
     let steps = [1e-3, 5e-4, 2.5e-4];
     let mut errs = vec![];
     for &dt in &steps {
-        let (err, galpha, [phi, phid, phidd]) = ali3p_against_galpha(&base, dt, None, &refs)
-            .unwrap_or_else(|e| panic!("ali3p dt {dt}: {e}"));
-        assert!(
-            phi < 1e-9 && phid < 1e-9 && phidd < 1e-8,
-            "dt {dt}: {phi:e} {phid:e} {phidd:e}"
-        );
-        assert!(
-            (0.5..=2.0).contains(&(err / galpha)),
-            "dt {dt}: {err:e} against {galpha:e}"
-        );
-        errs.push(err);
+        errs.push(ali3p_holds_every_level(&base, dt, None, &refs, 1e-9));
     }
     let slope = fitted_slope(&steps, &errs);
     println!("ali3p: slope {slope:.3}");
@@ -536,17 +526,33 @@ fn ali3p_chooses_a_penalty_that_converges_on_a_long_chain() {
     println!("ali3p, penalty 100, 3 ms: {err}");
     assert!(err.contains("did not converge"), "{err}");
     for (dt, penalty) in [(3e-3, None), (1e-3, given)] {
-        let (error, galpha, [phi, phid, phidd]) = ali3p_against_galpha(&base, dt, penalty, &refs)
-            .unwrap_or_else(|e| panic!("ali3p at {dt} s, penalty {penalty:?}: {e}"));
-        assert!(
-            phi < 2e-8 && phid < 1e-12 && phidd < 1e-10,
-            "{dt} s: {phi:e} {phid:e} {phidd:e}"
-        );
-        assert!(
-            (0.5..=2.0).contains(&(error / galpha)),
-            "{dt} s: {error:e} against {galpha:e}"
-        );
+        ali3p_holds_every_level(&base, dt, penalty, &refs, 2e-8);
     }
+}
+
+/// ALI3-P's relative error on `c` at the step `dt` against `refs`, asserting that
+/// it is within a factor 2 of generalized-alpha's at the same step and that every
+/// record holds |Phi| below `phi_bound` (Newton's tolerance), |Phi_q q' + Phi_t|
+/// below 1e-12 and |Phi_q q'' - gamma| below 1e-10 (round-off, with the callers'
+/// velocities of order 1 m/s and accelerations of order 10 to 1e3 m/s^2).
+fn ali3p_holds_every_level(
+    c: &Case,
+    dt: f64,
+    penalty: Option<f64>,
+    refs: &[Record],
+    phi_bound: f64,
+) -> f64 {
+    let (error, galpha, [phi, phid, phidd]) = ali3p_against_galpha(c, dt, penalty, refs)
+        .unwrap_or_else(|e| panic!("ali3p at {dt} s, penalty {penalty:?}: {e}"));
+    assert!(
+        phi < phi_bound && phid < 1e-12 && phidd < 1e-10,
+        "{dt} s: {phi:e} {phid:e} {phidd:e}"
+    );
+    assert!(
+        (0.5..=2.0).contains(&(error / galpha)),
+        "{dt} s: {error:e} against {galpha:e}"
+    );
+    error
 }
 
 /// ALI3-P on `c` (index 3) at the step `dt` (`penalty` as given) and generalized-

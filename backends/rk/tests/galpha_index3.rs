@@ -497,8 +497,10 @@ fn ali3p_run(h: f64, t_end: f64) -> [f64; 4] {
 /// projections hold all three levels of the constraint at every step: positions to
 /// Newton's tolerance (1e-9 relative on q, so |Phi| = |x^2 + z^2 - l^2| up to about
 /// 2e-9 m^2; bound 5e-9, measured up to 7.5e-10), velocities and
-/// accelerations to round-off (bounds 1e-9 m^2/s and 1e-7 m^2/s^2, the latter
-/// against accelerations of 10 m/s^2; measured 1.3e-13 and 2.6e-11).
+/// accelerations to round-off (bounds 1e-13 m^2/s and 1e-12 m^2/s^2, the latter
+/// against accelerations of 10 m/s^2; measured 8.9e-16 and 7.1e-15 with the
+/// projections' conjugate gradients, 1.3e-13 and 2.6e-11 with five fixed-point
+/// solves).
 #[test]
 fn ali3p_is_second_order_with_every_constraint_level_held() {
     let hs = [0.01, 0.005, 0.0025, 0.00125];
@@ -509,8 +511,8 @@ fn ali3p_is_second_order_with_every_constraint_level_held() {
             r[0], r[1], r[2], r[3]
         );
         assert!(r[0] < 5e-9, "h {h}: |Phi| {}", r[0]);
-        assert!(r[1] < 1e-9, "h {h}: |Phi'| {}", r[1]);
-        assert!(r[2] < 1e-7, "h {h}: |Phi''| {}", r[2]);
+        assert!(r[1] < 1e-13, "h {h}: |Phi'| {}", r[1]);
+        assert!(r[2] < 1e-12, "h {h}: |Phi''| {}", r[2]);
     }
     let errs: Vec<f64> = runs.iter().map(|r| r[3]).collect();
     let p = fitted_order(&hs, &errs);
