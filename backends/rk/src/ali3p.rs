@@ -38,7 +38,6 @@
 //! the velocity constraints along `(v, a)`). The rule is second order; it keeps a
 //! linear system's energy, and the projections take a little out, at third order
 //! in the step.
-use faer::linalg::solvers::Solve;
 use faer::Mat;
 use wingdyn_solver::{
     check_finite, check_initial, check_stop, check_time, replace_state, Form, Method, NewtonLu,
@@ -188,6 +187,8 @@ pub struct Ali3pStepper<P> {
     /// `df/dy` and the factorized Newton matrix of the current step.
     jac: Mat<f64>,
     lu: Option<NewtonLu>,
+    /// The factorized `Phi_q Phi_q^T` of the multipliers' least-squares solve.
+    multiplier_lu: Option<NewtonLu>,
     /// The last step's Newton multipliers `lambda*` (module docs), the start of the
     /// next step's: they are the position problem's, a mean over the step, and
     /// differ from the instantaneous multipliers in the state by O(h), which the
@@ -259,6 +260,7 @@ impl<P: Problem> Ali3pStepper<P> {
             alphas: Vec::new(),
             jac: Mat::zeros(dim, dim),
             lu: None,
+            multiplier_lu: None,
             multiplier_sign: 1.0,
             step_multipliers: Vec::new(),
             earlier_multipliers: Vec::new(),
@@ -830,7 +832,12 @@ impl<P: Problem> Ali3pStepper<P> {
                 }
             }
         }
-        gram.partial_piv_lu().solve_in_place(rhs.as_mut());
+        // Sparse where `Phi_q Phi_q^T` is (a chain's constraints couple neighbours
+        // only), on a pattern kept from step to step: the dense LU of the 24-body
+        // cantilever's 180 x 180 matrix cost more than the rest of its step.
+        let mut lu = NewtonLu::factor(gram.as_ref(), self.multiplier_lu.take());
+        lu.solve(rhs.as_mut());
+        self.multiplier_lu = Some(lu);
         for k in 0..m {
             y[2 * n + k] = self.multiplier_sign * rhs[(k, 0)];
         }
