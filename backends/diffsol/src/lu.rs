@@ -24,9 +24,7 @@ impl LinearSolver<FaerMat<f64>> for PartialPivotLu {
         &mut self,
         op: &C,
     ) {
-        let matrix = self.matrix.get_or_insert_with(|| {
-            FaerMat::new_from_sparsity(op.nrows(), op.ncols(), op.sparsity(), *op.context())
-        });
+        let matrix = self.matrix.get_or_insert_with(|| zeros_of(op));
         op.matrix_inplace(matrix);
         self.lu = Some(matrix.inner().partial_piv_lu());
     }
@@ -35,12 +33,7 @@ impl LinearSolver<FaerMat<f64>> for PartialPivotLu {
         &mut self,
         op: &C,
     ) {
-        self.matrix = Some(FaerMat::new_from_sparsity(
-            op.nrows(),
-            op.ncols(),
-            op.sparsity(),
-            *op.context(),
-        ));
+        self.matrix = Some(zeros_of(op));
         self.lu = None;
     }
 
@@ -55,6 +48,13 @@ impl LinearSolver<FaerMat<f64>> for PartialPivotLu {
         lu.solve_transpose_in_place_with_conj(faer::Conj::No, x.inner_mut().as_mut());
         Ok(())
     }
+}
+
+/// A zero matrix of `op`'s shape, for its values.
+fn zeros_of<C: LaLinearOp<T = f64, V = FaerVec<f64>, M = FaerMat<f64>, C = FaerContext>>(
+    op: &C,
+) -> FaerMat<f64> {
+    FaerMat::new_from_sparsity(op.nrows(), op.ncols(), op.sparsity(), *op.context())
 }
 
 impl PartialPivotLu {

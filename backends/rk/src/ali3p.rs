@@ -691,19 +691,16 @@ impl<P: Problem> Ali3pStepper<P> {
         weights: &[f64],
     ) -> Result<(), SolverError> {
         let n = self.blocks.n;
-        let unknowns = |y: &mut [f64], acc: &mut [f64]| -> Vec<f64> {
-            match level {
-                Level::Velocity => y[n..2 * n].to_vec(),
-                Level::Acceleration => acc.to_vec(),
-            }
-        };
         let store = |x: &[f64], y: &mut [f64], acc: &mut [f64]| match level {
             Level::Velocity => y[n..2 * n].copy_from_slice(x),
             Level::Acceleration => acc.copy_from_slice(x),
         };
         let c = self.violation(level, t, y, acc)?;
         let gradient = self.phi_q.iter().fold(0.0f64, |a, e| a.max(e.2.abs()));
-        let mut x = unknowns(y, acc);
+        let mut x = match level {
+            Level::Velocity => y[n..2 * n].to_vec(),
+            Level::Acceleration => acc.to_vec(),
+        };
         let floor = ROUNDOFF * gradient * largest(&x).max(f64::MIN_POSITIVE);
         let (mut best, mut best_size) = (x.clone(), largest(&c));
         let mut r: Vec<f64> = c.iter().map(|v| -v).collect();
