@@ -45,8 +45,9 @@ What it does, in order:
    each with Exudyn's default compiled module and with exudynCPPfast; wingdyn with
    joint coordinates + generalized-alpha 1 ms (its default rho_inf 0.5, and 0.9 as
    Exudyn's), index-3 natural coordinates + generalized-alpha 1 ms (0.5 and 0.9) and
-   ALI3-P 1 ms, joint coordinates + Dopri5 rtol 1e-6, 1e-3 and 1e-2 (the last two
-   for the comparison at matched accuracy), all with --quiet. Exudyn's solver time is also taken in the
+   ALI3-P 1 ms, joint coordinates + Dopri5 rtol 1e-6, 1e-3 and 1e-2 and RK4 at 5 ms
+   and 2.5 ms (all but the first for the comparison at matched accuracy), all with
+   --quiet. Exudyn's solver time is also taken in the
    process (time.process_time and perf_counter around SolveDynamic only); its whole
    process includes starting Python, importing Exudyn and numpy and building the
    model. wingdyn's in-process wall time is its /diagnostics/wall_time at the end.
@@ -179,6 +180,23 @@ WINGDYN_RUNS = [
         "rtol 1e-2",
         {"formulation": {"kind": "joint-coordinates"},
          "backend": {"kind": "dopri5", "rtol": 1e-2, "atol": 1e-4}},
+    ),
+    # A fixed-step explicit method near its stability limit on the highest mode
+    # (RK4's 2.83 on the imaginary axis; 5 ms is two steps per output): the fewest
+    # evaluations that keep the tip within Exudyn's error.
+    (
+        "joint coordinates",
+        "RK4",
+        "dt 5e-3",
+        {"formulation": {"kind": "joint-coordinates"},
+         "backend": {"kind": "rk4", "dt": 5e-3}},
+    ),
+    (
+        "joint coordinates",
+        "RK4",
+        "dt 2.5e-3",
+        {"formulation": {"kind": "joint-coordinates"},
+         "backend": {"kind": "rk4", "dt": 2.5e-3}},
     ),
 ]
 REFERENCE_SOLVER = {

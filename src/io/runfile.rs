@@ -49,7 +49,8 @@ impl<R, W: Sink<R>> Sink<R> for Live<'_, W> {
     }
 
     fn progress(&mut self, t: f64, steps: usize) {
-        if let Some(b) = &self.bar {
+        // A hidden bar (stderr not a terminal) shows nothing: no message to format.
+        if let Some(b) = self.bar.as_ref().filter(|b| !b.is_hidden()) {
             b.set_position((t * 1e3).round() as u64);
             b.set_message(format!("t = {t:.3} s, {steps} steps"));
         }

@@ -1,11 +1,12 @@
 //! HDF5 output (docs/output.md): chunked, extendable datasets appended in blocks of
-//! `flush_every` records, or of what [`FLUSH_WALL_SECONDS`] of wall time brought,
-//! and flushed to disk after each block, so a run that fails, is interrupted or is
-//! killed leaves a valid file with every record up to the last flush.
+//! `flush_every` records, or of what [`FLUSH_WALL_SECONDS`] of wall time brought, at
+//! least [`FLUSH_MIN_WALL_SECONDS`] apart, and flushed to disk after each block, so a
+//! run that fails, is interrupted or is killed leaves a valid file with every record
+//! up to the last flush.
 //! The file's root attributes `status` and `stop_reason` say how the run ended.
 use hdf5::types::VarLenUnicode;
 use hdf5::{File, Group};
-use ndarray::{s, Array2};
+use ndarray::{s, Array2, ArrayView2};
 
 use crate::formulation::modes::{ModalProjection, Modes};
 use crate::run::{AeroRecord, AeroSample, Record, Sink};
@@ -79,35 +80,37 @@ impl Column {
         }
         let start = self.written;
         let err = |e: ndarray::ShapeError| hdf5::Error::from(e.to_string().as_str());
-        let buf = std::mem::take(&mut self.buf);
+        // The buffer is written from and cleared, not taken: it keeps its capacity
+        // for the next block.
+        let buf = self.buf.as_slice();
+        let ints = || buf.iter().map(|&x| x as u64).collect::<Vec<u64>>();
         match (self.dims.as_slice(), self.int) {
             ([], false) => {
                 self.ds.resize(start + n)?;
-                self.ds.write_slice(&buf, s![start..start + n])?;
+                self.ds.write_slice(buf, s![start..start + n])?;
             }
             ([], true) => {
-                let v: Vec<u64> = buf.iter().map(|&x| x as u64).collect();
                 self.ds.resize(start + n)?;
-                self.ds.write_slice(&v, s![start..start + n])?;
+                self.ds.write_slice(&ints(), s![start..start + n])?;
             }
             ([w], false) => {
                 self.ds.resize((start + n, *w))?;
-                let a = Array2::from_shape_vec((n, *w), buf).map_err(err)?;
-                self.ds.write_slice(&a, s![start..start + n, ..])?;
+                let a = ArrayView2::from_shape((n, *w), buf).map_err(err)?;
+                self.ds.write_slice(a, s![start..start + n, ..])?;
             }
             ([w], true) => {
                 self.ds.resize((start + n, *w))?;
-                let v: Vec<u64> = buf.iter().map(|&x| x as u64).collect();
-                let a = Array2::from_shape_vec((n, *w), v).map_err(err)?;
+                let a = Array2::from_shape_vec((n, *w), ints()).map_err(err)?;
                 self.ds.write_slice(&a, s![start..start + n, ..])?;
             }
             ([a, b], _) => {
                 self.ds.resize((start + n, *a, *b))?;
-                let arr = ndarray::Array3::from_shape_vec((n, *a, *b), buf).map_err(err)?;
-                self.ds.write_slice(&arr, s![start..start + n, .., ..])?;
+                let arr = ndarray::ArrayView3::from_shape((n, *a, *b), buf).map_err(err)?;
+                self.ds.write_slice(arr, s![start..start + n, .., ..])?;
             }
             _ => return Err("unsupported column rank".into()),
         }
+        self.buf.clear();
         self.written += n;
         Ok(())
     }
@@ -116,8 +119,16 @@ impl Column {
 /// Records are flushed at least this often in wall time (s), however slow the run.
 pub const FLUSH_WALL_SECONDS: f64 = 2.0;
 
-/// When buffered rows are written: every `every` rows, or [`FLUSH_WALL_SECONDS`]
-/// after the last flush, whichever comes first.
+/// Records are flushed at most this often in wall time (s), however fast the run: a
+/// flush writes the last chunk of every dataset and the file's metadata (about 0.7 ms
+/// for a structure's 20 datasets), which on a run of a few thousand records a second
+/// would cost more than the records themselves. What a SIGKILL can lose is then the
+/// larger of `flush_every` records and this much wall time.
+pub const FLUSH_MIN_WALL_SECONDS: f64 = 0.25;
+
+/// When buffered rows are written: every `every` rows but not sooner than
+/// [`FLUSH_MIN_WALL_SECONDS`] after the last flush, and [`FLUSH_WALL_SECONDS`] after
+/// it at the latest.
 pub(super) struct Blocks {
     every: usize,
     /// Rows buffered since the last flush.
@@ -136,7 +147,8 @@ impl Blocks {
 
     /// Whether the buffered rows are due to be written.
     pub(super) fn due(&self) -> bool {
-        self.rows >= self.every || self.last.elapsed().as_secs_f64() >= FLUSH_WALL_SECONDS
+        let since = self.last.elapsed().as_secs_f64();
+        (self.rows >= self.every && since >= FLUSH_MIN_WALL_SECONDS) || since >= FLUSH_WALL_SECONDS
     }
 
     /// The rows were written.
@@ -686,4 +698,32 @@ pub fn write_compare(
         g.new_dataset_builder().with_data(&v).create(name)?;
     }
     file.flush()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::{Duration, Instant};
+
+    /// Blocks of `every` rows `since` seconds after the last flush.
+    fn blocks(every: usize, rows: usize, since: f64) -> Blocks {
+        Blocks {
+            every,
+            rows,
+            last: Instant::now() - Duration::from_secs_f64(since),
+        }
+    }
+
+    #[test]
+    fn blocks_are_due_by_rows_but_not_sooner_than_the_least_interval() {
+        let soon = FLUSH_MIN_WALL_SECONDS / 2.0;
+        let later = (FLUSH_MIN_WALL_SECONDS + FLUSH_WALL_SECONDS) / 2.0;
+        // A fast run: its full blocks wait for the least interval.
+        assert!(!blocks(50, 50, soon).due());
+        assert!(!blocks(50, 5000, soon).due());
+        assert!(blocks(50, 50, later).due());
+        // Fewer rows than a block: written once the longest interval has passed.
+        assert!(!blocks(50, 49, later).due());
+        assert!(blocks(50, 1, FLUSH_WALL_SECONDS + 0.1).due());
+    }
 }
