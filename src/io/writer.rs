@@ -126,9 +126,14 @@ pub const FLUSH_WALL_SECONDS: f64 = 2.0;
 /// larger of `flush_every` records and this much wall time.
 pub const FLUSH_MIN_WALL_SECONDS: f64 = 0.25;
 
+/// The most rows a block holds however fast they come: a bound on the buffers'
+/// memory (a 24-body chain's row is about 600 values) where the flushes' cost per
+/// record is already small.
+pub const BLOCK_ROWS_MAX: usize = 1024;
+
 /// When buffered rows are written: every `every` rows but not sooner than
-/// [`FLUSH_MIN_WALL_SECONDS`] after the last flush, and [`FLUSH_WALL_SECONDS`] after
-/// it at the latest.
+/// [`FLUSH_MIN_WALL_SECONDS`] after the last flush (or [`BLOCK_ROWS_MAX`] rows), and
+/// [`FLUSH_WALL_SECONDS`] after it at the latest.
 pub(super) struct Blocks {
     every: usize,
     /// Rows buffered since the last flush.
@@ -148,7 +153,9 @@ impl Blocks {
     /// Whether the buffered rows are due to be written.
     pub(super) fn due(&self) -> bool {
         let since = self.last.elapsed().as_secs_f64();
-        (self.rows >= self.every && since >= FLUSH_MIN_WALL_SECONDS) || since >= FLUSH_WALL_SECONDS
+        let full = self.rows >= self.every
+            && (since >= FLUSH_MIN_WALL_SECONDS || self.rows >= BLOCK_ROWS_MAX);
+        full || since >= FLUSH_WALL_SECONDS
     }
 
     /// The rows were written.
@@ -720,7 +727,11 @@ mod tests {
         let later = (FLUSH_MIN_WALL_SECONDS + FLUSH_WALL_SECONDS) / 2.0;
         // A fast run: its full blocks wait for the least interval.
         assert!(!blocks(50, 50, soon).due());
-        assert!(!blocks(50, 5000, soon).due());
+        assert!(!blocks(50, BLOCK_ROWS_MAX - 1, soon).due());
+        // However fast, a block holds BLOCK_ROWS_MAX rows at most.
+        assert!(blocks(50, BLOCK_ROWS_MAX, soon).due());
+        assert!(blocks(2 * BLOCK_ROWS_MAX, 2 * BLOCK_ROWS_MAX, later).due());
+        assert!(!blocks(2 * BLOCK_ROWS_MAX, BLOCK_ROWS_MAX, later).due());
         assert!(blocks(50, 50, later).due());
         // Fewer rows than a block: written once the longest interval has passed.
         assert!(!blocks(50, 49, later).due());
