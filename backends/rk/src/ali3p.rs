@@ -38,7 +38,7 @@
 //! the velocity constraints along `(v, a)`). The rule is second order; it keeps a
 //! linear system's energy, and the projections take a little out, at third order
 //! in the step.
-use faer::Mat;
+use faer::{unzip, zip, Mat, MatMut};
 use wingdyn_solver::{
     check_finite, check_initial, check_stop, check_time, replace_state, Form, Method, NewtonLu,
     Problem, SolverError, Stats, Stepper,
@@ -184,11 +184,15 @@ pub struct Ali3pStepper<P> {
     mass_entries: Vec<(usize, usize, f64)>,
     /// The penalty `alpha_k` of each constraint for the Newton matrix.
     alphas: Vec<f64>,
-    /// `df/dy` and the factorized Newton matrix of the current step.
+    /// `df/dy`, the Newton matrix and its factorization of the current step.
     jac: Mat<f64>,
+    newton: Mat<f64>,
     lu: Option<NewtonLu>,
-    /// The factorized `Phi_q Phi_q^T` of the multipliers' least-squares solve.
+    /// `Phi_q Phi_q^T` of the multipliers' least-squares solve, its factorization,
+    /// and `Phi_q`'s nonzeros `(row, value)` column by column that build it.
+    multiplier_gram: Mat<f64>,
     multiplier_lu: Option<NewtonLu>,
+    phi_q_columns: Vec<Vec<(usize, f64)>>,
     /// The last step's Newton multipliers `lambda*` (module docs), the start of the
     /// next step's: they are the position problem's, a mean over the step, and
     /// differ from the instantaneous multipliers in the state by O(h), which the
@@ -259,8 +263,11 @@ impl<P: Problem> Ali3pStepper<P> {
             mass,
             alphas: Vec::new(),
             jac: Mat::zeros(dim, dim),
+            newton: Mat::zeros(n, n),
             lu: None,
+            multiplier_gram: Mat::zeros(0, 0),
             multiplier_lu: None,
+            phi_q_columns: Vec::new(),
             multiplier_sign: 1.0,
             step_multipliers: Vec::new(),
             earlier_multipliers: Vec::new(),
@@ -408,11 +415,14 @@ impl<P: Problem> Ali3pStepper<P> {
         self.alphas = self.penalties(&rows);
         let gram = self.weighted_gram(&rows, &self.alphas);
         let (c2, c1) = (0.25 * h * h, 0.5 * h);
-        let (j, mass) = (&self.jac, &self.mass);
-        let matrix = Mat::from_fn(n, n, |r, c| {
-            mass[(r, c)] - c1 * j[(n + r, n + c)] - c2 * j[(n + r, c)] + c2 * gram[(r, c)]
-        });
-        self.lu = Some(NewtonLu::factor(matrix.as_ref(), self.lu.take()));
+        let (j_vq, j_vv) = (
+            self.jac.submatrix(n, 0, n, n),
+            self.jac.submatrix(n, n, n, n),
+        );
+        zip!(&mut self.newton, &self.mass, j_vq, j_vv, &gram).for_each(
+            |unzip!(entry, m, j_vq, j_vv, g)| *entry = *m - c1 * *j_vv - c2 * *j_vq + c2 * *g,
+        );
+        self.lu = Some(NewtonLu::factor(self.newton.as_ref(), self.lu.take()));
     }
 
     /// Solve `N x = b` in place.
@@ -420,12 +430,9 @@ impl<P: Problem> Ali3pStepper<P> {
         let Some(lu) = self.lu.as_mut() else {
             return;
         };
-        let mut x = Mat::from_fn(b.len(), 1, |i, _| b[i]);
-        lu.solve(x.as_mut());
+        let n = b.len();
+        lu.solve(MatMut::from_column_major_slice_mut(b, n, 1));
         self.stats.linear_solves += 1;
-        for (bi, xi) in b.iter_mut().zip(x.col(0).iter()) {
-            *bi = *xi;
-        }
     }
 
     /// The weights `B = (dt^2/4) diag(alpha_k)` at the current penalty and the
@@ -813,16 +820,20 @@ impl<P: Problem> Ali3pStepper<P> {
         for &(i, j, mij) in &self.mass_entries {
             residual[i] -= mij * acc[j];
         }
-        let mut gram = Mat::<f64>::zeros(m, m);
         let mut rhs = Mat::<f64>::zeros(m, 1);
         for &(r, j, v) in &self.phi_q {
             rhs[(r, 0)] += v * residual[j];
         }
-        let mut by_column: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+        let by_column = &mut self.phi_q_columns;
+        by_column.resize_with(n, Vec::new);
+        by_column.iter_mut().for_each(Vec::clear);
         for &(r, j, v) in &self.phi_q {
             by_column[j].push((r, v));
         }
-        for column in &by_column {
+        let gram = &mut self.multiplier_gram;
+        gram.resize_with(m, m, |_, _| 0.0);
+        gram.fill(0.0);
+        for column in by_column.iter() {
             for &(r1, v1) in column {
                 for &(r2, v2) in column {
                     gram[(r1, r2)] += v1 * v2;

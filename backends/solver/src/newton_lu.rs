@@ -58,6 +58,24 @@ impl NewtonLu {
     /// the union of the two patterns (an entry that is zero at one evaluation, such
     /// as a velocity term at rest, is often nonzero at the next).
     pub fn factor(a: MatRef<'_, f64>, previous: Option<NewtonLu>) -> NewtonLu {
+        // On the kept pattern one pass fills the values and checks the coverage.
+        let previous = match previous {
+            Some(NewtonLu::Sparse { mut lu, row_scale }) if lu.dim() == a.nrows() => {
+                let covered = lu.fill_within(a);
+                let mut kept = NewtonLu::Sparse { lu, row_scale };
+                if covered && kept.scale_and_factor() {
+                    return kept;
+                }
+                Some(kept)
+            }
+            other => other,
+        };
+        NewtonLu::factor_new(a, previous)
+    }
+
+    /// [`NewtonLu::factor`] where the kept pattern does not serve: a new or widened
+    /// pattern, or the dense LU.
+    fn factor_new(a: MatRef<'_, f64>, previous: Option<NewtonLu>) -> NewtonLu {
         let n = a.nrows();
         let mut nz = nonzeros(a);
         if n < SPARSE_FROM_ORDER || nz.len() as f64 > SPARSE_BELOW_DENSITY * (n * n) as f64 {
@@ -89,20 +107,20 @@ impl NewtonLu {
     /// (entries outside it must be zero); `false` for a dense one, or a singular
     /// matrix.
     pub fn refill(&mut self, entry: impl Fn(usize, usize) -> f64) -> bool {
+        let NewtonLu::Sparse { lu, .. } = self else {
+            return false;
+        };
+        lu.fill(entry);
+        self.scale_and_factor()
+    }
+
+    /// Scale the rows of the sparse matrix's values to a largest entry of one and
+    /// factor it; `false` for a dense one, or a singular matrix.
+    fn scale_and_factor(&mut self) -> bool {
         let NewtonLu::Sparse { lu, row_scale } = self else {
             return false;
         };
-        let entries: Vec<(usize, f64)> = lu.entries().map(|(i, j)| (i, entry(i, j))).collect();
-        row_scale.fill(0.0);
-        for &(i, v) in &entries {
-            row_scale[i] = row_scale[i].max(v.abs());
-        }
-        for s in row_scale.iter_mut() {
-            *s = if *s > 0.0 { 1.0 / *s } else { 1.0 };
-        }
-        for (value, &(i, v)) in lu.values_mut().iter_mut().zip(&entries) {
-            *value = v * row_scale[i];
-        }
+        lu.scale_rows(row_scale);
         lu.factor()
     }
 
@@ -191,6 +209,25 @@ mod tests {
             panic!("the narrower matrix left the sparse path")
         };
         assert!(s.position(99, 0).is_some(), "the union was not kept");
+        assert!(residual(&mut lu, &a) < 1e-13);
+    }
+
+    /// A matrix viewed with non-unit row stride (a transpose) refills the kept
+    /// pattern as a contiguous one does, and the values are the new ones.
+    #[test]
+    fn a_strided_view_refills_the_kept_pattern() {
+        let a = banded(100, true);
+        let at = a.transpose().to_owned();
+        let lu = NewtonLu::factor(at.as_ref(), None);
+        // a's transpose has a's pattern transposed: the union covers a^T and a.
+        let lu = NewtonLu::factor(a.as_ref(), Some(lu));
+        let mut lu = NewtonLu::factor(at.transpose().transpose(), Some(lu));
+        assert!(residual(&mut lu, &at) < 1e-13);
+        let mut lu = NewtonLu::factor(at.transpose(), Some(lu));
+        let NewtonLu::Sparse { lu: s, .. } = &lu else {
+            panic!("a covered matrix left the sparse path")
+        };
+        assert!(s.position(0, 99).is_some() && s.position(99, 0).is_some());
         assert!(residual(&mut lu, &a) < 1e-13);
     }
 }

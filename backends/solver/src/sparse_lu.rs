@@ -6,7 +6,7 @@
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuRef, NumericLu, SymbolicLu};
 use faer::sparse::{Pair, SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, MatMut, Par};
+use faer::{Conj, MatMut, MatRef, Par};
 
 /// A square sparse matrix of fixed pattern with its LU factorization.
 pub struct SparseLu {
@@ -65,6 +65,65 @@ impl SparseLu {
     /// The values, column by column, rows ascending within a column.
     pub fn values_mut(&mut self) -> &mut [f64] {
         &mut self.values
+    }
+
+    /// Set the values to those of the square matrix `a` of the same order, in one
+    /// pass that also checks that every nonzero of `a` lies in the pattern: `false`
+    /// (the values then partly set) if one does not.
+    pub fn fill_within(&mut self, a: MatRef<'_, f64>) -> bool {
+        for j in 0..self.dim() {
+            let range = self.pattern.col_range(j);
+            let (rows, values) = (
+                &self.pattern.row_idx()[range.clone()],
+                &mut self.values[range],
+            );
+            let column = a.col(j);
+            let mut k = 0;
+            let mut take = |i: usize, v: f64| {
+                if rows.get(k) == Some(&i) {
+                    values[k] = v;
+                    k += 1;
+                    true
+                } else {
+                    v == 0.0
+                }
+            };
+            let covered = match column.try_as_col_major() {
+                Some(c) => c.as_slice().iter().enumerate().all(|(i, &v)| take(i, v)),
+                None => (0..column.nrows()).all(|i| take(i, column[i])),
+            };
+            if !covered {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Set the values to `entry(row, column)` on the pattern.
+    pub fn fill(&mut self, entry: impl Fn(usize, usize) -> f64) {
+        for j in 0..self.dim() {
+            let range = self.pattern.col_range(j);
+            let rows = &self.pattern.row_idx()[range.clone()];
+            for (v, &i) in self.values[range].iter_mut().zip(rows) {
+                *v = entry(i, j);
+            }
+        }
+    }
+
+    /// Scale each row of the values to a largest magnitude of one; `row_scale`
+    /// gets each row's factor (one for a row of zeros).
+    pub fn scale_rows(&mut self, row_scale: &mut [f64]) {
+        let rows = self.pattern.row_idx();
+        row_scale.fill(0.0);
+        for (&i, v) in rows.iter().zip(&self.values) {
+            row_scale[i] = row_scale[i].max(v.abs());
+        }
+        for s in row_scale.iter_mut() {
+            *s = if *s > 0.0 { 1.0 / *s } else { 1.0 };
+        }
+        for (&i, v) in rows.iter().zip(self.values.iter_mut()) {
+            *v *= row_scale[i];
+        }
     }
 
     /// Factor the current values; `false` if the matrix is singular.
