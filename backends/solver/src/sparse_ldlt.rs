@@ -183,24 +183,31 @@ impl SparseLdlt {
         let dim = self.inverse.len();
         let mut worst = 0.0f64;
         for c in 0..cols {
-            let scale = &mut self.scale;
-            for (i, s) in scale.iter_mut().enumerate() {
-                *s = self.residual[(i, c)].abs();
+            // Columns of an owned `Mat` are contiguous.
+            let (Some(x), Some(r)) = (
+                self.permuted.col(c).try_as_col_major(),
+                self.residual.col_mut(c).try_as_col_major_mut(),
+            ) else {
+                return f64::INFINITY;
+            };
+            let (x, r, scale) = (x.as_slice(), r.as_slice_mut(), &mut self.scale);
+            for (s, ri) in scale.iter_mut().zip(r.iter()) {
+                *s = ri.abs();
             }
             for j in 0..dim {
                 let range = col_ptr[j]..col_ptr[j + 1];
                 for (&i, &v) in row_idx[range.clone()].iter().zip(&self.values[range]) {
-                    let (xi, xj) = (self.permuted[(i, c)], self.permuted[(j, c)]);
-                    self.residual[(i, c)] -= v * xj;
+                    let (xi, xj) = (x[i], x[j]);
+                    r[i] -= v * xj;
                     scale[i] += (v * xj).abs();
                     if i != j {
-                        self.residual[(j, c)] -= v * xi;
+                        r[j] -= v * xi;
                         scale[j] += (v * xi).abs();
                     }
                 }
             }
             let size = scale.iter().fold(0.0f64, |a, s| a.max(*s));
-            let misfit = (0..dim).fold(0.0f64, |a, i| a.max(self.residual[(i, c)].abs()));
+            let misfit = r.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             if size > 0.0 {
                 worst = worst.max(misfit / size);
             }
