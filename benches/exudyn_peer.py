@@ -50,7 +50,9 @@ What it does, in order:
    --quiet. Exudyn's solver time is also taken in the
    process (time.process_time and perf_counter around SolveDynamic only); its whole
    process includes starting Python, importing Exudyn and numpy and building the
-   model. wingdyn's in-process wall time is its /diagnostics/wall_time at the end.
+   model. wingdyn's in-process wall time is its /diagnostics attribute
+   `wall_time_written`: from the start of the integration to its last record written
+   to the file.
    Each run's tip error is the largest distance, over the output times 0, 0.01, ...,
    10 s, between its tip point and the reference's. A wingdyn run that fails is a
    row with its error message.
@@ -439,12 +441,16 @@ def wingdyn_run(case, tmp, tag, repeat=1):
 
     path = write_case(case, os.path.join(tmp, f"{tag}.toml"))
     out = os.path.join(tmp, f"{tag}.h5")
-    best = None
+    best, solve_wall = None, math.inf
     for _ in range(repeat):
         wait_for_binary()
         t = timed([WINGDYN, "run", path, "-o", out, "--quiet", "--force"],
                   os.path.join(tmp, f"{tag}.log"))
         best = t if best is None or t[0] < best[0] else best
+        with h5py.File(out, "r") as f:
+            # From the start of the integration to the last record in the file.
+            if "wall_time_written" in f["diagnostics"].attrs:
+                solve_wall = min(solve_wall, float(f["diagnostics"].attrs["wall_time_written"]))
     with h5py.File(out, "r") as f:
         status = f.attrs["status"]
         status = status.decode() if isinstance(status, bytes) else str(status)
@@ -457,7 +463,7 @@ def wingdyn_run(case, tmp, tag, repeat=1):
             "rates": f["structure/joint_rates"][:],
             "loads": f["structure/joint_loads"][:],
             "q": f["structure/q"][:],
-            "solve_wall": float(f["diagnostics/wall_time"][-1]),
+            "solve_wall": solve_wall,
             "steps": int(f["diagnostics"].attrs["steps"]),
         }
     res["wall"], res["cpu"] = best

@@ -292,5 +292,22 @@ fn default_output_is_named_after_the_case_and_rk4_names_its_step() {
         err.contains("--backend rk4 steps at dt = 0.0001 s"),
         "{err}"
     );
+    // The run's wall time to its last record in the file covers the last record's
+    // own time stamp (the last block is written after it).
+    let f = hdf5::File::open(&out).expect("slider.h5");
+    let stamps = f
+        .dataset("diagnostics/wall_time")
+        .and_then(|d| d.read_raw::<f64>())
+        .expect("wall_time");
+    let written = f
+        .group("diagnostics")
+        .and_then(|g| g.attr("wall_time_written"))
+        .and_then(|a| a.read_scalar::<f64>())
+        .expect("wall_time_written");
+    let last = stamps.last().copied().expect("records");
+    assert!(
+        written.is_finite() && written >= last,
+        "{written} against {last}"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

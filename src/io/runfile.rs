@@ -178,7 +178,7 @@ fn close_structure_file(w: &mut H5Writer, ended: &Ended) -> hdf5::Result<()> {
     w.finish(
         ended.stop.status(),
         &ended.stop.describe(),
-        Some(ended.summary.stats),
+        Some((ended.summary.stats, ended.summary.wall)),
     )
 }
 

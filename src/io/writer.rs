@@ -615,13 +615,21 @@ impl H5Writer {
     }
 
     /// Record how the run ended (`completed`, `failed` or `interrupted`), with the
-    /// solver statistics, and flush.
-    pub fn finish(&mut self, status: &str, reason: &str, stats: Option<Stats>) -> hdf5::Result<()> {
+    /// solver statistics and the run's wall time to its end (s), and flush.
+    pub fn finish(
+        &mut self,
+        status: &str,
+        reason: &str,
+        stats: Option<(Stats, f64)>,
+    ) -> hdf5::Result<()> {
+        let flushing = std::time::Instant::now();
         self.flush()?;
+        let last_block = flushing.elapsed().as_secs_f64();
         set_text_attr(&self.file, "status", status)?;
         set_text_attr(&self.file, "stop_reason", reason)?;
-        if let Some(st) = stats {
+        if let Some((st, wall)) = stats {
             let g = self.file.group("diagnostics")?;
+            set_num_attr(&g, "wall_time_written", wall + last_block)?;
             for (k, v) in [
                 ("steps", st.steps),
                 ("rejected_steps", st.rejected_steps),
