@@ -449,8 +449,7 @@ def wingdyn_run(case, tmp, tag, repeat=1):
         best = t if best is None or t[0] < best[0] else best
         with h5py.File(out, "r") as f:
             # From the start of the integration to the last record in the file.
-            if "wall_time_written" in f["diagnostics"].attrs:
-                solve_wall = min(solve_wall, float(f["diagnostics"].attrs["wall_time_written"]))
+            solve_wall = min(solve_wall, float(f["diagnostics"].attrs["wall_time_written"]))
     with h5py.File(out, "r") as f:
         status = f.attrs["status"]
         status = status.decode() if isinstance(status, bytes) else str(status)

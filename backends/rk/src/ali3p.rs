@@ -265,9 +265,9 @@ impl<P: Problem> Ali3pStepper<P> {
             jac: Mat::zeros(dim, dim),
             newton: Mat::zeros(n, n),
             lu: None,
-            multiplier_gram: Mat::zeros(0, 0),
+            multiplier_gram: Mat::zeros(blocks.m, blocks.m),
             multiplier_lu: None,
-            phi_q_columns: Vec::new(),
+            phi_q_columns: vec![Vec::new(); n],
             multiplier_sign: 1.0,
             step_multipliers: Vec::new(),
             earlier_multipliers: Vec::new(),
@@ -825,13 +825,11 @@ impl<P: Problem> Ali3pStepper<P> {
             rhs[(r, 0)] += v * residual[j];
         }
         let by_column = &mut self.phi_q_columns;
-        by_column.resize_with(n, Vec::new);
         by_column.iter_mut().for_each(Vec::clear);
         for &(r, j, v) in &self.phi_q {
             by_column[j].push((r, v));
         }
         let gram = &mut self.multiplier_gram;
-        gram.resize_with(m, m, |_, _| 0.0);
         gram.fill(0.0);
         for column in by_column.iter() {
             for &(r1, v1) in column {

@@ -47,11 +47,6 @@ fn nonzeros(a: MatRef<'_, f64>) -> Vec<(usize, usize)> {
         .collect()
 }
 
-/// Whether every nonzero of `a` lies in the pattern of `lu`.
-fn covers(lu: &SparseLu, a: MatRef<'_, f64>, nonzeros: &[(usize, usize)]) -> bool {
-    lu.dim() == a.nrows() && nonzeros.iter().all(|&(i, j)| lu.position(i, j).is_some())
-}
-
 impl NewtonLu {
     /// Factor the square matrix `a`, reusing the symbolic factorization of
     /// `previous` when its pattern covers `a`'s nonzeros, and otherwise analysing
@@ -61,20 +56,24 @@ impl NewtonLu {
         // On the kept pattern one pass fills the values and checks the coverage.
         let previous = match previous {
             Some(NewtonLu::Sparse { mut lu, row_scale }) if lu.dim() == a.nrows() => {
-                let covered = lu.fill_within(a);
-                let mut kept = NewtonLu::Sparse { lu, row_scale };
-                if covered && kept.scale_and_factor() {
-                    return kept;
+                if lu.fill_within(a) {
+                    let mut kept = NewtonLu::Sparse { lu, row_scale };
+                    return if kept.scale_and_factor() {
+                        kept
+                    } else {
+                        // Singular under the sparse pivoting: the dense LU's decide.
+                        NewtonLu::Dense(a.partial_piv_lu())
+                    };
                 }
-                Some(kept)
+                Some(NewtonLu::Sparse { lu, row_scale })
             }
             other => other,
         };
         NewtonLu::factor_new(a, previous)
     }
 
-    /// [`NewtonLu::factor`] where the kept pattern does not serve: a new or widened
-    /// pattern, or the dense LU.
+    /// [`NewtonLu::factor`] where no kept pattern covers `a`: a new pattern, the
+    /// union with `previous`'s, or the dense LU.
     fn factor_new(a: MatRef<'_, f64>, previous: Option<NewtonLu>) -> NewtonLu {
         let n = a.nrows();
         let mut nz = nonzeros(a);
@@ -82,7 +81,6 @@ impl NewtonLu {
             return NewtonLu::Dense(a.partial_piv_lu());
         }
         let sparse = match previous {
-            Some(NewtonLu::Sparse { lu, .. }) if covers(&lu, a, &nz) => Some(lu),
             Some(NewtonLu::Sparse { lu, .. }) if lu.dim() == n => {
                 nz.extend(lu.entries());
                 SparseLu::new(n, &nz, 1).map(Box::new)
@@ -221,7 +219,7 @@ mod tests {
         let lu = NewtonLu::factor(at.as_ref(), None);
         // a's transpose has a's pattern transposed: the union covers a^T and a.
         let lu = NewtonLu::factor(a.as_ref(), Some(lu));
-        let mut lu = NewtonLu::factor(at.transpose().transpose(), Some(lu));
+        let mut lu = NewtonLu::factor(at.as_ref(), Some(lu));
         assert!(residual(&mut lu, &at) < 1e-13);
         let mut lu = NewtonLu::factor(at.transpose(), Some(lu));
         let NewtonLu::Sparse { lu: s, .. } = &lu else {
